@@ -1,0 +1,184 @@
+"""The ``wavecouple`` command line (DESIGN.md §5).
+
+    wavecouple run SCENE.toml [--out DIR] [--set key=value ...]
+    wavecouple serve {broker,farfield,nearfield} [--zone NAME] --connect/--listen ENDPOINT [--zenoh-config FILE]
+    wavecouple check SCENE.toml [--set key=value ...]
+    wavecouple case {still-water,dam-break,piston,decay} [--set key=value ...] --out DIR
+    wavecouple validate [--preset quick|paper] [--cases I,II,III,IV,WEC] --out DIR
+    wavecouple bench [--out FILE]
+
+Exit codes: 0 success, 1 the run or check failed, 2 bad input (scene, options),
+3 the command needs a part of wavecouple that is not available in this build.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from pathlib import Path
+
+from schemas.scene import SceneError, apply_overrides, load_scene, parse_set
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_UNAVAILABLE = 0, 1, 2, 3
+
+
+def _err(msg: str) -> None:
+    print(f"wavecouple: {msg}", file=sys.stderr)
+
+
+def _need(module: str, attr: str, what: str):
+    """Import ``module.attr`` or explain which part is missing (exit code 3)."""
+    try:
+        return getattr(importlib.import_module(module), attr)
+    except (ImportError, AttributeError) as e:
+        _err(f"{what} is not available in this build ({module}.{attr}: {e})")
+        raise SystemExit(EXIT_UNAVAILABLE)
+
+
+def _load(path: str, sets: list[str]):
+    try:
+        scene, warnings = load_scene(path, sets)
+    except SceneError as e:
+        _err(str(e))
+        raise SystemExit(EXIT_BAD_INPUT)
+    for w in warnings:
+        print(f"warning: {w}", file=sys.stderr)
+    return scene, warnings
+
+
+def cmd_check(a) -> int:
+    try:
+        scene, warnings = load_scene(a.scene, a.set)
+    except SceneError as e:
+        for p in e.problems:
+            print(f"error: {p}")
+        print(f"{a.scene}: {len(e.problems)} error(s)")
+        return EXIT_FAILED
+    for w in warnings:
+        print(f"warning: {w}")
+    print(f"{a.scene}: ok ({scene.name}: {len(scene.zones)} zone(s), mode {scene.coupling.mode}, "
+          f"{len(warnings)} warning(s))")
+    return EXIT_OK
+
+
+def cmd_run(a) -> int:
+    scene, _ = _load(a.scene, a.set)
+    out = Path(a.out) if a.out else Path("runs") / scene.name
+    run_scene = _need("services.broker.run", "run_scene", "the coupled run (issue 5)")
+    return int(run_scene(scene, out, progress=not a.quiet, report=not a.no_report))
+
+
+def cmd_serve(a) -> int:
+    if a.role == "broker" and not a.scene:
+        _err("serve broker: --scene SCENE.toml is required (the broker sends the scene to the services)")
+        return EXIT_BAD_INPUT
+    if a.role == "nearfield" and not a.zone:
+        _err("serve nearfield: --zone NAME is required (which zone of the scene this service runs)")
+        return EXIT_BAD_INPUT
+    if not (a.connect or a.listen or a.zenoh_config):
+        _err(f"serve {a.role}: give --connect ENDPOINT, --listen ENDPOINT or --zenoh-config FILE "
+             "(e.g. --connect tcp/10.0.0.5:7447); multicast discovery is disabled by design")
+        return EXIT_BAD_INPUT
+    serve = _need("services.broker.run", "serve", "serving a single service (issue 5)")
+    kw = dict(zone=a.zone, connect=a.connect or [], listen=a.listen or [], zenoh_config=a.zenoh_config,
+              run_id=a.run_id)
+    if a.role == "broker":
+        scene, _ = _load(a.scene, a.set)
+        kw.update(scene=scene, out_dir=Path(a.out) if a.out else Path("runs") / scene.name)
+    return int(serve(a.role, **kw))
+
+
+def cmd_case(a) -> int:
+    run_case = _need("services.nearfield.cases", "run_case", "stand-alone near-field cases (issue 4)")
+    try:
+        settings = apply_overrides({}, parse_set(a.set))
+    except SceneError as e:
+        _err(str(e))
+        return EXIT_BAD_INPUT
+    out = Path(a.out)
+    try:
+        path = run_case(a.name, settings, out)
+    except (ValueError, KeyError) as e:
+        _err(f"case {a.name}: {e}")
+        return EXIT_BAD_INPUT
+    print(f"wrote {path}")
+    return EXIT_OK
+
+
+def cmd_validate(a) -> int:
+    validate = _need("services.broker.validate", "run_validation", "the validation campaign (issue 6)")
+    cases = [c.strip() for c in a.cases.split(",")] if a.cases else None
+    return int(validate(preset=a.preset, cases=cases, out_dir=Path(a.out)))
+
+
+def cmd_bench(a) -> int:
+    bench = _need("services.broker.benchmarks", "run_benchmarks", "the benchmark campaign")
+    return int(bench(out=Path(a.out) if a.out else None, quick=a.quick))
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="wavecouple", description="Coupled FNPF + SPH numerical wave flume over Zenoh")
+    p.add_argument("--version", action="version", version=f"wavecouple {importlib.import_module('services').__version__}")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    def sets(sp):
+        sp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a scene key (dotted path, TOML value), e.g. --set coupling.mode=none")
+
+    sp = sub.add_parser("run", help="run a whole coupled simulation on the embedded default")
+    sp.add_argument("scene")
+    sp.add_argument("--out", help="output folder (default runs/<scene name>)")
+    sets(sp)
+    sp.add_argument("--quiet", action="store_true", help="no progress bar")
+    sp.add_argument("--no-report", action="store_true", help="skip report.md and plots")
+    sp.set_defaults(func=cmd_run)
+
+    sp = sub.add_parser("serve", help="run one service (on any host)")
+    sp.add_argument("role", choices=["broker", "farfield", "nearfield"])
+    sp.add_argument("--zone", help="zone name (nearfield)")
+    sp.add_argument("--connect", action="append", metavar="ENDPOINT", help="Zenoh endpoint to connect to, e.g. tcp/10.0.0.5:7447")
+    sp.add_argument("--listen", action="append", metavar="ENDPOINT", help="Zenoh endpoint to listen on (the broker's router)")
+    sp.add_argument("--zenoh-config", help="a Zenoh JSON5 configuration file (see deploy/)")
+    sp.add_argument("--scene", help="scene file (broker only)")
+    sp.add_argument("--out", help="output folder (broker only)")
+    sp.add_argument("--run-id", help="run id (default: derived from the scene; services take the broker's)")
+    sets(sp)
+    sp.set_defaults(func=cmd_serve)
+
+    sp = sub.add_parser("check", help="validate a scene and print every problem")
+    sp.add_argument("scene")
+    sets(sp)
+    sp.set_defaults(func=cmd_check)
+
+    sp = sub.add_parser("case", help="run a stand-alone near-field (SPH) case")
+    sp.add_argument("name", choices=["still-water", "dam-break", "piston", "decay"])
+    sp.add_argument("--out", required=True)
+    sets(sp)
+    sp.set_defaults(func=cmd_case)
+
+    sp = sub.add_parser("validate", help="the accuracy campaign (paper's Table III, WEC, reflection)")
+    sp.add_argument("--preset", choices=["quick", "paper"], default="quick")
+    sp.add_argument("--cases", help="comma-separated subset of I,II,III,IV,WEC")
+    sp.add_argument("--out", required=True)
+    sp.set_defaults(func=cmd_validate)
+
+    sp = sub.add_parser("bench", help="the speed campaign")
+    sp.add_argument("--out")
+    sp.add_argument("--quick", action="store_true")
+    sp.set_defaults(func=cmd_bench)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except SystemExit as e:
+        return int(e.code or 0)
+    except KeyboardInterrupt:
+        _err("interrupted")
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

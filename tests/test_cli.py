@@ -1,0 +1,52 @@
+"""The command line: check prints every problem and exits non-zero; bad input exits 2 and changes nothing."""
+import subprocess
+import sys
+from pathlib import Path
+
+from services.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+BASE = str(ROOT / "scenes" / "wave2_stokes2.toml")
+
+
+def test_check_ok(capsys):
+    assert main(["check", BASE]) == 0
+    assert "ok" in capsys.readouterr().out
+
+
+def test_check_reports_every_error(capsys):
+    rc = main(["check", BASE, "--set", "farfield.dt=0.5", "--set", "zones.0.relaxation=3.0"])
+    out = capsys.readouterr().out
+    assert rc == 1
+    assert "farfield.dt" in out and "zones.0.relaxation" in out and "2 error(s)" in out
+
+
+def test_check_prints_warnings(capsys):
+    assert main(["check", BASE, "--set", "zones.0.dp=0.02"]) == 0
+    assert "warning:" in capsys.readouterr().out
+
+
+def test_run_bad_scene_exits_2_and_writes_nothing(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["run", BASE, "--out", str(out), "--set", "wave.theory=cnoidal"]) == 2
+    assert "wave.theory" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_missing_file(capsys):
+    assert main(["check", "/nonexistent/scene.toml"]) == 1
+    assert "cannot read scene file" in capsys.readouterr().out
+
+
+def test_console_script_entry_point():
+    r = subprocess.run([sys.executable, "-m", "services.cli", "--help"], capture_output=True, text=True)
+    assert r.returncode == 0
+    for cmd in ["run", "serve", "check", "case", "validate", "bench"]:
+        assert cmd in r.stdout
+
+
+def test_serve_requires_endpoint(capsys):
+    assert main(["serve", "farfield"]) == 2
+    assert "--connect" in capsys.readouterr().err
+    assert main(["serve", "nearfield", "--connect", "tcp/127.0.0.1:7447"]) == 2
+    assert "--zone" in capsys.readouterr().err
