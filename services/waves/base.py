@@ -161,9 +161,11 @@ class FourierWave(WaveTheory):
         th = self._theta(x, t)[..., None]
         z = np.asarray(z, dtype=float)[..., None]
         jth = self._j * th
-        u = self.current + self.direction * np.sum(
-            self._jkP * cosh_ratio(self._jk, z, self.depth) * np.cos(jth), axis=-1)
-        w = np.sum(self._jkP * sinh_cosh_ratio(self._jk, z, self.depth) * np.sin(jth), axis=-1)
+        # shared exponentials of cosh/sinh(jk(z+d))/cosh(jkd) (see cosh_ratio)
+        ez = np.exp(self._jk * z) * (self._jkP / (1.0 + np.exp(-2.0 * self._jk * self.depth)))
+        em = np.exp(-2.0 * self._jk * (z + self.depth))
+        u = self.current + self.direction * np.sum(ez * (1.0 + em) * np.cos(jth), axis=-1)
+        w = np.sum(ez * (1.0 - em) * np.sin(jth), axis=-1)
         return u, w
 
     # -- crest and trough -----------------------------------------------------------

@@ -42,6 +42,10 @@ __all__ = ["Stokes2", "Stokes3", "Stokes5", "fenton1985_coefficients",
            "paper_eq7_eta", "paper_eq8_height", "paper_eq8_amplitude", "paper_eq11_eta"]
 
 
+#: kd beyond which the coefficients are evaluated at kd = 20 (tanh 20 = 1 − 8e-18)
+KD_DEEP = 20.0
+
+
 class Stokes2(FourierWave):
     """Second-order Stokes wave on finite depth (Dean & Dalrymple 1991, §11.3).
 
@@ -55,7 +59,7 @@ class Stokes2(FourierWave):
         super().__init__(height=height, period=period, depth=depth, g=g, current=current, direction=direction)
         k = self.k = solve_dispersion(self.omega, self.depth, self.g, self._u_rel)
         sigma = self.sigma = self.omega - k * self._u_rel
-        kd, H = k * self.depth, self.height
+        kd, H = min(k * self.depth, KD_DEEP), self.height
         e2 = k * H * H / 16.0 * math.cosh(kd) * (2.0 + math.cosh(2 * kd)) / math.sinh(kd) ** 3
         p2 = 3.0 / 32.0 * H * H * sigma * math.cosh(2 * kd) / math.sinh(kd) ** 4
         self._E = [0.5 * H, e2]
@@ -68,7 +72,9 @@ def fenton1985_coefficients(kd: float, order: int) -> dict:
 
     Orders 1–3 are coded here from the paper (S = sech 2kd); order 5 takes the
     full set from ``raschii.wave_stokes.stokes_coefficients`` (same source).
+    kd is capped at :data:`KD_DEEP` = 20 (deep water to ~1e-17, avoids overflow).
     """
+    kd = min(kd, KD_DEEP)
     if order >= 4:
         from raschii.wave_stokes import stokes_coefficients
         return dict(stokes_coefficients(kd, 5 if order >= 5 else 4))
@@ -138,7 +144,7 @@ class _FentonStokes(FourierWave):
         scale = c["C0"] * math.sqrt(g_ / k ** 3)
         for i, j in _A_TERMS:
             if i <= self.order and j <= n:
-                P[j - 1] += scale * eps ** i * c.get(f"A{i}{j}", 0.0) * math.cosh(j * k * d)
+                P[j - 1] += scale * eps ** i * c.get(f"A{i}{j}", 0.0) * math.cosh(j * min(k * d, KD_DEEP))
         self._E, self._P = E, P
         #: first-harmonic amplitude of η (m)
         self.a1 = float(E[0])
