@@ -112,8 +112,8 @@ def cmd_validate(a) -> int:
 
 
 def cmd_bench(a) -> int:
-    bench = _need("services.broker.benchmarks", "run_benchmarks", "the benchmark campaign")
-    return int(bench(out=Path(a.out) if a.out else None, quick=a.quick))
+    bench = _need("services.bench", "run_benchmarks", "the benchmark campaign")
+    return int(bench(out=Path(a.out) if a.out else None, quick=a.quick, merge_only=a.merge_only))
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -164,7 +164,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     sp = sub.add_parser("bench", help="the speed campaign")
     sp.add_argument("--out")
-    sp.add_argument("--quick", action="store_true")
+    sp.add_argument("--quick", action="store_true", help="pass --quick to every bench script (smaller sizes)")
+    sp.add_argument("--merge-only", action="store_true", help="only merge bench/RESULTS_*.md into BENCHMARKS.md")
     sp.set_defaults(func=cmd_bench)
     return p
 
