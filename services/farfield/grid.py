@@ -64,7 +64,7 @@ def stencil_starts(n: int, width: int) -> np.ndarray:
 
 
 def fd_matrix_1d(nodes: np.ndarray, deriv: int, order: int, periodic: bool = False,
-                 period: float | None = None) -> sp.csr_matrix:
+                 period: float | None = None, mirror: bool = False) -> sp.csr_matrix:
     """Sparse (n × n) matrix of the ``deriv``-th derivative on ``nodes``.
 
     The stencil has ``order + 1`` points (``order`` ∈ {2, 4, 6}): centred in the
@@ -74,6 +74,10 @@ def fd_matrix_1d(nodes: np.ndarray, deriv: int, order: int, periodic: bool = Fal
     computed once per distinct stencil offset (no loop over grid points); for
     non-uniform nodes (σ levels, a few tens of points) once per node.
     ``periodic=True`` needs uniform nodes and ``period`` (m).
+    ``mirror=True`` (uniform nodes): centred stencils everywhere, the points
+    beyond an end taken from the even (mirror-image) extension of the field
+    about that end — the symmetric ghost-point form of a homogeneous Neumann
+    condition, exact for the image solution at a vertical wall.
     """
     nodes = np.asarray(nodes, dtype=float)
     n = nodes.size
@@ -85,6 +89,19 @@ def fd_matrix_1d(nodes: np.ndarray, deriv: int, order: int, periodic: bool = Fal
         w = fornberg_weights(0.0, offs * h, deriv)[deriv]
         rows = np.repeat(np.arange(n), width)
         cols = (rows.reshape(n, width) + offs[None, :]) % n
+        vals = np.tile(w, n)
+        return sp.csr_matrix((vals, (rows, cols.ravel())), shape=(n, n))
+    if mirror:
+        h = nodes[1] - nodes[0]
+        half = width // 2
+        if n <= half:
+            raise ValueError("grid too short for the stencil")
+        offs = np.arange(-half, width - half)
+        w = fornberg_weights(0.0, offs * h, deriv)[deriv]
+        rows = np.repeat(np.arange(n), width)
+        cols = np.arange(n)[:, None] + offs[None, :]
+        cols = np.where(cols < 0, -cols, cols)
+        cols = np.where(cols > n - 1, 2 * (n - 1) - cols, cols)
         vals = np.tile(w, n)
         return sp.csr_matrix((vals, (rows, cols.ravel())), shape=(n, n))
     starts = stencil_starts(n, width)

@@ -9,12 +9,13 @@ still water (absorption).  The weight is Engsig-Karup's exponential
 relaxation function (Engsig-Karup 2006, PhD thesis DTU §4.2; Jacobsen,
 Fuhrman & Fredsøe 2012, Int. J. Numer. Meth. Fluids 70, eq. 8):
 
-    w(s) = 1 − (exp(s^3.5) − 1)/(exp(1) − 1),   s = distance from the outer
-    end of the zone / zone length ∈ [0, 1],
+    w = (exp(χ^3.5) − 1)/(exp(1) − 1),   χ = 1 − s,   s = distance from the
+    outer end of the zone / zone length ∈ [0, 1],
 
-so w = 1 (pure target) at the end of the zone facing the flume's end wall
-and w → 0 smoothly (zero slope) at its inner edge.  ``shape="poly"`` gives the
-paper's polynomial w = (1 − s)^3.5 (eq. 5 of the method paper).
+(Jacobsen's α = 1 − w is the weight of the computed solution) so w = 1 (pure
+target) at the end of the zone facing the flume's end wall and w → 0 with
+zero slope (χ^3.5) at its inner edge.  ``shape="poly"`` gives the paper's
+polynomial w = χ^3.5 (eq. 5 of the method paper).
 """
 
 from __future__ import annotations
@@ -26,11 +27,11 @@ __all__ = ["RelaxationZone", "relaxation_weight", "ramp_factor"]
 
 def relaxation_weight(s: np.ndarray, shape: str = "exp") -> np.ndarray:
     """Weight w(s) ∈ [0, 1] of the target, s ∈ [0, 1] from the zone's outer end."""
-    s = np.clip(np.asarray(s, float), 0.0, 1.0)
+    chi = 1.0 - np.clip(np.asarray(s, float), 0.0, 1.0)
     if shape == "exp":
-        return 1.0 - np.expm1(s ** 3.5) / np.expm1(1.0)
+        return np.expm1(chi ** 3.5) / np.expm1(1.0)
     if shape == "poly":
-        return (1.0 - s) ** 3.5
+        return chi ** 3.5
     raise ValueError(f"unknown relaxation shape {shape!r}")
 
 

@@ -87,9 +87,10 @@ class FarField:
                  levels: int = 10, order: int = 6, dt: float, wave=None, ramp: float = 0.0,
                  generation=None, absorption=None, smoothing: bool = False,
                  breaking_filter: bool = False, g: float = 9.81, solver: str = "auto",
-                 walls: bool = True, stretching: str = "sine", gmres_rtol: float = 1e-10,
+                 walls: bool = True, stretching: str = "sine", gmres_rtol: float = 1e-8,
                  relaxation_shape: str = "exp", smoothing_every: int = 1,
-                 smoothing_window: int = 13, smoothing_degree: int = 6):
+                 smoothing_window: int = 13, smoothing_degree: int = 6, precond_order: int = 2,
+                 wall_closure: str = "mirror"):
         if order not in (2, 4, 6):
             raise ValueError("order must be 2, 4 or 6")
         if solver not in _SOLVERS:
@@ -105,7 +106,8 @@ class FarField:
             smoothing=bool(smoothing), breaking_filter=bool(breaking_filter), g=float(g),
             solver=solver, walls=bool(walls), stretching=stretching, gmres_rtol=float(gmres_rtol),
             relaxation_shape=relaxation_shape, smoothing_every=int(smoothing_every),
-            smoothing_window=int(smoothing_window), smoothing_degree=int(smoothing_degree))
+            smoothing_window=int(smoothing_window), smoothing_degree=int(smoothing_degree),
+            precond_order=int(precond_order), wall_closure=wall_closure)
         self.length, self.dt, self.g = float(length), float(dt), float(g)
         self.order, self.walls, self.ramp = int(order), bool(walls), float(ramp)
         self.wave = wave
@@ -120,14 +122,22 @@ class FarField:
         self.h = depth_profile(self.x, depth, bathymetry)
         self.sigma = sigma_levels(int(levels), stretching)
         self.op = SigmaLaplace(self.x, self.sigma, self.h, self.order, periodic=not walls,
-                               length=length)
+                               length=length, wall_closure=wall_closure)
         self.Dx = self.op.Dx
         self.linear = self._pick_linear(solver, wave)
         self.method = "linear" if self.linear else ("gmres" if solver in ("auto", "gmres") else "direct")
         self.config["method"] = self.method
         self._A0 = self.op.assemble(np.zeros(nx))
-        self._lu0 = spla.splu(self._A0.tocsc())
-        self._M0 = spla.LinearOperator(self._A0.shape, matvec=self._lu0.solve, dtype=float)
+        # banded (σ-fastest) ordering: NATURAL gives the least fill (measured)
+        self._lu0 = spla.splu(self._A0.tocsc(), permc_spec="NATURAL")
+        # GMRES preconditioner: the factorised still-water operator of order
+        # ``precond_order`` (OceanWave3D's choice: 2nd order, sparser factors)
+        if self.method == "gmres" and precond_order != self.order:
+            opp = SigmaLaplace(self.x, self.sigma, self.h, precond_order, periodic=not walls,
+                               length=length, wall_closure=wall_closure)
+            self._lup = spla.splu(opp.assemble(np.zeros(nx)).tocsc(), permc_spec="NATURAL")
+        else:
+            self._lup = self._lu0
         self.zones: list[RelaxationZone] = []
         if generation is not None:
             if wave is None:
@@ -172,10 +182,10 @@ class FarField:
             sol = self._lu0.solve(b)
         elif self.method == "direct":
             A = self.op.assemble(eta)
-            sol = spla.splu(A.tocsc()).solve(b)
+            sol = spla.splu(A.tocsc(), permc_spec="NATURAL").solve(b)
         else:
-            A = self.op.assemble(eta)
-            sol, it = gmres_solve(A, b, self._phi_prev, self._M0, self.config["gmres_rtol"])
+            sol, it = gmres_solve(self.op.applier(eta), b, self._phi_prev, self._lup.solve,
+                                  self.config["gmres_rtol"])
             self.stats["gmres_iterations"] += it
         self.stats["solves"] += 1
         self._phi_prev = sol

@@ -1,0 +1,141 @@
+"""msgpack codec for the wire contract: plain msgpack plus one extension type for numpy arrays.
+
+No pickle anywhere.  An array travels as msgpack ext type :data:`NDARRAY_EXT` whose payload is
+itself a msgpack array ``[dtype, shape, data]``:
+
+* ``dtype``: an explicit numpy dtype string with its byte order, one of ``<f4 <f8 <i4 <i8 |b1``
+  (``>`` big-endian forms are accepted on decode and converted to native order);
+* ``shape``: a list of non-negative ints;
+* ``data``: the raw bytes, C order, exactly ``prod(shape) * itemsize`` long.
+
+Anything else (object, complex, float16, unsigned, strings in an array, a truncated buffer, an
+unknown ext type) is refused with :class:`ContractError`, which names what was wrong.
+
+:func:`encode_message` / :func:`decode_message` turn the pydantic message models of
+:mod:`schemas.messages` into bytes and back; decoding checks the schema version before anything
+else and turns every pydantic error into a :class:`ContractError` naming the field.
+"""
+from __future__ import annotations
+
+from typing import Any
+
+import msgpack
+import numpy as np
+
+NDARRAY_EXT = 1
+
+# dtype name -> canonical little-endian wire string
+_ALLOWED = {
+    "float32": "<f4",
+    "float64": "<f8",
+    "int32": "<i4",
+    "int64": "<i8",
+    "bool": "|b1",
+}
+_WIRE_OK = {"<f4", "<f8", "<i4", "<i8", "|b1", ">f4", ">f8", ">i4", ">i8"}
+MAX_NDIM = 8
+
+
+class ContractError(ValueError):
+    """A message that breaks the wire contract.  ``field`` names the offending field (dotted path)."""
+
+    def __init__(self, field: str, problem: str, kind: str | None = None):
+        self.field = field
+        self.problem = problem
+        self.kind = kind
+        where = f"{kind}.{field}" if kind and field else (kind or field or "message")
+        super().__init__(f"{where}: {problem}")
+
+
+# --------------------------------------------------------------------------- arrays
+
+
+def _pack_array(a: np.ndarray) -> msgpack.ExtType:
+    name = a.dtype.name
+    if name not in _ALLOWED:
+        raise ContractError("", f"array dtype {a.dtype} is not allowed on the wire (allowed: {', '.join(_ALLOWED)})")
+    if a.ndim > MAX_NDIM:
+        raise ContractError("", f"array with {a.ndim} dimensions (at most {MAX_NDIM})")
+    wire = _ALLOWED[name]
+    le = np.asarray(a, dtype=np.dtype(wire))  # (ascontiguousarray would turn 0-d into 1-d)
+    payload = msgpack.packb([wire, list(le.shape), le.tobytes(order="C")], use_bin_type=True)
+    return msgpack.ExtType(NDARRAY_EXT, payload)
+
+
+def _unpack_array(data: bytes) -> np.ndarray:
+    try:
+        parts = msgpack.unpackb(data, raw=False, use_list=True)
+    except Exception as e:  # noqa: BLE001 - msgpack raises several types
+        raise ContractError("", f"array extension payload is not msgpack: {e}") from None
+    if not (isinstance(parts, list) and len(parts) == 3):
+        raise ContractError("", "array extension payload must be [dtype, shape, bytes]")
+    dt, shape, buf = parts
+    if not isinstance(dt, str) or dt not in _WIRE_OK:
+        raise ContractError("", f"array dtype {dt!r} is not allowed (allowed: {sorted(_WIRE_OK)})")
+    if (not isinstance(shape, list) or len(shape) > MAX_NDIM
+            or not all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in shape)):
+        raise ContractError("", f"array shape {shape!r} must be a list of at most {MAX_NDIM} non-negative ints")
+    if not isinstance(buf, (bytes, bytearray)):
+        raise ContractError("", "array data must be bytes")
+    dtype = np.dtype(dt)
+    n = 1
+    for s in shape:
+        n *= s
+    if n * dtype.itemsize != len(buf):
+        raise ContractError("", f"array of shape {shape} and dtype {dt} needs {n * dtype.itemsize} bytes, got {len(buf)}")
+    arr = np.frombuffer(buf, dtype=dtype).reshape(shape)
+    return arr.astype(dtype.newbyteorder("="), copy=True)
+
+
+def _default(obj: Any):
+    if isinstance(obj, np.ndarray):
+        return _pack_array(obj)
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, np.floating):
+        return float(obj)
+    if isinstance(obj, (tuple, set, frozenset)):
+        return list(obj)
+    raise ContractError("", f"cannot encode a {type(obj).__name__} (only msgpack types and numpy arrays)")
+
+
+def _ext_hook(code: int, data: bytes):
+    if code == NDARRAY_EXT:
+        return _unpack_array(data)
+    raise ContractError("", f"unknown msgpack extension type {code}")
+
+
+def packb(obj: Any) -> bytes:
+    """Encode plain data (dicts, lists, str, numbers, bytes, numpy arrays) to msgpack bytes."""
+    return msgpack.packb(obj, default=_default, use_bin_type=True, strict_types=False)
+
+
+def unpackb(data: bytes) -> Any:
+    """Decode msgpack bytes made by :func:`packb`; refuses unknown extensions and malformed arrays."""
+    try:
+        return msgpack.unpackb(data, ext_hook=_ext_hook, raw=False, strict_map_key=True, use_list=True)
+    except ContractError:
+        raise
+    except Exception as e:  # noqa: BLE001
+        raise ContractError("", f"not a valid msgpack message: {type(e).__name__}: {e}") from None
+
+
+# --------------------------------------------------------------------------- messages
+
+
+def encode_message(msg) -> bytes:
+    """A :class:`schemas.messages.Message` → bytes (its fields, arrays as ext type)."""
+    return packb(msg.model_dump(mode="python"))
+
+
+def decode_message(data: bytes, expect: type | tuple[type, ...] | None = None):
+    """bytes → the message model named by its ``kind`` field, fully validated.
+
+    ``expect`` optionally restricts which message classes are acceptable.  Raises
+    :class:`ContractError` on anything that breaks the contract.
+    """
+    from schemas.messages import decode_dict  # late import: messages imports this module
+
+    return decode_dict(unpackb(data), expect=expect)

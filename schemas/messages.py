@@ -1,0 +1,450 @@
+"""Every message of the coupling protocol (DESIGN.md §2) and its control messages, as pydantic 2 models.
+
+Every message carries ``kind`` (its name on the wire), ``schema_version``, ``run_id``, ``step``
+(the coupling step it belongs to; -1 before the first step), ``t`` (simulated time, s) and
+``sender`` (``broker``, ``farfield`` or ``nearfield/<zone>``).
+
+Life cycle (keys in :mod:`schemas.keys`)::
+
+    broker   Announce  (repeated while waiting)                 -> anyone listening
+    service  Register  (repeated until Configure or Error)       -> broker
+    broker   Configure (scene + per-service info) | Error        -> service
+    service  Ready     (build info: grid / layers / particles)   -> broker
+    per step n:  Step -> FarfieldState ; Drive -> NearfieldState (all zones) ; Feedback (two-way)
+    broker   Checkpoint(path) -> service -> CheckpointDone(path)
+    broker   Shutdown(reason); anyone: Error(message)
+
+Arrays are numpy arrays (1-D unless said otherwise) and travel through the msgpack extension
+of :mod:`schemas.codec`.  Validation refuses wrong dtypes, wrong shapes, and non-finite values
+except where a field allows them.  Cross-message shapes (a FarfieldState's velocities against
+the Step's sample points, a NearfieldState against the Drive's x_req) are checked by
+:func:`check_farfield_state` and :func:`check_nearfield_state`.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+from typing import Annotated, Any, Literal, Optional, Union
+
+import numpy as np
+from pydantic import (BaseModel, ConfigDict, Field, PlainSerializer, PlainValidator, ValidationError,
+                      WithJsonSchema, model_validator)
+
+from schemas.codec import ContractError
+
+SCHEMA_VERSION = 1
+SIDES = ("left", "right")
+Role = Literal["broker", "farfield", "nearfield"]
+
+# --------------------------------------------------------------------------- array field types
+
+
+def _array_validator(kind: str, ndim: int, finite: bool):
+    allowed = {"float": ("float64", "float32"), "int": ("int64", "int32"), "bool": ("bool",)}[kind]
+    target = {"float": np.float64, "int": np.int64, "bool": np.bool_}[kind]
+
+    def validate(v: Any) -> np.ndarray:
+        if isinstance(v, np.ndarray):
+            if v.dtype.name not in allowed:
+                raise ValueError(f"array dtype {v.dtype} where {kind} ({'/'.join(allowed)}) is required")
+            a = v
+        elif isinstance(v, (list, tuple)):
+            flat = np.asarray(v, dtype=object).ravel() if len(v) else []
+            for e in flat:
+                ok = (isinstance(e, bool) if kind == "bool" else
+                      isinstance(e, int) and not isinstance(e, bool) if kind == "int" else
+                      isinstance(e, (int, float)) and not isinstance(e, bool))
+                if not ok:
+                    raise ValueError(f"list element {e!r} is not a {kind}")
+            try:
+                a = np.asarray(v, dtype=target)
+            except ValueError as e:
+                raise ValueError(f"ragged or malformed list: {e}") from None
+            if len(v) == 0:
+                a = a.reshape((0,) * ndim) if ndim > 1 else a
+        else:
+            raise ValueError(f"expected an array of {kind}, got {type(v).__name__}")
+        if a.ndim != ndim:
+            raise ValueError(f"expected a {ndim}-D array, got shape {list(a.shape)}")
+        a = a.astype(target, copy=False)
+        if finite and kind == "float" and a.size and not np.isfinite(a).all():
+            bad = int(np.flatnonzero(~np.isfinite(a.ravel()))[0])
+            raise ValueError(f"non-finite value {a.ravel()[bad]} at flat index {bad} (must be finite)")
+        return a
+
+    return validate
+
+
+def _array_type(kind: str = "float", ndim: int = 1, finite: bool = True, desc: str = ""):
+    item = {"float": {"type": "number"}, "int": {"type": "integer"}, "bool": {"type": "boolean"}}[kind]
+    for _ in range(ndim):
+        item = {"type": "array", "items": item}
+    item["description"] = ((desc + "; ") if desc else "") + (
+        f"numpy {kind} array, {ndim}-D, msgpack ext type 1 on the wire"
+        + ("" if finite or kind != "float" else "; NaN allowed"))
+    return Annotated[
+        np.ndarray,
+        PlainValidator(_array_validator(kind, ndim, finite)),
+        PlainSerializer(lambda a: a.tolist(), when_used="json"),
+        WithJsonSchema(item),
+    ]
+
+
+FArray = _array_type("float")
+FArrayNaN = _array_type("float", finite=False, desc="NaN where no value exists")
+IArray = _array_type("int")
+Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]  # lists: msgpack has no tuples
+
+# --------------------------------------------------------------------------- base
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", arbitrary_types_allowed=True, allow_inf_nan=False)
+
+
+class Message(_Model):
+    kind: str
+    schema_version: int = Field(default=SCHEMA_VERSION, description="wire schema version; only SCHEMA_VERSION is accepted")
+    run_id: str = Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_-]+$")
+    step: int = Field(ge=-1, description="coupling step n this message belongs to; -1 before the first step")
+    t: float = Field(description="simulated time, s")
+    sender: str = Field(pattern=r"^(broker|farfield|nearfield/[A-Za-z][A-Za-z0-9_-]{0,31})$",
+                        description="broker | farfield | nearfield/<zone>")
+
+    @model_validator(mode="after")
+    def _version(self):
+        if self.schema_version != SCHEMA_VERSION:
+            raise ValueError(f"unknown schema_version {self.schema_version} (this build speaks {SCHEMA_VERSION})")
+        return self
+
+
+def sender_name(role: str, zone: str | None) -> str:
+    return f"nearfield/{zone}" if role == "nearfield" else role
+
+
+# --------------------------------------------------------------------------- control
+
+
+class Announce(Message):
+    """Broker → anyone: 'run <run_id> is forming'; repeated while the broker waits for registrations.
+    A service started without a run id adopts the first one it hears."""
+
+    kind: Literal["announce"] = "announce"
+    version: str
+    scene_hash: str
+    needs: list[str] = Field(description="senders the run still waits for, e.g. ['farfield', 'nearfield/z1']")
+
+
+class Register(Message):
+    """Service → broker: who I am; repeated until a Configure (or an Error) comes back."""
+
+    kind: Literal["register"] = "register"
+    role: Literal["farfield", "nearfield"]
+    zone: Optional[str] = None
+    version: str = Field(description="package version of the service")
+    capabilities: list[str] = Field(default_factory=list, description="e.g. 'checkpoint', 'velocity-at-points'")
+    pid: int = Field(ge=0)
+    host: str
+    instance: str = Field(min_length=1, description="random id of this process, tells two processes of one role apart")
+    scene_hash: Optional[str] = Field(default=None, description="if set, the scene this service insists on")
+
+    @model_validator(mode="after")
+    def _zone(self):
+        if (self.role == "nearfield") != (self.zone is not None):
+            raise ValueError("zone: a nearfield registers with its zone name, a farfield with none")
+        if self.sender != sender_name(self.role, self.zone):
+            raise ValueError(f"sender {self.sender!r} does not match role/zone {sender_name(self.role, self.zone)!r}")
+        return self
+
+
+class ZoneInfo(_Model):
+    name: str
+    x: Annotated[list[float], Field(min_length=2, max_length=2)]
+    dp: float
+
+
+class Configure(Message):
+    """Broker → one service: the scene (as JSON-able dict) and what this service is to be."""
+
+    kind: Literal["configure"] = "configure"
+    instance: str = Field(description="the Register.instance this answers")
+    scene: dict[str, Any]
+    scene_hash: str
+    mode: Literal["none", "one-way", "two-way"]
+    zone: Optional[str] = None
+    zones: list[ZoneInfo] = Field(default_factory=list, description="zones the far field must serve")
+    gauges: list[float] = Field(default_factory=list, description="far-field gauge positions, m")
+    checkpoint: Optional[str] = Field(default=None, description="restore from this checkpoint file before Ready")
+
+
+class FarfieldReady(Message):
+    kind: Literal["farfield_ready"] = "farfield_ready"
+    nx: int = Field(ge=2)
+    dx: float = Field(gt=0)
+    levels: int = Field(ge=1)
+    x_req: dict[str, FArray] = Field(description="per zone: the far-field grid points inside the zone, m")
+    gauges: FArray = Field(description="gauge positions actually sampled, m")
+    build_s: float = Field(ge=0)
+
+
+class BodyInfo(_Model):
+    shape: str
+    mass: float
+    dof: list[str]
+
+
+class NearfieldReady(Message):
+    kind: Literal["nearfield_ready"] = "nearfield_ready"
+    zone: str
+    particles: int = Field(ge=0)
+    dp: float = Field(gt=0)
+    layer_z_left: FArray = Field(description="z of the left boundary layer's sample points, m")
+    layer_z_right: FArray = Field(description="z of the right boundary layer's sample points, m")
+    layer_x_rest_left: float = Field(description="x of the left layer's fluid-side face at rest, m")
+    layer_x_rest_right: float = Field(description="x of the right layer's fluid-side face at rest, m")
+    bodies: list[BodyInfo] = Field(default_factory=list)
+    build_s: float = Field(ge=0)
+
+
+class Checkpoint(Message):
+    """Broker → every service: save your state to ``path`` (a directory; the service picks its file name)."""
+
+    kind: Literal["checkpoint"] = "checkpoint"
+    path: str
+    tag: str = ""
+
+
+class CheckpointDone(Message):
+    kind: Literal["checkpoint_done"] = "checkpoint_done"
+    path: str = Field(description="the file written")
+    tag: str = ""
+
+
+class Shutdown(Message):
+    kind: Literal["shutdown"] = "shutdown"
+    reason: str
+    ok: bool = True
+
+
+class Error(Message):
+    """Anyone → anyone: something failed or was refused.  ``target`` names the addressee when the broker refuses a service."""
+
+    kind: Literal["error"] = "error"
+    message: str
+    target: Optional[str] = None
+    fatal: bool = True
+
+
+# --------------------------------------------------------------------------- lockstep
+
+
+class Points(_Model):
+    x: FArray
+    z: FArray
+
+    @model_validator(mode="after")
+    def _len(self):
+        if len(self.x) != len(self.z):
+            raise ValueError(f"x has {len(self.x)} values but z has {len(self.z)}")
+        return self
+
+
+class Step(Message):
+    """Broker → far field: advance from t_n = ``t`` by ``dt``; sample u, w at these layer points."""
+
+    kind: Literal["step"] = "step"
+    dt: float = Field(gt=0)
+    points: dict[str, dict[Literal["left", "right"], Points]] = Field(
+        default_factory=dict, description="per zone, per layer: the layers' current sample points (x, z), m")
+
+
+class Velocities(_Model):
+    u_start: FArray = Field(description="u at the points at t_n (before the step), m/s")
+    w_start: FArray = Field(description="w at the points at t_n, m/s")
+    u: FArray = Field(description="u at the points at t_{n+1} (after the step), m/s")
+    w: FArray = Field(description="w at the points at t_{n+1}, m/s")
+
+    @model_validator(mode="after")
+    def _len(self):
+        n = len(self.u)
+        for f in ("w", "u_start", "w_start"):
+            if len(getattr(self, f)) != n:
+                raise ValueError(f"{f} has {len(getattr(self, f))} values but u has {n}")
+        return self
+
+
+class Surface(_Model):
+    eta: FArray = Field(description="surface elevation at x_req, m")
+    phi: FArray = Field(description="surface velocity potential Φ̃ at x_req, m²/s")
+
+    @model_validator(mode="after")
+    def _len(self):
+        if len(self.eta) != len(self.phi):
+            raise ValueError(f"phi has {len(self.phi)} values but eta has {len(self.eta)}")
+        return self
+
+
+class FarfieldState(Message):
+    """Far field → broker, after its step n (``t`` = t_{n+1})."""
+
+    kind: Literal["farfield_state"] = "farfield_state"
+    velocities: dict[str, dict[Literal["left", "right"], Velocities]] = Field(default_factory=dict)
+    surface: dict[str, Surface] = Field(default_factory=dict, description="per zone: η, Φ̃ at x_req at t_{n+1}")
+    gauges: FArray = Field(description="η at the gauges at t_{n+1}, m")
+    compute_s: float = Field(ge=0)
+
+
+class Drive(Message):
+    """Broker → near field: advance from ``t`` = t_n to ``t_end`` moving the layers between these displacements."""
+
+    kind: Literal["drive"] = "drive"
+    zone: str
+    t_end: float
+    left_start: FArray = Field(description="left layer displacement from rest at t_n, per point, m")
+    left_end: FArray
+    right_start: FArray
+    right_end: FArray
+    x_req: FArray = Field(description="points where η, u, w of the SPH surface are wanted, m")
+
+    @model_validator(mode="after")
+    def _len(self):
+        if len(self.left_start) != len(self.left_end):
+            raise ValueError(f"left_end has {len(self.left_end)} values but left_start has {len(self.left_start)}")
+        if len(self.right_start) != len(self.right_end):
+            raise ValueError(f"right_end has {len(self.right_end)} values but right_start has {len(self.right_start)}")
+        if not self.t_end > self.t:
+            raise ValueError(f"t_end = {self.t_end} must be after t = {self.t}")
+        return self
+
+
+class BodyState(_Model):
+    position: Vec3 = Field(description="x, z, rotation (m, m, rad)")
+    velocity: Vec3 = Field(description="u, w, ω (m/s, m/s, rad/s)")
+    force: Vec3 = Field(description="Fx, Fz, My (N/m, N/m, N)")
+
+
+class Diagnostics(_Model):
+    particles: int = Field(ge=0)
+    substeps: int = Field(ge=0, description="SPH sub-steps so far")
+    compute_s: float = Field(ge=0, description="seconds spent stepping so far")
+    dt_last: float = Field(ge=0)
+    fluid_volume: float = Field(ge=0, description="m² (2D)")
+    lost_particles: int = Field(ge=0)
+
+
+class NearfieldState(Message):
+    """Near field → broker, after advancing to ``t`` = t_{n+1}."""
+
+    kind: Literal["nearfield_state"] = "nearfield_state"
+    zone: str
+    eta_sph: FArrayNaN = Field(description="SPH surface elevation at x_req, m (NaN: no surface found)")
+    u_s: FArrayNaN = Field(description="SPH surface u at x_req, m/s")
+    w_s: FArrayNaN = Field(description="SPH surface w at x_req, m/s")
+    bodies: list[BodyState] = Field(default_factory=list)
+    diagnostics: Diagnostics
+    step_s: float = Field(ge=0, description="wall seconds of this advance")
+
+    @model_validator(mode="after")
+    def _len(self):
+        n = len(self.eta_sph)
+        for f in ("u_s", "w_s"):
+            if len(getattr(self, f)) != n:
+                raise ValueError(f"{f} has {len(getattr(self, f))} values but eta_sph has {n}")
+        return self
+
+
+class Overwrite(_Model):
+    x_lo: float
+    x_hi: float
+    x: FArray
+    eta: FArray
+    phi: FArray
+
+    @model_validator(mode="after")
+    def _len(self):
+        for f in ("eta", "phi"):
+            if len(getattr(self, f)) != len(self.x):
+                raise ValueError(f"{f} has {len(getattr(self, f))} values but x has {len(self.x)}")
+        if not self.x_hi > self.x_lo:
+            raise ValueError(f"x_hi = {self.x_hi} must exceed x_lo = {self.x_lo}")
+        return self
+
+
+class Feedback(Message):
+    """Broker → far field (two-way): overwrite η, Φ̃ inside each zone at t_{n+1} before step n+1."""
+
+    kind: Literal["feedback"] = "feedback"
+    zones: dict[str, Overwrite]
+
+
+# --------------------------------------------------------------------------- registry / decoding
+
+MESSAGES: dict[str, type[Message]] = {
+    c.model_fields["kind"].default: c
+    for c in (Announce, Register, Configure, FarfieldReady, NearfieldReady, Checkpoint, CheckpointDone,
+              Shutdown, Error, Step, FarfieldState, Drive, NearfieldState, Feedback)
+}
+AnyMessage = Union[tuple(MESSAGES.values())]  # type: ignore[valid-type]
+
+
+def _loc(loc) -> str:
+    return ".".join(str(p) for p in loc if not (isinstance(p, str) and p.startswith("function-")))
+
+
+def decode_dict(d: Any, expect: type | tuple[type, ...] | None = None) -> Message:
+    """Validate a decoded msgpack map into its message class; raises :class:`ContractError`."""
+    if not isinstance(d, dict):
+        raise ContractError("", f"a message must be a map, got {type(d).__name__}")
+    ver = d.get("schema_version")
+    if ver != SCHEMA_VERSION:
+        raise ContractError("schema_version", f"unknown schema version {ver!r} (this build speaks {SCHEMA_VERSION})",
+                            d.get("kind") if isinstance(d.get("kind"), str) else None)
+    kind = d.get("kind")
+    cls = MESSAGES.get(kind) if isinstance(kind, str) else None
+    if cls is None:
+        raise ContractError("kind", f"unknown message kind {kind!r} (known: {', '.join(MESSAGES)})")
+    if expect is not None and not issubclass(cls, expect):
+        names = [c.__name__ for c in (expect if isinstance(expect, tuple) else (expect,))]
+        raise ContractError("kind", f"got {cls.__name__}, expected {' or '.join(names)}", kind)
+    try:
+        return cls.model_validate(d, strict=True)  # strict on the wire: no "3" for 3
+    except ValidationError as e:
+        err = e.errors()[0]
+        more = f" (+{e.error_count() - 1} more)" if e.error_count() > 1 else ""
+        raise ContractError(_loc(err["loc"]), err["msg"].removeprefix("Value error, ") + more, kind) from None
+
+
+def check_farfield_state(step: Step, state: FarfieldState, x_req: dict[str, np.ndarray]) -> None:
+    """Shapes of a FarfieldState against the Step it answers and the zones' x_req."""
+    for zone, sides in step.points.items():
+        got = state.velocities.get(zone)
+        if got is None:
+            raise ContractError(f"velocities.{zone}", "missing: the Step asked for this zone", state.kind)
+        for side, pts in sides.items():
+            v = got.get(side)
+            if v is None:
+                raise ContractError(f"velocities.{zone}.{side}", "missing", state.kind)
+            if len(v.u) != len(pts.x):
+                raise ContractError(f"velocities.{zone}.{side}.u",
+                                    f"{len(v.u)} values for {len(pts.x)} sample points", state.kind)
+    for zone, xs in x_req.items():
+        s = state.surface.get(zone)
+        if s is None:
+            raise ContractError(f"surface.{zone}", "missing", state.kind)
+        if len(s.eta) != len(xs):
+            raise ContractError(f"surface.{zone}.eta", f"{len(s.eta)} values for {len(xs)} points x_req", state.kind)
+
+
+def check_nearfield_state(drive: Drive, state: NearfieldState, n_bodies: int | None = None) -> None:
+    if state.zone != drive.zone:
+        raise ContractError("zone", f"{state.zone!r} answers a Drive for {drive.zone!r}", state.kind)
+    if len(state.eta_sph) != len(drive.x_req):
+        raise ContractError("eta_sph", f"{len(state.eta_sph)} values for {len(drive.x_req)} points x_req", state.kind)
+    if n_bodies is not None and len(state.bodies) != n_bodies:
+        raise ContractError("bodies", f"{len(state.bodies)} bodies, the zone has {n_bodies}", state.kind)
+
+
+def scene_hash(scene_dict: dict) -> str:
+    """sha256 (first 16 hex digits) of the scene's canonical JSON."""
+    blob = json.dumps(scene_dict, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]

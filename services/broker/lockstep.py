@@ -1,0 +1,295 @@
+"""The broker's run: registration, configuration, and the lockstep loop of DESIGN.md §2.
+
+:func:`form_run` gathers the services the scene needs (refusing others), configures them and
+collects their Ready build info into a :class:`Plan`.  :func:`run_lockstep` is the coupling loop,
+one function to read top to bottom.  :func:`checkpoint` makes every service save its state.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from schemas.messages import (Announce, Checkpoint, CheckpointDone, Configure, Drive, FarfieldReady, FarfieldState,
+                              Feedback, NearfieldReady, NearfieldState, Overwrite, Points, Register, Step, ZoneInfo,
+                              check_farfield_state, check_nearfield_state, scene_hash)
+from schemas.codec import ContractError
+from services import __version__
+from services.broker.protocol import BrokerLink, RunFailed, log
+from services.broker.state import SIDES, BrokerState
+
+# scene.coupling.layer_update → services.broker.interface.update_layers(method=...)
+LAYER_METHOD = {"euler": "euler", "heun": "ab2", "ab2": "ab2"}  # 'heun' (older scenes) = the 2nd-order update
+
+
+@dataclass
+class ZonePlan:
+    name: str
+    x0: float
+    x1: float
+    relaxation: float
+    dp: float
+    x_req: np.ndarray
+    layer_z: dict[str, np.ndarray]
+    layer_x_rest: dict[str, float]
+    nbodies: int
+    particles: int
+
+
+@dataclass
+class Plan:
+    scene: object
+    scene_json: dict
+    scene_hash: str
+    run_id: str
+    mode: str
+    nsteps: int
+    dt: float
+    gauges: np.ndarray
+    zones: dict[str, ZonePlan] = field(default_factory=dict)
+    members: dict[str, Register] = field(default_factory=dict)
+
+    @property
+    def coupled(self) -> bool:
+        return self.mode != "none" and bool(self.zones)
+
+
+def needed_services(scene) -> list[str]:
+    if scene.coupling.mode == "none":
+        return ["farfield"]
+    return ["farfield"] + [f"nearfield/{z.name}" for z in scene.zones]
+
+
+def number_of_steps(scene) -> int:
+    return max(1, int(round(scene.run.duration / scene.farfield.dt - 1e-9)))
+
+
+# --------------------------------------------------------------------------- forming the run
+
+
+def form_run(bl: BrokerLink, scene, run_id: str, *, timeout: float | None = None, version: str = __version__) -> Plan:
+    """Announce, accept the registrations the scene needs, configure, and wait for every Ready."""
+    timeout = scene.coupling.timeout_s if timeout is None else timeout
+    sj = scene.model_dump(mode="json")
+    sh = scene_hash(sj)
+    mode = scene.coupling.mode
+    needs = needed_services(scene)
+    gauges = np.asarray(scene.run.gauges, float)
+    plan = Plan(scene=scene, scene_json=sj, scene_hash=sh, run_id=run_id, mode=mode,
+                nsteps=number_of_steps(scene), dt=scene.farfield.dt, gauges=gauges)
+    zones = [ZoneInfo(name=z.name, x=list(z.x), dp=z.dp) for z in scene.zones] if mode != "none" else []
+
+    def configure(reg: Register) -> None:
+        bl.send(reg.role, reg.zone, Configure(
+            run_id=run_id, step=-1, t=0.0, sender="broker", instance=reg.instance, scene=sj, scene_hash=sh,
+            mode=mode, zone=reg.zone, zones=zones if reg.role == "farfield" else [],
+            gauges=list(map(float, gauges)) if reg.role == "farfield" else []))
+
+    # 1. registration: announce until every needed service has registered
+    deadline = time.monotonic() + timeout
+    refusals: list[str] = []
+    next_announce = 0.0
+    while set(needs) - set(bl.members):
+        now = time.monotonic()
+        if now >= next_announce:
+            missing = sorted(set(needs) - set(bl.members))
+            bl.broadcast(Announce(run_id=run_id, step=-1, t=0.0, sender="broker", version=version, scene_hash=sh,
+                                  needs=missing))
+            next_announce = now + 0.2
+        ev = bl.next_event(min(deadline, next_announce))
+        if ev is None:
+            if time.monotonic() >= deadline:
+                missing = sorted(set(needs) - set(bl.members))
+                raise RunFailed(f"timeout after {timeout:g} s waiting for the registration of {', '.join(missing)}"
+                                + (f" (registered: {', '.join(sorted(bl.members))})" if bl.members else "")
+                                + (f"; refused: {'; '.join(refusals[-3:])}" if refusals else ""))
+            continue
+        kind, sender, msg = ev
+        if kind == "dead" and sender in bl.members:
+            log(f"{sender} went away before the run started; waiting for it again")
+            del bl.members[sender]
+            continue
+        if kind != "msg" or not isinstance(msg, Register):
+            continue
+        why = None
+        if sender not in needs:
+            why = f"{sender} is not needed by scene {scene.name!r} (needs {', '.join(needs)})"
+        elif msg.version != version:
+            why = f"{sender} runs version {msg.version}, this broker {version}: refused"
+        elif msg.scene_hash is not None and msg.scene_hash != sh:
+            why = f"{sender} expects scene {msg.scene_hash}, this run is scene {sh}: refused"
+        elif sender in bl.members and bl.members[sender].instance != msg.instance:
+            other = bl.members[sender]
+            why = f"{sender} is already registered (pid {other.pid} on {other.host}): refused"
+        if why:
+            refusals.append(why)
+            bl.refuse("registration", why)
+            bl.send_error(msg, why)
+            continue
+        if sender not in bl.members:
+            log(f"registered {sender} (pid {msg.pid} on {msg.host}, version {msg.version})")
+        bl.members[sender] = msg
+    plan.members = dict(bl.members)
+
+    # 2. configure everyone (again whenever a repeated Register shows it missed its Configure)
+    bl.on_register = configure
+    for reg in plan.members.values():
+        configure(reg)
+    ready = bl.wait_for((FarfieldReady, NearfieldReady), needs, -1, "Ready (building the solvers)", timeout)
+    ffr: FarfieldReady = ready["farfield"]
+    for z in (scene.zones if mode != "none" else []):
+        nr: NearfieldReady = ready[f"nearfield/{z.name}"]
+        plan.zones[z.name] = ZonePlan(
+            name=z.name, x0=float(z.x[0]), x1=float(z.x[1]), relaxation=float(z.relaxation), dp=float(z.dp),
+            x_req=np.asarray(ffr.x_req[z.name], float),
+            layer_z={"left": nr.layer_z_left, "right": nr.layer_z_right},
+            layer_x_rest={"left": nr.layer_x_rest_left, "right": nr.layer_x_rest_right},
+            nbodies=len(nr.bodies), particles=nr.particles)
+        if len(plan.zones[z.name].x_req) < 2:
+            raise RunFailed(f"zone {z.name}: the far field has only {len(plan.zones[z.name].x_req)} grid points "
+                            f"inside {list(z.x)} m; refine farfield.dx")
+    log(f"run {run_id} formed: {', '.join(needs)}; {plan.nsteps} steps of {plan.dt:g} s, mode {mode}")
+    return plan
+
+
+def initial_state(plan: Plan) -> BrokerState:
+    st = BrokerState(run_id=plan.run_id, scene_hash=plan.scene_hash)
+    for z in plan.zones.values():
+        st.displacement[z.name] = {s: np.zeros(len(z.layer_z[s])).tolist() for s in SIDES}
+    return st
+
+
+# --------------------------------------------------------------------------- the coupling step
+
+
+def returned_surface(zp: ZonePlan, eta_sph, u_s, w_s, eta_ff, phi_ff, *, filter: bool):
+    """η and Φ̃ sent back over x_req: SPH gaps filled by the far field, filtered and relaxed (eq. 5),
+    Φ̃ integrated from the upstream edge (eq. 4) and relaxed with the same weights."""
+    from services.broker.interface import (relax_surface, savgol_surface, smoothing_length, surface_potential)
+
+    x = zp.x_req
+    gap = ~np.isfinite(eta_sph)
+    eta_in = np.where(gap, eta_ff, eta_sph)
+    eta_f = savgol_surface(x, eta_in, smoothing_length(zp.dp)) if filter else eta_in
+    eta = relax_surface(x, zp.x0, zp.x1, zp.relaxation, eta_f, eta_ff)
+
+    def fill(v):
+        ok = np.isfinite(v)
+        if ok.all():
+            return v
+        return np.interp(x, x[ok], v[ok]) if ok.sum() >= 2 else np.zeros_like(x)
+
+    phi_sph = surface_potential(x, fill(u_s), fill(w_s), eta, float(phi_ff[0]))
+    phi = relax_surface(x, zp.x0, zp.x1, zp.relaxation, phi_sph, phi_ff)
+    return eta, phi
+
+
+def run_lockstep(bl: BrokerLink, plan: Plan, state: BrokerState, results=None, *,
+                 progress: Callable[[BrokerState, Plan], None] | None = None,
+                 checkpoint_at: dict[int, Path] | None = None, stop_after: int | None = None) -> BrokerState:
+    """Drive steps state.step … plan.nsteps−1 in lockstep (DESIGN.md §2).  Raises RunFailed."""
+    from services.broker.interface import update_layers
+
+    scene, dt, timeout = plan.scene, plan.dt, plan.scene.coupling.timeout_s
+    method = LAYER_METHOD[scene.coupling.layer_update]
+    nearfields = [f"nearfield/{z}" for z in plan.zones] if plan.coupled else []
+    hdr = lambda n, t: dict(run_id=plan.run_id, step=n, t=t, sender="broker")  # noqa: E731
+    wall0 = time.perf_counter()
+    last = stop_after if stop_after is not None else plan.nsteps
+    for n in range(state.step, min(plan.nsteps, last)):
+        t_n, t_n1 = n * dt, (n + 1) * dt
+        tw = time.perf_counter()
+
+        # 1. far field: step n → n+1, sampling u at the layers' current positions
+        points = {z.name: {s: Points(x=z.layer_x_rest[s] + state.disp(z.name, s), z=z.layer_z[s]) for s in SIDES}
+                  for z in plan.zones.values()} if plan.coupled else {}
+        step = Step(**hdr(n, t_n), dt=dt, points=points)
+        bl.send("farfield", None, step)
+        ff: FarfieldState = bl.wait_for(FarfieldState, ["farfield"], n, "FarfieldState", timeout)["farfield"]
+        try:
+            check_farfield_state(step, ff, {z.name: z.x_req for z in plan.zones.values()} if plan.coupled else {})
+        except ContractError as e:
+            raise RunFailed(f"farfield sent a malformed state at step {n}: {e}") from None
+        tb = time.perf_counter()
+
+        # 2. layer positions at t_{n+1} (eq. 3 or Adams–Bashforth 2), per zone
+        new_disp, used_u = {}, {}
+        for z in (plan.zones.values() if plan.coupled else []):
+            v = ff.velocities[z.name]
+            used_u[z.name] = {s: v[s].u_start for s in SIDES}
+            new_disp[z.name] = {s: update_layers(state.disp(z.name, s), v[s].u_start, dt,
+                                                 u_prev=state.uprev(z.name, s), method=method) for s in SIDES}
+
+        # 3. every near field advances over [t_n, t_{n+1}], all zones in parallel
+        drives = {}
+        for z in (plan.zones.values() if plan.coupled else []):
+            drives[z.name] = Drive(**hdr(n, t_n), zone=z.name, t_end=t_n1,
+                                   left_start=state.disp(z.name, "left"), left_end=new_disp[z.name]["left"],
+                                   right_start=state.disp(z.name, "right"), right_end=new_disp[z.name]["right"],
+                                   x_req=z.x_req)
+            bl.send("nearfield", z.name, drives[z.name])
+        tb_nf = time.perf_counter()
+        nfs = bl.wait_for(NearfieldState, nearfields, n, "NearfieldState", timeout) if nearfields else {}
+        tc = time.perf_counter()
+
+        # 4. interface maths: relaxation (eq. 5), filter, surface potential (eq. 4)
+        zones_out, overwrite = {}, {}
+        for z in (plan.zones.values() if plan.coupled else []):
+            ns: NearfieldState = nfs[f"nearfield/{z.name}"]
+            try:
+                check_nearfield_state(drives[z.name], ns, z.nbodies)
+            except ContractError as e:
+                raise RunFailed(f"nearfield/{z.name} sent a malformed state at step {n}: {e}") from None
+            surf = ff.surface[z.name]
+            eta, phi = returned_surface(z, ns.eta_sph, ns.u_s, ns.w_s, surf.eta, surf.phi, filter=scene.coupling.filter)
+            overwrite[z.name] = Overwrite(x_lo=z.x0, x_hi=z.x1, x=z.x_req, eta=eta, phi=phi)
+            zones_out[z.name] = dict(eta_sph=ns.eta_sph, eta=eta, eta_ff=surf.eta, phi=phi,
+                                     layer_left=new_disp[z.name]["left"], layer_right=new_disp[z.name]["right"],
+                                     diagnostics=ns.diagnostics.model_dump(),
+                                     bodies=[b.model_dump() for b in ns.bodies])
+
+        # 5. two-way: the far field overwrites η, Φ̃ inside the zones before step n+1
+        if plan.mode == "two-way" and overwrite:
+            bl.send("farfield", None, Feedback(**hdr(n, t_n1), zones=overwrite))
+
+        # 6. the step is done: new broker state, results, progress
+        for zname in new_disp:
+            state.set_layers(zname, new_disp[zname], used_u[zname])
+        state.step, state.t = n + 1, t_n1
+        state.refused = dict(bl.refused)
+        if results is not None:
+            t_end = time.perf_counter()
+            nf_s = {zn: nfs[f"nearfield/{zn}"].step_s for zn in zones_out}
+            broker_s = (tb_nf - tb) + (t_end - tc)
+            wall_s = t_end - tw
+            messaging = wall_s - ff.compute_s - max(nf_s.values(), default=0.0) - broker_s
+            results.append(step=n, t=t_n1, gauges_eta=ff.gauges, zones=zones_out,
+                           timing=dict(wall_s=wall_s, farfield_s=ff.compute_s, nearfield_s=nf_s, broker_s=broker_s,
+                                       messaging_s=max(messaging, 0.0)),
+                           wall_time_s=time.perf_counter() - wall0)
+        if progress is not None:
+            progress(state, plan)
+        if checkpoint_at and state.step in checkpoint_at:
+            checkpoint(bl, plan, state, checkpoint_at[state.step])
+    return state
+
+
+# --------------------------------------------------------------------------- checkpoint
+
+
+def checkpoint(bl: BrokerLink, plan: Plan, state: BrokerState, path: Path) -> dict[str, str]:
+    """Every service saves its state under ``path``; the broker adds ``broker.json``.  Returns sender → file."""
+    path = Path(path)
+    path.mkdir(parents=True, exist_ok=True)
+    tag = f"step{state.step}"
+    bl.broadcast(Checkpoint(run_id=plan.run_id, step=state.step, t=state.t, sender="broker", path=str(path), tag=tag))
+    done = bl.wait_for(CheckpointDone, list(plan.members), state.step, f"CheckpointDone ({tag})",
+                       plan.scene.coupling.timeout_s)
+    files = {s: m.path for s, m in done.items()}
+    state.checkpoints.append(str(path))
+    files["broker"] = str(state.save(path / "broker.json"))
+    log(f"checkpoint {tag} written to {path}")
+    return files

@@ -1,0 +1,341 @@
+"""Entry points for the CLI (the lead wires them into ``services/cli.py``):
+
+* :func:`run_scene` — ``wavecouple run SCENE``: the embedded default.  Opens the Zenoh router on
+  127.0.0.1 inside the broker, starts the far field and one near field per zone as child
+  processes, drives the run with a progress bar, writes ``results.h5`` and then the report,
+  and stops every child it started on success, failure or Ctrl-C.
+* :func:`serve` — ``wavecouple serve {broker,farfield,nearfield}``: one service on any host.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+import uuid
+from pathlib import Path
+from typing import Callable
+
+from schemas.messages import Shutdown
+from services import __version__
+from services.broker.lockstep import checkpoint, form_run, initial_state, run_lockstep
+from services.broker.protocol import BrokerLink, RunFailed, log
+from services.broker.results import ResultsWriter
+from services.transport import Link, open_router
+
+
+def new_run_id() -> str:
+    return "r" + uuid.uuid4().hex[:10]
+
+
+# --------------------------------------------------------------------------- progress bar
+
+
+class Progress:
+    """One stderr line: bar, simulated time, steps, wall time, estimated time left."""
+
+    def __init__(self, enabled: bool = True, stream=None, every_s: float = 0.25):
+        self.enabled = enabled
+        self.stream = stream or sys.stderr
+        self.every_s = every_s
+        self.t0 = time.perf_counter()
+        self._last = 0.0
+        self._shown = False
+
+    def __call__(self, state, plan) -> None:
+        if not self.enabled:
+            return
+        now = time.perf_counter()
+        if now - self._last < self.every_s and state.step < plan.nsteps:
+            return
+        self._last = now
+        wall = now - self.t0
+        frac = state.step / plan.nsteps
+        eta = wall / frac * (1 - frac) if frac > 0 else float("nan")
+        bar = "#" * int(30 * frac) + "-" * (30 - int(30 * frac))
+        line = (f"\r[{bar}] t = {state.t:7.2f}/{plan.nsteps * plan.dt:.2f} s  step {state.step}/{plan.nsteps}  "
+                f"wall {wall:6.1f} s  ETA {eta:6.1f} s ")
+        self.stream.write(line)
+        self.stream.flush()
+        self._shown = True
+
+    def close(self) -> None:
+        if self._shown:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+# --------------------------------------------------------------------------- the broker proper
+
+
+def broker_main(link: Link, scene, run_id: str, out_dir: Path, *, progress: bool = True,
+                poll: Callable[[], None] | None = None, checkpoint_at: dict | None = None,
+                quiet: bool = False) -> tuple[bool, str]:
+    """Form the run, drive it, write ``out_dir/results.h5``.  Returns (ok, reason)."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    bl = BrokerLink(link, run_id, poll=poll, quiet=quiet)
+    results = None
+    bar = Progress(progress)
+    status, ok = "failed: unknown", False
+    try:
+        plan = form_run(bl, scene, run_id)
+        zones = {z.name: dict(x=z.x_req, nbodies=z.nbodies, nlayers=(len(z.layer_z["left"]), len(z.layer_z["right"])))
+                 for z in plan.zones.values()}
+        results = ResultsWriter(out_dir / "results.h5", scene_json=plan.scene_json, version=__version__,
+                                run_id=run_id, mode=plan.mode, gauges_x=plan.gauges, zones=zones)
+        state = initial_state(plan)
+        import services.broker.interface  # noqa: F401 - its scipy import is not the first step's wall time
+        bar.t0 = time.perf_counter()
+        run_lockstep(bl, plan, state, results, progress=bar, checkpoint_at=checkpoint_at)
+        status, ok = "complete", True
+        reason = f"complete: {state.step} steps, {state.t:g} s simulated"
+    except RunFailed as e:
+        status, reason = f"failed: {e}", str(e)
+    except KeyboardInterrupt:
+        status, reason = "failed: interrupted (Ctrl-C)", "interrupted (Ctrl-C)"
+    except Exception as e:  # noqa: BLE001 - a broker bug still ends the run cleanly, with its reason
+        import traceback
+        traceback.print_exc()
+        reason = f"broker error: {type(e).__name__}: {e}"
+        status = f"failed: {reason}"
+    finally:
+        bar.close()
+        try:
+            bl.broadcast(Shutdown(run_id=run_id, step=-1, t=0.0, sender="broker",
+                                  reason=status, ok=status == "complete"))
+        except Exception:  # noqa: BLE001 - the session may be gone already
+            pass
+        if results is not None:
+            results.finish(status, time.perf_counter() - t0,
+                           extra={"refused": str(dict(bl.refused)),
+                                  "services": str({s: f"{r.host}:{r.pid} v{r.version}" for s, r in bl.members.items()})})
+    if sum(bl.refused.values()):
+        log(f"refused messages: {dict(bl.refused)}")
+    return ok, reason
+
+
+def _write_report(out_dir: Path) -> None:
+    try:
+        from services.broker.report import write_report
+    except ImportError as e:
+        log(f"no report: services.broker.report is not available ({e})")
+        return
+    try:
+        write_report(out_dir)
+    except Exception as e:  # noqa: BLE001 - the run itself succeeded; say so and go on
+        log(f"report failed: {type(e).__name__}: {e}")
+
+
+# --------------------------------------------------------------------------- children
+
+
+class Children:
+    """The service processes started by the embedded broker; logs under ``out_dir/logs``."""
+
+    def __init__(self, log_dir: Path):
+        self.log_dir = Path(log_dir)
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        self.procs: dict[str, subprocess.Popen] = {}
+        self._files = []
+
+    def start(self, name: str, argv: list[str], env: dict | None = None) -> None:
+        fh = open(self.log_dir / f"{name.replace('/', '-')}.log", "wb")
+        self._files.append(fh)
+        e = dict(os.environ, PYTHONUNBUFFERED="1")
+        e.update(env or {})
+        self.procs[name] = subprocess.Popen([sys.executable, "-m", *argv], stdout=fh, stderr=subprocess.STDOUT,
+                                            env=e, start_new_session=True)
+
+    def check(self) -> None:
+        """Raise RunFailed if a child exited with an error (covers deaths before registration)."""
+        for name, p in self.procs.items():
+            rc = p.poll()
+            if rc is not None and rc != 0:
+                tail = self.tail(name)
+                raise RunFailed(f"{name} process exited with code {rc}" + (f": {tail}" if tail else ""))
+
+    def tail(self, name: str, n: int = 3) -> str:
+        try:
+            lines = (self.log_dir / f"{name.replace('/', '-')}.log").read_text(errors="replace").strip().splitlines()
+        except OSError:
+            return ""
+        return " | ".join(lines[-n:])
+
+    def stop(self, grace_s: float = 5.0) -> None:
+        deadline = time.monotonic() + grace_s
+        for p in self.procs.values():
+            try:
+                p.wait(max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                pass
+        for p in self.procs.values():
+            if p.poll() is None:
+                p.terminate()
+        for p in self.procs.values():
+            try:
+                p.wait(2.0)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait(2.0)
+        for fh in self._files:
+            fh.close()
+
+
+def service_argv(role: str, zone: str | None, endpoint: str, run_id: str, factory: str | None = None) -> list[str]:
+    argv = [f"services.{role}.service", "--connect", endpoint, "--run-id", run_id, "--wait", "120"]
+    if zone is not None:
+        argv += ["--zone", zone]
+    if factory:
+        argv += ["--factory", factory]
+    return argv
+
+
+# --------------------------------------------------------------------------- CLI entry points
+
+
+def _on_sigterm_interrupt():
+    """SIGTERM behaves like Ctrl-C (children are stopped either way); returns the old handler."""
+    def handler(signum, frame):
+        raise KeyboardInterrupt()
+    try:
+        return signal.signal(signal.SIGTERM, handler)
+    except ValueError:  # not the main thread
+        return None
+
+
+def run_scene(scene, out_dir: Path, *, progress: bool = True, listen: str | None = None, report: bool = True,
+              factories: dict[str, str] | None = None, checkpoint_at: dict | None = None,
+              child_env: dict[str, dict] | None = None) -> int:
+    """``wavecouple run``: the whole coupled run on this machine.  Returns 0 on success, 1 on failure
+    (the reason is printed).  ``listen``: router endpoint (default ``tcp/127.0.0.1:0``, a free port).
+    ``factories``: {'farfield'|'nearfield': 'module:function'} solver factories (tests: fakes).
+    ``child_env``: extra environment per service name (tests)."""
+    from services.broker.lockstep import needed_services
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    factories = factories or {}
+    child_env = child_env or {}
+    run_id = new_run_id()
+    session, eps = open_router(listen or "tcp/127.0.0.1:0")
+    link = Link(session)
+    kids = Children(out_dir / "logs")
+    old = _on_sigterm_interrupt()
+    ok, reason = False, "not started"
+    try:
+        # the broker's subscriptions exist before any child starts (BrokerLink is built in broker_main,
+        # but registration repeats until configured, so a child that is early loses nothing)
+        for name in needed_services(scene):
+            role, _, zone = name.partition("/")
+            kids.start(name, service_argv(role, zone or None, eps[0], run_id, factories.get(role)),
+                       env=child_env.get(name))
+        ok, reason = broker_main(link, scene, run_id, out_dir, progress=progress, poll=kids.check,
+                                 checkpoint_at=checkpoint_at)
+    except KeyboardInterrupt:
+        reason = "interrupted (Ctrl-C)"
+    finally:
+        if old is not None:
+            signal.signal(signal.SIGTERM, old)
+        kids.stop(grace_s=5.0 if ok else 1.0)
+        link.close()
+    if not ok:
+        print(f"wavecouple run failed: {reason} (service logs in {out_dir / 'logs'})", file=sys.stderr)
+        return 1
+    print(f"wavecouple run: {reason}; results in {out_dir / 'results.h5'}", file=sys.stderr)
+    if report:
+        _write_report(out_dir)
+    return 0
+
+
+def serve(role: str, *, zone: str | None = None, connect: list[str] | None = None, listen: list[str] | None = None,
+          zenoh_config: str | None = None, run_id: str | None = None, scene=None, out_dir: Path | str = "out",
+          progress: bool = True, report: bool = True, factory: str | None = None) -> int:
+    """``wavecouple serve ROLE``: run one service on this host.
+
+    * broker: needs ``scene`` (a Scene or a path to a scene TOML); opens a router listening on
+      ``listen`` (default ``tcp/0.0.0.0:7447``) and, if given, connects to ``connect``; waits for the
+      services (scene.coupling.timeout_s), runs, writes ``out_dir/results.h5`` and the report.
+    * farfield / nearfield (``zone`` required): connect to the broker at ``connect``; join the run
+      ``run_id`` or the first broker that announces one.
+    """
+    connect, listen = list(connect or []), list(listen or [])
+    if role == "broker":
+        if scene is None:
+            print("serve broker: a scene is required", file=sys.stderr)
+            return 2
+        if isinstance(scene, (str, Path)):
+            scene = load_any_scene(scene)
+        from services.transport import make_config
+        import zenoh
+        session = zenoh.open(make_config("router", listen=listen or ["tcp/0.0.0.0:7447"], connect=connect,
+                                         config_file=zenoh_config))
+        link = Link(session)
+        rid = run_id or new_run_id()
+        log(f"run {rid}: listening on {listen or ['tcp/0.0.0.0:7447']}; waiting for the services")
+        try:
+            ok, reason = broker_main(link, scene, rid, Path(out_dir), progress=progress)
+        finally:
+            link.close()
+        print(f"wavecouple serve broker: {reason}", file=sys.stderr)
+        if ok and report:
+            _write_report(Path(out_dir))
+        return 0 if ok else 1
+    if not connect:
+        print(f"serve {role}: --connect ENDPOINT is required (the broker's router)", file=sys.stderr)
+        return 2
+    if role == "farfield":
+        from services.farfield.service import serve as ff_serve
+        return ff_serve(connect=connect, listen=listen, zenoh_config=zenoh_config, run_id=run_id, factory=factory)
+    if role == "nearfield":
+        if not zone:
+            print("serve nearfield: --zone NAME is required", file=sys.stderr)
+            return 2
+        from services.nearfield.service import serve as nf_serve
+        return nf_serve(zone=zone, connect=connect, listen=listen, zenoh_config=zenoh_config, run_id=run_id,
+                        factory=factory)
+    print(f"serve: unknown role {role!r} (broker, farfield, nearfield)", file=sys.stderr)
+    return 2
+
+
+def load_any_scene(path, overrides=None):
+    """A scene from TOML (the user format) or JSON (``scene.model_dump(mode='json')``, as tests write it)."""
+    import json
+
+    from schemas.scene import apply_overrides, load_scene, parse_set, validate_scene
+
+    if str(path).endswith(".json"):
+        data = apply_overrides(json.loads(Path(path).read_text()), parse_set(overrides))
+        return validate_scene(data, str(path))[0]
+    return load_scene(path, overrides)[0]
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m services.broker.run SCENE [--out DIR] [--fake] [--listen EP]`` (tests and debugging;
+    the user-facing command is ``wavecouple run``)."""
+    import argparse
+
+    from schemas.scene import load_scene
+
+    p = argparse.ArgumentParser(prog="python -m services.broker.run")
+    p.add_argument("scene")
+    p.add_argument("--out", default="out")
+    p.add_argument("--set", action="append", default=[])
+    p.add_argument("--fake", action="store_true", help="fake solvers (services.broker.fakes)")
+    p.add_argument("--listen", default=None)
+    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--no-report", action="store_true")
+    p.add_argument("--checkpoint-at", type=int, action="append", default=[],
+                   help="after this many steps, checkpoint every service into OUT/checkpoint-<n>")
+    a = p.parse_args(argv)
+    scene = load_any_scene(a.scene, a.set)
+    fac = {"farfield": "services.broker.fakes:farfield", "nearfield": "services.broker.fakes:nearfield"} if a.fake else None
+    cps = {n: Path(a.out) / f"checkpoint-{n}" for n in a.checkpoint_at}
+    return run_scene(scene, Path(a.out), progress=not a.no_progress, listen=a.listen, report=not a.no_report,
+                     factories=fac, checkpoint_at=cps or None)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,1035 @@
+"""The validation campaign (issue 6): the paper's Table III, the WEC case, and the
+reflection of the coupling zone.
+
+``wavecouple validate [--preset quick|paper] [--cases I,II,III,IV,WEC] --out DIR``
+calls :func:`run_validation`, which writes ``DIR/validation.md`` and
+``DIR/validation.json`` (+ ``DIR/fig8.png``, the paper's Fig. 8, and one run
+folder per case with its own ``report.md``).
+
+Waves (Table II)
+----------------
+For each wave the scene is run twice with :func:`services.broker.run.run_scene`:
+the far field alone (``coupling.mode = "none"``, the paper's stand-alone
+OceanWave3D reference) and two-way coupled.  At the zone centre we measure
+
+* the SPH surface ``/zones/<z>/eta_sph`` at the x_req nearest the centre,
+* the coupled run's far-field gauge there, and the far-field-alone run's,
+
+and compare their mean crest and trough (``accuracy.crest_trough``) over the
+steady window (``accuracy.steady_window``: after the ramp, the travel from the
+generation zone's inner edge at the group velocity, and two periods of zone
+start-up; the last five periods when the record allows, else all that is left)
+with the finite-depth theory of :data:`REFERENCE_THEORY`: Airy for I, Stokes
+2nd order for II, Fenton's stream function (the exact steady wave; Stokes 3rd
+is only an approximation of it at kd = 0.93) for III and IV.  acc % is eq. 12,
+acc_h eq. 13 with h = 1.2·√2·dp of the zone.
+
+Reflection (the paper's future work)
+-------------------------------------
+Three far-field gauges in front of the zone (the last at ``zone.x0 − 0.1 m``,
+spacings L/10 and L/4, Mansard & Funke's recommendation) and three behind it
+(the first at ``zone.x1 + 0.5 m``) are added to the scene's gauges.  In the
+paper's domain the generation zone ends where the SPH zone begins (20 m): the
+upstream gauges then lie in the last 1.4 m of the generation zone, where the
+relaxation weight (Engsig-Karup's exponential) is below 6e-5 per RK stage
+(< 0.5 %/s on a passing wave), i.e. effectively free.  The separation
+(``services.farfield.analysis.separate_incident_reflected``, least squares over
+the three gauges) is done on a whole number of periods at the end of the record,
+after the wave reflected by the zone has had time to reach the gauges, in the
+band 0.7–1.3 f_p.  Reported, for coupled and far-field-alone runs:
+
+* ``Kr_up`` = |Z_R|/|Z_I| upstream: the coupled run sees the zone's and the
+  absorber's reflection; the far-field-alone run the absorber's alone;
+* ``Kr_zone`` = |Z_R,coupled − Z_R,alone| / |Z_I,coupled| upstream: the zone's
+  own reflection, by linear superposition (robust to the relative phase of the
+  zone's and the absorber's reflections);
+* ``Kr_down`` downstream (the absorber's reflection seen behind the zone, plus
+  whatever the zone's tail sends back), and the transmission
+  ``Kt`` = |Z_I,down,coupled| / |Z_I,down,alone| (1 = the zone passes the wave on
+  as the far field alone would).
+
+In the quick preset (12 s records) the absorber's reflection has not yet come
+back to the gauges, so Kr_up of the coupled run is the zone's reflection alone.
+
+WEC (section III.C)
+-------------------
+The heaving cylinder-hemisphere (scenes/wec*.toml).  With
+:class:`services.nearfield.NearField` directly, at the coupled zone's dp:
+a still-water run (equilibrium draft), a free-decay run (released 1 dp below
+equilibrium; natural period and damping ratio from a least-squares damped
+cosine), and a stand-alone SPH piston flume (linear Biesel piston, damping zone
+at the far end, body 6 m from the paddle: long enough that the paddle's
+re-reflection of the body's scattered wave does not reach the body within the
+analysis window).  Their heave amplitudes, the coupled run's, the difference and
+the cost ratio (stand-alone SPH wall time / coupled wall time) are reported.
+
+Everything is computed from files on disk; a case that fails is reported as
+failed and the campaign goes on (exit code 1 if any case failed).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import platform
+import subprocess
+import time
+import traceback
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .accuracy import acc_h, acc_percent, crest_trough, group_velocity, steady_window
+from .interface import smoothing_length
+
+__all__ = ["run_validation", "TABLE_II", "PAPER_TABLE_III", "REFERENCE_THEORY", "WAVE_CASES",
+           "reflection_gauges", "analyse_wave_case", "reflection_analysis", "fit_decay",
+           "piston_stroke", "heave_amplitude", "preset_scene"]
+
+REPO = Path(__file__).resolve().parents[2]
+SCENES = REPO / "scenes"
+
+WAVE_CASES = ("I", "II", "III", "IV")
+ALL_CASES = WAVE_CASES + ("WEC",)
+
+# Table II of the paper: theory, H (m), T (s), d (m), dp (m)
+TABLE_II = {
+    "I": dict(theory="airy", height=0.02, period=1.5, depth=1.0, dp=0.002),
+    "II": dict(theory="stokes2", height=0.08, period=2.0, depth=1.0, dp=0.01),
+    "III": dict(theory="stokes3", height=0.15, period=2.0, depth=0.7, dp=0.01),
+    "IV": dict(theory="stream", height=0.06, period=2.0, depth=0.3, dp=0.005),
+}
+# Table III of the paper: (acc %, acc_h) for crest and trough
+PAPER_TABLE_III = {
+    "I": dict(crest=(93.0, 0.21), trough=(94.0, 0.18)),
+    "II": dict(crest=(99.0, 0.03), trough=(89.0, 0.24)),
+    "III": dict(crest=(103.0, 0.18), trough=(114.0, 0.53)),
+    "IV": dict(crest=(103.0, 0.12), trough=(91.0, 0.24)),
+}
+# the finite-depth reference theory of each wave (make_wave names)
+REFERENCE_THEORY = {"I": "airy", "II": "stokes2", "III": "stream", "IV": "stream"}
+
+SHIPPED = {"I": "wave1_airy", "II": "wave2_stokes2", "III": "wave3_stokes3", "IV": "wave4_stream",
+           "WEC": "wec"}
+
+# Scene overrides per preset and case ("key=value" strings, as --set).  quick: the shipped
+# *_quick scenes (coarse dp, coefsound 10, 12 s); see QUICK_NOTES.  paper: the shipped
+# paper scenes (Table II dp, 40 s, the paper's domain).
+QUICK_OVERRIDES: dict[str, list[str]] = {
+    "I": [], "II": [], "III": [], "IV": [],
+    "WEC": ["run.duration=12.8"],
+}
+PAPER_OVERRIDES: dict[str, list[str]] = {c: [] for c in ALL_CASES}
+QUICK_NOTES = ("quick preset: the shipped scenes/*_quick.toml — the paper's domain (50 m flume, "
+               "generation 0–20 m, zone 20–25 m, absorption 30–50 m) and far field (dx 0.1 m, 10 σ levels, "
+               "6th order, dt 0.05 s), but coarse SPH dp (I 0.02, II 0.025, III 0.025, IV 0.015, WEC 0.03 m instead "
+               "of Table II's 0.002/0.01/0.01/0.005/0.01), coefsound 10 instead of 20, a 2 s ramp and 12 s "
+               "records (6 periods; WEC 12.8 s) instead of 40 s, so the steady window holds only the last "
+               "2–3 waves, and the absorber's reflection never comes back within the record.")
+
+
+# --------------------------------------------------------------------------- small helpers
+
+
+def _json_clean(v):
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    if isinstance(v, (np.floating,)):
+        return _json_clean(float(v))
+    if isinstance(v, (np.integer,)):
+        return int(v)
+    if isinstance(v, np.ndarray):
+        return _json_clean(v.tolist())
+    if isinstance(v, (list, tuple)):
+        return [_json_clean(u) for u in v]
+    if isinstance(v, dict):
+        return {str(k): _json_clean(u) for k, u in v.items()}
+    if isinstance(v, Path):
+        return str(v)
+    return v
+
+
+def _f(v, spec=".1f") -> str:
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "–"
+    return format(v, spec)
+
+
+def machine_description() -> str:
+    try:
+        out = subprocess.run(["lscpu"], capture_output=True, text=True, timeout=10).stdout
+        lines = [ln for ln in out.splitlines() if ln.split(":")[0].strip() in
+                 ("Architecture", "CPU(s)", "Model name", "Thread(s) per core", "Core(s) per socket",
+                  "Socket(s)", "Hypervisor vendor")]
+        if lines:
+            return "\n".join(lines)
+    except Exception:  # noqa: BLE001
+        pass
+    return f"{platform.machine()} {platform.processor()} ({platform.platform()})"
+
+
+# --------------------------------------------------------------------------- scenes
+
+
+def reflection_gauges(wavelength: float, zone_x: tuple[float, float], *, gap_up: float = 0.1,
+                      gap_down: float = 0.5) -> tuple[list[float], list[float]]:
+    """Three upstream and three downstream far-field gauges (m) for the separation
+    method: spacings L/10 and L/4 (Mansard & Funke 1980: x12 = L/10, L/6 < x13 < L/3,
+    x13 ≠ L/5, 3L/10); upstream ending ``gap_up`` before the zone, downstream starting
+    ``gap_down`` behind it.  Rounded to mm."""
+    x0, x1 = zone_x
+    L = float(wavelength)
+    up_last = x0 - gap_up
+    up = [up_last - L / 4, up_last - L / 4 + L / 10, up_last]
+    d0 = x1 + gap_down
+    down = [d0, d0 + L / 10, d0 + L / 4]
+    r = lambda v: [round(float(a), 3) for a in v]  # noqa: E731
+    return r(up), r(down)
+
+
+def _wave_of(scene_dict: dict, theory: str | None = None):
+    from services.waves import make_wave
+
+    w = scene_dict["wave"]
+    return make_wave(theory=theory or w["theory"], height=float(w["height"]), period=float(w["period"]),
+                     depth=float(scene_dict["flume"]["depth"]))
+
+
+def preset_scene(case: str, preset: str, extra: list[str] | None = None) -> tuple[Any, dict]:
+    """(Scene, its dict) for a case and preset, with the reflection gauges and the
+    zone-centre gauge added to ``run.gauges``; ``extra``: further "key=value" overrides."""
+    from schemas.scene import apply_overrides, parse_set, read_scene_dict, validate_scene
+
+    if preset not in ("quick", "paper"):
+        raise ValueError(f"unknown preset {preset!r}: expected 'quick' or 'paper'")
+    name = SHIPPED[case] + ("_quick" if preset == "quick" else "")
+    own = SCENES / "validation" / f"{name}.toml"
+    path = own if own.exists() else SCENES / f"{name}.toml"
+    data = read_scene_dict(path)
+    ovr = (QUICK_OVERRIDES if preset == "quick" else PAPER_OVERRIDES).get(case, [])
+    data = apply_overrides(data, parse_set(list(ovr) + list(extra or [])))
+    if data.get("zones"):
+        z = data["zones"][0]
+        zx = (float(z["x"][0]), float(z["x"][1]))
+        wave = _wave_of(data)
+        up, down = reflection_gauges(wave.wavelength, zx)
+        gen = (data.get("farfield") or {}).get("generation")
+        absn = (data.get("farfield") or {}).get("absorption")
+        up = [g for g in up if gen is None or g > float(gen[0])]
+        down = [g for g in down if absn is None or g < float(absn[0])]
+        g = set(float(v) for v in data["run"].get("gauges", []))
+        g.update(up)
+        g.update(down)
+        g.add(round(0.5 * (zx[0] + zx[1]), 6))
+        data["run"]["gauges"] = sorted(g)
+    scene, _ = validate_scene(data, str(path))
+    data["_source"] = str(path)
+    return scene, data
+
+
+# --------------------------------------------------------------------------- results
+
+
+@dataclass
+class Results:
+    """What the campaign reads from a results.h5."""
+    status: str = "missing"
+    wall_time_s: float | None = None
+    gt: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    gx: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    geta: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    zones: dict[str, dict] = field(default_factory=dict)
+
+
+def read_results(path: Path) -> Results:
+    import h5py
+
+    r = Results()
+    path = Path(path)
+    if not path.exists():
+        r.status = f"failed: {path} not found"
+        return r
+    with h5py.File(path, "r", locking=False) as f:
+        st = f.attrs.get("status", "unknown")
+        r.status = st.decode() if isinstance(st, bytes) else str(st)
+        if "wall_time_s" in f.attrs:
+            r.wall_time_s = float(f.attrs["wall_time_s"])
+        if "gauges" in f:
+            g = f["gauges"]
+            t = np.asarray(g["time"][()], float)
+            e = np.asarray(g["eta"][()], float)
+            n = min(t.size, e.shape[0])
+            ok = np.isfinite(t[:n]) & np.all(np.isfinite(e[:n]), axis=1)
+            n = int(np.flatnonzero(ok)[-1] + 1) if ok.any() else 0
+            r.gt, r.geta, r.gx = t[:n], e[:n], np.asarray(g["x"][()], float)
+        for name, zg in (f["zones"].items() if "zones" in f else []):
+            z: dict[str, Any] = {"attrs": {k: (v.item() if hasattr(v, "item") else v) for k, v in zg.attrs.items()}}
+            for k in ("time", "x", "eta_sph", "eta"):
+                if k in zg:
+                    z[k] = np.asarray(zg[k][()], float)
+            for k in zg:
+                if k not in ("time", "x", "eta_sph", "eta", "bodies") and hasattr(zg[k], "shape"):
+                    z[k] = np.asarray(zg[k][()])
+            if "time" in z:
+                n = z["time"].size
+                for k in ("eta_sph", "eta"):
+                    if k in z:
+                        n = min(n, z[k].shape[0])
+                t = z["time"][:n]
+                ok = np.isfinite(t)
+                if "eta_sph" in z:
+                    ok &= np.any(np.isfinite(z["eta_sph"][:n]), axis=1)
+                n = int(np.flatnonzero(ok)[-1] + 1) if ok.any() else 0
+                z["time"] = z["time"][:n]
+                for k in ("eta_sph", "eta"):
+                    if k in z:
+                        z[k] = z[k][:n]
+            z["bodies"] = {}
+            if "bodies" in zg:
+                for bi, bg in zg["bodies"].items():
+                    if "position" in bg:
+                        z["bodies"][bi] = np.asarray(bg["position"][()], float)
+            r.zones[name] = z
+    return r
+
+
+# --------------------------------------------------------------------------- wave analysis
+
+
+def _window_for(scene: dict, t: np.ndarray, x: float, period: float) -> tuple[float, float]:
+    gen = (scene.get("farfield") or {}).get("generation")
+    edge = float(gen[1]) if gen else 0.0
+    dist = max(float(x) - edge, 0.0)
+    ramp = float((scene.get("wave") or {}).get("ramp", 0.0) or 0.0)
+    return steady_window(t, period, ramp, distance=dist, depth=float(scene["flume"]["depth"]) if dist > 0 else None)
+
+
+def accuracy_row(t, eta, period: float, window, crest_th: float, trough_th: float, dp: float | None) -> dict:
+    """Mean crest and trough over ``window`` and their acc % (eq. 12) and acc_h (eq. 13)."""
+    c, tr, n = crest_trough(np.asarray(t, float), np.asarray(eta, float), period, window=window)
+    row = dict(crest=c, trough=tr, n_waves=n, window=list(window), crest_theory=crest_th, trough_theory=trough_th,
+               crest_acc=float(acc_percent(c, crest_th)), trough_acc=float(acc_percent(tr, trough_th)))
+    if dp:
+        row.update(crest_acc_h=float(acc_h(c, crest_th, dp)), trough_acc_h=float(acc_h(tr, trough_th, dp)))
+    return row
+
+
+def _whole_periods(t: np.ndarray, t_start: float, period: float, min_periods: int = 1):
+    """Index mask of the last whole number of periods of t after t_start (for an FFT
+    whose bins fall on f_p), and that number; (None, 0) if fewer than ``min_periods``."""
+    t = np.asarray(t, float)
+    if t.size < 4:
+        return None, 0
+    dt = float(np.median(np.diff(t)))
+    te = float(t[-1])
+    n = int(math.floor((te - t_start) / period + 1e-9))
+    if n < min_periods:
+        return None, 0
+    ns = int(round(n * period / dt))   # samples in n periods
+    m = np.zeros(t.size, bool)
+    m[t.size - ns:] = True
+    return m, n
+
+
+def reflection_analysis(t, eta_up, x_up, depth: float, period: float, t_start: float,
+                        eta_ref=None, t_ref=None, g: float = 9.81) -> dict:
+    """Incident/reflected separation at the peak frequency over the last whole
+    periods after ``t_start``.  ``eta_up``: (nt, ng) at ``x_up``.  With a far-field-
+    alone record (``eta_ref`` at the same gauges, ``t_ref``) also the difference of
+    the reflected amplitudes, Kr_zone = |Z_R − Z_R,ref| / |Z_I|.
+    Returns dict(Kr, a_I, a_R, n_periods[, Kr_ref, a_I_ref, Kr_zone])."""
+    from services.farfield.analysis import separate_incident_reflected
+
+    def sep(tt, ee):
+        tt = np.asarray(tt, float)
+        ee = np.asarray(ee, float)
+        m, n = _whole_periods(tt, t_start, period)
+        if m is None:
+            raise ValueError(f"record ends at {tt[-1]:.3g} s: not one whole period after {t_start:.3g} s")
+        fp = 1.0 / period
+        f, ZI, ZR, used = separate_incident_reflected(tt[m], ee[m], x_up, depth, g,
+                                                      (0.7 * fp, 1.3 * fp))
+        if not used.any():
+            raise ValueError("no usable frequency in 0.7–1.3 f_p (gauge spacing singular)")
+        i = int(np.argmin(np.where(used, np.abs(f - fp), np.inf)))
+        # the band's energy for Kr, the peak bin's complex amplitudes for the difference
+        EI = float(np.sum(np.abs(ZI[used]) ** 2))
+        ER = float(np.sum(np.abs(ZR[used]) ** 2))
+        return dict(Kr=math.sqrt(ER / EI) if EI > 0 else float("nan"), a_I=float(abs(ZI[i])),
+                    a_R=float(abs(ZR[i])), ZI=ZI[i], ZR=ZR[i], n_periods=n, t_window=[float(tt[m][0]), float(tt[m][-1])])
+
+    out = sep(t, eta_up)
+    if eta_ref is not None:
+        r = sep(t if t_ref is None else t_ref, eta_ref)
+        out.update(Kr_ref=r["Kr"], a_I_ref=r["a_I"], a_R_ref=r["a_R"],
+                   Kr_zone=float(abs(out["ZR"] - r["ZR"]) / abs(out["ZI"])) if abs(out["ZI"]) > 0 else float("nan"),
+                   ZI_ref=r["ZI"], ZR_ref=r["ZR"])
+    return out
+
+
+def _gauge_idx(gx: np.ndarray, xs) -> list[int]:
+    return [int(np.argmin(np.abs(gx - x))) for x in xs]
+
+
+def analyse_wave_case(case: str, scene: dict, coupled: Results, reference: Results | None) -> dict:
+    """Table III rows, reflection and transmission of one wave case (see the module doc)."""
+    w = scene["wave"]
+    T = float(w["period"])
+    d = float(scene["flume"]["depth"])
+    ref_theory = REFERENCE_THEORY.get(case, w["theory"])
+    wave = _wave_of(scene, ref_theory)
+    crest_th, trough_th = float(wave.crest), float(wave.trough)
+    z = scene["zones"][0]
+    zx = (float(z["x"][0]), float(z["x"][1]))
+    dp = float(z["dp"])
+    xc = 0.5 * (zx[0] + zx[1])
+    out: dict[str, Any] = dict(case=case, theory_generated=w["theory"], theory_reference=ref_theory,
+                               H=float(w["height"]), T=T, d=d, dp=dp, h=smoothing_length(dp),
+                               zone=list(zx), crest_theory=crest_th, trough_theory=trough_th,
+                               wavelength=float(wave.wavelength), rows={}, notes=[])
+    zname = z["name"]
+    zd = coupled.zones.get(zname)
+    if zd is not None and zd.get("time") is not None and zd["time"].size > 4 and "eta_sph" in zd:
+        xq = zd["x"]
+        ic = int(np.argmin(np.abs(xq - xc)))
+        win = _window_for(scene, zd["time"], float(xq[ic]), T)
+        out["rows"]["sph"] = dict(accuracy_row(zd["time"], zd["eta_sph"][:, ic], T, win, crest_th, trough_th, dp),
+                                  x=float(xq[ic]), series="coupled: SPH surface η_SPH at the zone centre")
+        out["zone_attrs"] = zd.get("attrs", {})
+        out["sph_series"] = dict(t=zd["time"], eta=zd["eta_sph"][:, ic], x=float(xq[ic]))
+        for k in ("fluid_volume", "lost_particles"):
+            if k in zd:
+                out.setdefault("zone_diag", {})[k] = zd[k]
+    else:
+        out["notes"].append(f"coupled run: no SPH surface for zone {zname!r} (status {coupled.status})")
+    for label, res in (("ff_coupled", coupled), ("ff_alone", reference)):
+        if res is None or res.gt.size < 4 or res.gx.size == 0:
+            continue
+        j = int(np.argmin(np.abs(res.gx - xc)))
+        win = _window_for(scene, res.gt, float(res.gx[j]), T)
+        out["rows"][label] = dict(accuracy_row(res.gt, res.geta[:, j], T, win, crest_th, trough_th, dp),
+                                  x=float(res.gx[j]),
+                                  series=("coupled: far-field gauge at the zone centre" if label == "ff_coupled"
+                                          else "far field alone: gauge at the zone centre"))
+        out[label + "_series"] = dict(t=res.gt, eta=res.geta[:, j], x=float(res.gx[j]))
+    # reflection / transmission
+    gen = (scene.get("farfield") or {}).get("generation")
+    absn = (scene.get("farfield") or {}).get("absorption")
+    gx = coupled.gx
+    if gx.size and coupled.gt.size > 4:
+        up = [x for x in gx if x < zx[0] and (gen is None or x > float(gen[0]))][-3:]
+        down = [x for x in gx if x > zx[1] and (absn is None or x < float(absn[0]))][:3]
+        cg = group_velocity(T, d)
+        ramp = float(w.get("ramp", 0.0) or 0.0)
+        edge = float(gen[1]) if gen else 0.0
+        for side, xs in (("upstream", up), ("downstream", down)):
+            if len(xs) < 2:
+                out["notes"].append(f"reflection {side}: fewer than 2 gauges")
+                continue
+            # the incident train reaches the zone, the reflected wave comes back to the
+            # farthest gauge; one more period for the zone's start-up
+            if side == "upstream":
+                path = max(zx[0] - edge, 0.0) + (zx[0] - min(xs))
+            else:
+                path = max(max(xs) - edge, 0.0)
+            t_start = ramp + path / cg + 2.0 * T
+            try:
+                ic = _gauge_idx(gx, xs)
+                kw = {}
+                if reference is not None and reference.gx.size:
+                    ir = _gauge_idx(reference.gx, xs)
+                    kw = dict(eta_ref=reference.geta[:, ir], t_ref=reference.gt)
+                r = reflection_analysis(coupled.gt, coupled.geta[:, ic], np.asarray(xs), d, T, t_start, **kw)
+                r["x"] = [float(x) for x in xs]
+                out[side] = r
+            except Exception as e:  # noqa: BLE001
+                out["notes"].append(f"reflection {side}: {type(e).__name__}: {e}")
+        if "downstream" in out and "a_I_ref" in out["downstream"] and out["downstream"]["a_I_ref"] > 0:
+            out["Kt"] = out["downstream"]["a_I"] / out["downstream"]["a_I_ref"]
+    for side in ("upstream", "downstream"):
+        if side in out:
+            for k in ("ZI", "ZR", "ZI_ref", "ZR_ref"):
+                v = out[side].pop(k, None)
+                if v is not None:
+                    out[side][k] = [float(np.real(v)), float(np.imag(v))]
+    return out
+
+
+# --------------------------------------------------------------------------- WEC helpers
+
+
+def heave_amplitude(t, z, period: float, window) -> tuple[float, float, int]:
+    """Mean heave amplitude (half the crest-to-trough of z, m), mean z (m) and the
+    number of cycles, over ``window``: crest_trough of z − mean(z)."""
+    t = np.asarray(t, float)
+    z = np.asarray(z, float)
+    m = (t >= window[0]) & (t <= window[1])
+    zm = float(np.mean(z[m]))
+    c, tr, n = crest_trough(t[m], z[m] - zm, period)
+    return 0.5 * (c - tr), zm, n
+
+
+def fit_decay(t, z) -> dict:
+    """Least-squares fit z(t) = z_eq + A e^{−ζ ω_n t} cos(ω_d t + φ), ω_d = ω_n √(1−ζ²).
+
+    Start from zero-crossings (period) and the logarithmic decrement of the peaks;
+    refined by scipy.optimize.least_squares.  Returns z_eq (m), T_d (s, damped
+    period), T_n (s, undamped natural period), zeta (damping ratio), A (m), rms
+    residual (m)."""
+    from scipy.optimize import least_squares
+
+    t = np.asarray(t, float)
+    z = np.asarray(z, float)
+    t0 = t[0]
+    tt = t - t0
+    z_eq0 = float(np.mean(z[tt > 0.5 * (tt[-1])])) if tt[-1] > 0 else float(z[-1])
+    y = z - z_eq0
+    s = np.sign(y)
+    cross = np.flatnonzero(s[:-1] * s[1:] < 0)
+    if cross.size >= 3:
+        tc = tt[cross]
+        Td0 = 2.0 * float(np.median(np.diff(tc)))
+    else:
+        Td0 = max(tt[-1] / 2, 1e-3)
+    A0 = float(y[0]) if y[0] != 0 else float(np.max(np.abs(y)))
+
+    def model(p):
+        zeq, A, zeta, wd, phi = p
+        wn = wd / math.sqrt(max(1e-12, 1 - zeta * zeta))
+        return zeq + A * np.exp(-zeta * wn * tt) * np.cos(wd * tt + phi)
+
+    best = None
+    for zeta0 in (0.05, 0.15, 0.3):
+        p0 = [z_eq0, A0, zeta0, 2 * math.pi / Td0, 0.0]
+        try:
+            r = least_squares(lambda p: model(p) - z, p0,
+                              bounds=([-np.inf, -np.inf, 0.0, 0.1, -math.pi], [np.inf, np.inf, 0.95, 100.0, math.pi]))
+        except Exception:  # noqa: BLE001
+            continue
+        if best is None or r.cost < best.cost:
+            best = r
+    zeq, A, zeta, wd, phi = best.x
+    wn = wd / math.sqrt(1 - zeta * zeta)
+    return dict(z_eq=float(zeq), A=float(A), zeta=float(zeta), T_d=float(2 * math.pi / wd),
+                T_n=float(2 * math.pi / wn), rms=float(np.sqrt(np.mean(best.fun ** 2))))
+
+
+def piston_stroke(height: float, period: float, depth: float, g: float = 9.81) -> tuple[float, float]:
+    """Linear (Biesel) piston wavemaker: stroke S (m, peak to peak) giving waves of
+    height H, from H/S = 2 (cosh 2kd − 1) / (sinh 2kd + 2kd); returns (S, k)."""
+    from services.waves import solve_dispersion
+
+    k = float(solve_dispersion(2 * math.pi / period, depth, g))
+    kd2 = 2 * k * depth
+    ratio = 2.0 * (math.cosh(kd2) - 1.0) / (math.sinh(kd2) + kd2)
+    return height / ratio, k
+
+
+def _nearfield_kwargs(zone: dict, depth: float, height: float) -> dict:
+    kw = dict(dp=float(zone["dp"]), depth=depth, wave_height=height)
+    kw.update(dict(zone.get("sph") or {}))   # every NearField option of the zone (coefsound, threads, ...)
+    return kw
+
+
+def _body_dict(b: dict, **upd) -> dict:
+    out = {k: b[k] for k in ("shape", "x", "width", "draft") if k in b}
+    for k in ("height", "mass"):
+        if b.get(k) is not None:
+            out[k] = b[k]
+    out["dof"] = list(b.get("dof", ["heave"]))
+    out.update(upd)
+    return out
+
+
+def run_wec_standalone(scene: dict, out_dir: Path, *, decay_time: float = 4.0, still_time: float = 1.5,
+                       reuse: bool = True, log=print) -> dict:
+    """Equilibrium draft (still water), free decay and the stand-alone SPH piston flume
+    of the WEC scene, with NearField directly at the zone's dp.  See the module doc.
+    The result is kept in ``out_dir/standalone.json`` and reused (``reuse``) when the
+    zone, wave and durations are the same: it does not depend on the coupling."""
+    from services.nearfield import NearField
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    key = json.dumps(dict(zone=scene["zones"][0], wave=scene["wave"], depth=scene["flume"]["depth"],
+                          dt=scene["farfield"]["dt"], decay_time=decay_time, still_time=still_time,
+                          version=1), sort_keys=True)
+    cache = out_dir / "standalone.json"
+    if reuse and cache.exists():
+        try:
+            old = json.loads(cache.read_text())
+            if old.get("key") == key:
+                log(f"  WEC stand-alone: reusing {cache}")
+                return old["result"]
+        except (ValueError, KeyError):
+            pass
+    res = _wec_standalone(scene, decay_time, still_time, log)
+    cache.write_text(json.dumps(_json_clean(dict(key=key, result=res))))
+    return res
+
+
+def _wec_standalone(scene: dict, decay_time: float, still_time: float, log) -> dict:
+    from services.nearfield import NearField
+
+    zone = scene["zones"][0]
+    body = zone["bodies"][0]
+    d = float(scene["flume"]["depth"])
+    w = scene["wave"]
+    H, T, ramp = float(w["height"]), float(w["period"]), float(w.get("ramp", 0.0) or 0.0)
+    dp = float(zone["dp"])
+    draft0 = float(body["draft"])
+    res: dict[str, Any] = dict(dp=dp, draft_nominal=draft0)
+    base = _nearfield_kwargs(zone, d, H)
+    # ---- still water: the body released at its nominal draft (mass = displaced mass)
+    zl = (-2.0, 2.0)
+    nf = NearField(x0=zl[0], x1=zl[1], bodies=[_body_dict(body, x=0.0)],
+                   damping=[dict(x_start=zl[0] + 1.0, x_end=zl[0]), dict(x_start=zl[1] - 1.0, x_end=zl[1])],
+                   **base)
+    st0 = nf.bodies_state()[0]
+    mass = st0["mass"]
+    z_nom = st0["position"][1]
+    tw = time.perf_counter()
+    ts, zs = [0.0], [z_nom]
+    n = int(round(still_time / 0.01))
+    for i in range(1, n + 1):
+        nf.advance(i * 0.01)
+        ts.append(nf.t)
+        zs.append(nf.bodies_state()[0]["position"][1])
+    still_wall = time.perf_counter() - tw
+    ts, zs = np.array(ts), np.array(zs)
+    res["mass_per_width"] = mass
+    res["still"] = dict(t=ts.tolist(), z=zs.tolist(), wall_s=still_wall)
+    log(f"  WEC still water: {still_wall:.0f} s wall")
+    # ---- free decay: released dp below its nominal equilibrium, with the nominal mass
+    delta = dp
+    nf = NearField(x0=zl[0], x1=zl[1], bodies=[_body_dict(body, x=0.0, draft=draft0 + delta, mass=mass)],
+                   damping=[dict(x_start=zl[0] + 1.0, x_end=zl[0]), dict(x_start=zl[1] - 1.0, x_end=zl[1])],
+                   **base)
+    z_start = nf.bodies_state()[0]["position"][1]
+    z_nominal_eq = z_start + delta    # where the centroid is at the nominal draft
+    tw = time.perf_counter()
+    td, zd = [0.0], [z_start]
+    n = int(round(decay_time / 0.01))
+    for i in range(1, n + 1):
+        nf.advance(i * 0.01)
+        td.append(nf.t)
+        zd.append(nf.bodies_state()[0]["position"][1])
+    decay_wall = time.perf_counter() - tw
+    td, zd = np.array(td), np.array(zd)
+    fit = fit_decay(td, zd)
+    res["decay"] = dict(t=td.tolist(), z=zd.tolist(), wall_s=decay_wall, release_offset=-delta, **fit)
+    # equilibrium draft: from the decay's fitted rest position (the still-water run is the check)
+    res["draft_eq"] = draft0 - (fit["z_eq"] - z_nominal_eq)
+    res["draft_eq_still"] = draft0 - (float(np.mean(zs[ts >= 0.5 * still_time])) - z_nom)
+    log(f"  WEC decay: T_n {fit['T_n']:.3f} s, zeta {fit['zeta']:.3f}, draft {res['draft_eq']:.4f} m "
+        f"({decay_wall:.0f} s wall)")
+    # ---- stand-alone SPH piston flume
+    S, k = piston_stroke(H, T, d)
+    L = 2 * math.pi / k
+    xb = 6.0
+    x1 = xb + 1.5 + max(L, 3.0)
+    gauges = [xb + o for o in (body.get("gauges") or [-1.1, -0.7, -0.35, 1.3])]
+    up, _ = reflection_gauges(L, (xb - 1.5, xb + 1.5), gap_up=0.0)
+    cg = group_velocity(T, d)
+    t_end = ramp + 3.0 * xb / cg - 0.5 * T        # before the paddle's re-reflection reaches the body
+    nf = NearField(x0=0.0, x1=x1, bodies=[_body_dict(body, x=xb, mass=mass)],
+                   damping=[dict(x_start=xb + 1.5, x_end=x1)], **base)
+    om = 2 * math.pi / T
+
+    def paddle(t):
+        if t <= 0:
+            return 0.0
+        r = 0.5 * (1 - math.cos(math.pi * t / ramp)) if (ramp > 0 and t < ramp) else 1.0
+        return 0.5 * S * r * math.sin(om * t)
+
+    dt_out = float(scene["farfield"]["dt"])
+    tw = time.perf_counter()
+    tp, zp, eg, eu = [0.0], [nf.bodies_state()[0]["position"][1]], [], []
+    eg.append(nf.surface_elevation(gauges))
+    eu.append(nf.surface_elevation(up))
+    n = int(math.ceil(t_end / dt_out))
+    for i in range(1, n + 1):
+        t1 = i * dt_out
+        nf.advance(t1, left=(paddle(t1 - dt_out), paddle(t1)))
+        tp.append(nf.t)
+        zp.append(nf.bodies_state()[0]["position"][1])
+        eg.append(nf.surface_elevation(gauges))
+        eu.append(nf.surface_elevation(up))
+        if i % 50 == 0:
+            log(f"  piston flume t = {nf.t:.2f}/{t_end:.2f} s, {time.perf_counter() - tw:.0f} s wall")
+    pist_wall = time.perf_counter() - tw
+    tp, zp, eg, eu = np.array(tp), np.array(zp), np.array(eg), np.array(eu)
+    diag = nf.diagnostics()
+    win = steady_window(tp, T, ramp, distance=xb, depth=d, n_periods=5)
+    amp, zmean, ncyc = heave_amplitude(tp, zp, T, win)
+    pr = dict(x_body=xb, length=x1, stroke=S, t_end=t_end, window=list(win), heave_amp=amp, n_cycles=ncyc,
+              wall_s=pist_wall, particles=diag["particles"], substeps=diag["substeps"],
+              gauges=gauges, t=tp.tolist(), z=zp.tolist(), eta_gauges=eg.tolist(),
+              wall_per_sim_s=pist_wall / t_end)
+    try:
+        sep = reflection_analysis(tp, eu, np.asarray(up), d, T, win[0])
+        pr["incident_amp"] = sep["a_I"]
+        pr["Kr_body"] = sep["Kr"]
+    except Exception as e:  # noqa: BLE001
+        pr["note"] = f"separation failed: {e}"
+    res["piston"] = pr
+    log(f"  piston flume: heave amp {amp:.5f} m, {pist_wall:.0f} s wall")
+    return res
+
+
+# --------------------------------------------------------------------------- running
+
+
+def _run_scene(scene, out: Path, log) -> tuple[int, float, str]:
+    from services.broker.run import run_scene
+
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    try:
+        rc = int(run_scene(scene, out, progress=False, report=False))
+        why = ""
+    except Exception as e:  # noqa: BLE001
+        rc = 1
+        why = f"{type(e).__name__}: {e}"
+        (out / "validation_error.txt").write_text(traceback.format_exc())
+    wall = time.perf_counter() - t0
+    log(f"  {out.name}: rc {rc}, {wall:.0f} s wall {why}")
+    return rc, wall, why
+
+
+def run_wave_case(case: str, preset: str, out_dir: Path, extra: list[str] | None = None, log=print) -> dict:
+    from schemas.scene import validate_scene
+
+    scene, data = preset_scene(case, preset, extra)
+    src = data.pop("_source")
+    d_ref = {**json.loads(json.dumps(data)), "coupling": {**data.get("coupling", {}), "mode": "none"}}
+    ref_scene, _ = validate_scene(d_ref, src)
+    cdir = out_dir / case
+    info: dict[str, Any] = dict(scene_file=src, overrides=list((QUICK_OVERRIDES if preset == "quick" else
+                                                                PAPER_OVERRIDES).get(case, [])) + list(extra or []),
+                                duration=float(data["run"]["duration"]))
+    log(f"case {case}: {src} {' '.join(info['overrides'])}")
+    rc_r, wall_r, why_r = _run_scene(ref_scene, cdir / "reference", log)
+    rc_c, wall_c, why_c = _run_scene(scene, cdir / "coupled", log)
+    info.update(rc_reference=rc_r, rc_coupled=rc_c, wall_reference_s=wall_r, wall_coupled_s=wall_c,
+                error_reference=why_r, error_coupled=why_c)
+    try:
+        from services.broker.report import write_report
+        write_report(cdir / "coupled", reference=cdir / "reference" / "results.h5")
+    except Exception as e:  # noqa: BLE001
+        info["report_error"] = f"{type(e).__name__}: {e}"
+    ref = read_results(cdir / "reference" / "results.h5")
+    cpl = read_results(cdir / "coupled" / "results.h5")
+    info["status_reference"], info["status_coupled"] = ref.status, cpl.status
+    try:
+        info.update(analyse_wave_case(case, data, cpl, ref))
+    except Exception as e:  # noqa: BLE001
+        info["analysis_error"] = f"{type(e).__name__}: {e}"
+        info["traceback"] = traceback.format_exc()
+    info["ok"] = (rc_c == 0 and rc_r == 0 and "sph" in info.get("rows", {}) and "analysis_error" not in info)
+    return info
+
+
+def run_wec_case(preset: str, out_dir: Path, extra: list[str] | None = None, log=print) -> dict:
+    scene, data = preset_scene("WEC", preset, extra)
+    src = data.pop("_source")
+    cdir = out_dir / "WEC"
+    info: dict[str, Any] = dict(scene_file=src, duration=float(data["run"]["duration"]),
+                                overrides=list((QUICK_OVERRIDES if preset == "quick" else
+                                                PAPER_OVERRIDES).get("WEC", [])) + list(extra or []))
+    log(f"case WEC: {src} {' '.join(info['overrides'])}")
+    rc, wall, why = _run_scene(scene, cdir / "coupled", log)
+    info.update(rc_coupled=rc, wall_coupled_s=wall, error_coupled=why)
+    try:
+        from services.broker.report import write_report
+        write_report(cdir / "coupled")
+    except Exception as e:  # noqa: BLE001
+        info["report_error"] = f"{type(e).__name__}: {e}"
+    cpl = read_results(cdir / "coupled" / "results.h5")
+    info["status_coupled"] = cpl.status
+    w = data["wave"]
+    T = float(w["period"])
+    zone = data["zones"][0]
+    body = zone["bodies"][0]
+    zd = cpl.zones.get(zone["name"])
+    if zd is not None and zd.get("bodies"):
+        pos = next(iter(zd["bodies"].values()))
+        tb = zd["time"][:pos.shape[0]]
+        pos = pos[:tb.size]
+        try:
+            win = _window_for(data, tb, float(body["x"]), T)
+            amp, zm, nc = heave_amplitude(tb, pos[:, 1], T, win)
+            info["coupled"] = dict(heave_amp=amp, z_mean=zm, n_cycles=nc, window=list(win),
+                                   t=tb.tolist(), z=pos[:, 1].tolist())
+        except Exception as e:  # noqa: BLE001
+            info.setdefault("notes", []).append(f"coupled heave: {e}")
+        # incident amplitude from the upstream far-field gauges
+        try:
+            d = float(data["flume"]["depth"])
+            zx = (float(zone["x"][0]), float(zone["x"][1]))
+            gen = data["farfield"].get("generation")
+            up = [x for x in cpl.gx if x < zx[0] and (gen is None or x > float(gen[0]))][-3:]
+            cg = group_velocity(T, d)
+            t_start = float(w.get("ramp", 0)) + (zx[0] - float(gen[1] if gen else 0) + 2 * (zx[0] - min(up))) / cg + 2 * T
+            r = reflection_analysis(cpl.gt, cpl.geta[:, _gauge_idx(cpl.gx, up)], np.asarray(up), d, T, t_start)
+            info["coupled"]["incident_amp"] = r["a_I"]
+            info["coupled"]["Kr_upstream"] = r["Kr"]
+        except Exception as e:  # noqa: BLE001
+            info.setdefault("notes", []).append(f"coupled incident separation: {e}")
+    else:
+        info.setdefault("notes", []).append(f"coupled WEC run has no body record (status {cpl.status})")
+    try:
+        info["standalone"] = run_wec_standalone(data, cdir / "standalone", log=log)
+    except Exception as e:  # noqa: BLE001
+        info["standalone_error"] = f"{type(e).__name__}: {e}"
+        info["traceback"] = traceback.format_exc()
+    c, s = info.get("coupled"), info.get("standalone", {}).get("piston")
+    if c and s:
+        info["heave_diff_percent"] = 100.0 * (c["heave_amp"] - s["heave_amp"]) / s["heave_amp"]
+        info["cost_ratio"] = info["wall_coupled_s"] / s["wall_s"] * (s["t_end"] / info["duration"])
+    info["ok"] = bool(c) and bool(s) and rc == 0
+    return info
+
+
+# --------------------------------------------------------------------------- output
+
+
+def _fig8(results: dict, path: Path) -> Path | None:
+    cases = [c for c in WAVE_CASES if c in results and results[c].get("rows")]
+    if not cases:
+        return None
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from services.waves import make_wave
+
+    fig = Figure(figsize=(10, 2.4 * len(cases) + 0.6))
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(len(cases), 1, squeeze=False)[:, 0]
+    for ax, c in zip(axes, cases):
+        r = results[c]
+        win = (r["rows"].get("sph") or r["rows"].get("ff_alone") or {}).get("window")
+        for key, lab, sty in (("ff_alone_series", "far field alone", dict(color="C1", lw=1.0)),
+                              ("sph_series", "2-way coupled (SPH, zone centre)", dict(color="C0", lw=1.3))):
+            s = r.get(key)
+            if s is not None:
+                ax.plot(s["t"], s["eta"], label=lab, **sty)
+        s = r.get("sph_series") or r.get("ff_alone_series")
+        if s is not None:
+            wv = make_wave(theory=r["theory_reference"], height=r["H"], period=r["T"], depth=r["d"])
+            tt = np.linspace(s["t"][0], s["t"][-1], 3000)
+            ax.plot(tt, np.asarray(wv.eta(s["x"], tt)), "k--", lw=0.9, label=f"theory ({r['theory_reference']})")
+        if win:
+            ax.set_xlim(win[0] - r["T"], win[1])
+            ax.axvspan(*win, color="0.92", zorder=0)
+        ax.set_ylabel(f"{c}: η (m)")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8, ncol=3, loc="upper left")
+    axes[0].set_title("Fig. 8: surface elevation at the zone centre (shaded: steady window)")
+    axes[-1].set_xlabel("t (s)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    return path
+
+
+def _wec_fig(r: dict, path: Path) -> Path | None:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    sa = r.get("standalone") or {}
+    fig = Figure(figsize=(10, 7))
+    FigureCanvasAgg(fig)
+    ax = fig.subplots(2, 1)
+    c = r.get("coupled")
+    if c:
+        ax[0].plot(c["t"], np.asarray(c["z"]) - c["z_mean"], label="2-way coupled", color="C0")
+    p = sa.get("piston")
+    if p:
+        z = np.asarray(p["z"])
+        t = np.asarray(p["t"])
+        m = (t >= p["window"][0]) & (t <= p["window"][1])
+        ax[0].plot(t, z - z[m].mean(), label="stand-alone SPH piston flume", color="C1")
+    ax[0].set_ylabel("heave − mean (m)")
+    ax[0].set_xlabel("t (s)")
+    ax[0].legend(fontsize=8)
+    ax[0].grid(alpha=0.3)
+    ax[0].set_title("WEC heave in the regular wave H 0.04 m, T 1.6 s")
+    dcy = sa.get("decay")
+    if dcy:
+        ax[1].plot(dcy["t"], dcy["z"], color="C2", label="free decay (SPH)")
+        tt = np.asarray(dcy["t"])
+        wn = 2 * math.pi / dcy["T_n"]
+        wd = 2 * math.pi / dcy["T_d"]
+        ax[1].axhline(dcy["z_eq"], color="0.5", lw=0.8)
+        ax[1].set_title(f"free decay: T_n = {dcy['T_n']:.3f} s, ζ = {dcy['zeta']:.3f} (fit rms {dcy['rms']:.1e} m)")
+        _ = (tt, wn, wd)
+    ax[1].set_xlabel("t (s)")
+    ax[1].set_ylabel("z (m)")
+    ax[1].grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    return path
+
+
+def _strip_series(v):
+    if isinstance(v, dict):
+        return {k: _strip_series(u) for k, u in v.items() if not k.endswith("_series")}
+    if isinstance(v, list):
+        return [_strip_series(u) for u in v]
+    return v
+
+
+def render_markdown(preset: str, results: dict, meta: dict) -> str:
+    L = [f"# Validation campaign — preset `{preset}`", ""]
+    L += ["Command: `" + meta.get("command", f"wavecouple validate --preset {preset}") + "`", "",
+          f"Total wall time: {meta.get('wall_s', 0):.0f} s. Machine:", "", "```", meta.get("machine", "?"), "```", ""]
+    if preset == "quick":
+        L += [QUICK_NOTES, ""]
+    L += ["Method: crest and trough are the means over the steady window (services.broker.accuracy."
+          "steady_window: ramp + travel from the generation zone's edge at c_g + 2 periods of zone start-up; "
+          "the last 5 periods when the record allows) of the SPH surface η_SPH at the x_req nearest the zone "
+          "centre, of the coupled run's far-field gauge there, and of the far-field-alone run's; the theory is "
+          "the finite-depth reference named in each row (stream function for III and IV). acc % (eq. 12) = "
+          "100·a/a_theory; acc_h (eq. 13) = |a − a_theory|/h, h = 1.2·√2·dp of the zone.", ""]
+    waves = [c for c in WAVE_CASES if c in results]
+    if waves:
+        L += ["## Table III: accuracy at the zone centre", "",
+              "| wave | series | dp (m) | waves | crest acc % | crest acc_h | trough acc % | trough acc_h | "
+              "paper crest | paper trough | wall (s) | wall / sim s |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+        for c in waves:
+            r = results[c]
+            p = PAPER_TABLE_III[c]
+            rows = r.get("rows", {})
+            if not rows:
+                L.append(f"| {c} | **failed**: {r.get('error_coupled') or r.get('analysis_error') or r.get('status_coupled')} "
+                         "| | | | | | | | | | |")
+                continue
+            for key, lab in (("sph", "coupled, SPH η_SPH"), ("ff_coupled", "coupled, far-field gauge"),
+                             ("ff_alone", "far field alone")):
+                row = rows.get(key)
+                if not row:
+                    continue
+                wall = r.get("wall_reference_s") if key == "ff_alone" else r.get("wall_coupled_s")
+                paper = (f"{p['crest'][0]:.0f} % / {p['crest'][1]:.2f}", f"{p['trough'][0]:.0f} % / {p['trough'][1]:.2f}") \
+                    if key == "sph" else ("", "")
+                L.append(f"| {c} ({r.get('theory_reference')}) | {lab} | {r.get('dp', 0):g} | {row.get('n_waves')} | "
+                         f"{_f(row.get('crest_acc'))} | {_f(row.get('crest_acc_h'), '.3f')} | "
+                         f"{_f(row.get('trough_acc'))} | {_f(row.get('trough_acc_h'), '.3f')} | {paper[0]} | {paper[1]} | "
+                         f"{_f(wall, '.0f')} | {_f(wall / r['duration'] if wall else None, '.2f')} |")
+        L += ["", "Theory crest/trough (m): " + "; ".join(
+            f"{c}: {results[c].get('crest_theory', float('nan')):+.5f} / {results[c].get('trough_theory', float('nan')):+.5f}"
+            for c in waves if "crest_theory" in results[c]), ""]
+        L += ["## Reflection and transmission of the SPH zone (separation, 3 far-field gauges each side)", "",
+              "| wave | upstream gauges (m) | Kr up, coupled | Kr up, far field alone | Kr of the zone | "
+              "downstream gauges (m) | Kr down, coupled | Kr down, alone | Kt |",
+              "|---|---|---|---|---|---|---|---|---|"]
+        for c in waves:
+            r = results[c]
+            u, d = r.get("upstream", {}), r.get("downstream", {})
+            L.append(f"| {c} | {', '.join(f'{x:g}' for x in u.get('x', []))} | {_f(u.get('Kr'), '.3f')} | "
+                     f"{_f(u.get('Kr_ref'), '.3f')} | {_f(u.get('Kr_zone'), '.3f')} | "
+                     f"{', '.join(f'{x:g}' for x in d.get('x', []))} | {_f(d.get('Kr'), '.3f')} | "
+                     f"{_f(d.get('Kr_ref'), '.3f')} | {_f(r.get('Kt'), '.3f')} |")
+        L += ["", "Kr of the zone = |Z_R,coupled − Z_R,alone| / |Z_I| at the peak frequency (the zone's own "
+              "reflection, the absorber's removed by superposition); Kt = incident amplitude behind the zone, "
+              "coupled / far field alone.", ""]
+        if meta.get("fig8"):
+            L += [f"![Fig. 8]({meta['fig8']})", ""]
+    if "WEC" in results:
+        r = results["WEC"]
+        sa = r.get("standalone") or {}
+        c = r.get("coupled") or {}
+        p = sa.get("piston") or {}
+        dcy = sa.get("decay") or {}
+        L += ["## WEC (section III.C)", "",
+              "| quantity | coupled (2-way) | stand-alone SPH | difference |", "|---|---|---|---|",
+              f"| dp (m) | {sa.get('dp', '–')} | {sa.get('dp', '–')} | |",
+              f"| equilibrium draft (m), nominal {sa.get('draft_nominal', 0.3232)} | | {_f(sa.get('draft_eq'), '.4f')} "
+              f"(still-water run: {_f(sa.get('draft_eq_still'), '.4f')}) | |",
+              f"| free decay natural period T_n (s) | | {_f(dcy.get('T_n'), '.3f')} | |",
+              f"| free decay damping ratio ζ | | {_f(dcy.get('zeta'), '.3f')} | |",
+              f"| incident wave amplitude (m), separation | {_f(c.get('incident_amp'), '.5f')} | "
+              f"{_f(p.get('incident_amp'), '.5f')} | |",
+              f"| heave amplitude in the regular wave (m) | {_f(c.get('heave_amp'), '.5f')} | "
+              f"{_f(p.get('heave_amp'), '.5f')} | {_f(r.get('heave_diff_percent'), '+.1f')} % |",
+              f"| wall time (s) / simulated (s) | {_f(r.get('wall_coupled_s'), '.0f')} / {r.get('duration')} | "
+              f"{_f(p.get('wall_s'), '.0f')} / {_f(p.get('t_end'), '.1f')} | cost ratio "
+              f"(coupled / stand-alone, per simulated s) {_f(r.get('cost_ratio'), '.2f')} |", ""]
+        if p:
+            L += [f"Stand-alone flume: {p.get('length', 0):.2f} m long, piston (linear Biesel, stroke "
+                  f"{p.get('stroke', 0) * 1000:.1f} mm) at x = 0, body at x = {p.get('x_body')} m, damping zone from "
+                  f"x = {p.get('x_body', 0) + 1.5:g} m to the end; {p.get('particles')} particles; window "
+                  f"{p.get('window', [0, 0])[0]:.2f}–{p.get('window', [0, 0])[1]:.2f} s (ends before the paddle's "
+                  "re-reflection of the body's scattered wave reaches the body).", ""]
+        for k in ("notes",):
+            for n in r.get(k, []):
+                L.append(f"- {n}")
+        if r.get("standalone_error"):
+            L.append(f"- stand-alone SPH failed: {r['standalone_error']}")
+        if meta.get("wec_fig"):
+            L += ["", f"![WEC]({meta['wec_fig']})", ""]
+    L += ["## Runs", "", "| case | scene | overrides | status (reference / coupled) | wall (s) reference / coupled |",
+          "|---|---|---|---|---|"]
+    for c, r in results.items():
+        L.append(f"| {c} | {Path(r.get('scene_file', '?')).name} | {' '.join(r.get('overrides', [])) or '–'} | "
+                 f"{r.get('status_reference', '–')} / {r.get('status_coupled', '–')} | "
+                 f"{_f(r.get('wall_reference_s'), '.0f')} / {_f(r.get('wall_coupled_s'), '.0f')} |")
+    notes = [(c, n) for c, r in results.items() for n in r.get("notes", [])]
+    errs = [(c, r[k]) for c, r in results.items() for k in ("error_coupled", "error_reference", "analysis_error",
+                                                             "report_error") if r.get(k)]
+    if notes or errs:
+        L += ["", "## Notes", ""] + [f"- {c}: {n}" for c, n in notes + errs]
+    return "\n".join(L) + "\n"
+
+
+def run_validation(preset: str = "quick", cases: list[str] | None = None, out_dir: Path = Path("validation"), *,
+                   extra: dict[str, list[str]] | None = None, command: str | None = None, log=print) -> int:
+    """Run the campaign (see the module doc); returns 0 when every case ran and was
+    analysed, 1 otherwise, 2 for bad arguments.  ``extra``: per-case "key=value"
+    overrides on top of the preset's (bench scripts: e.g. a coarser dp for ``paper``)."""
+    out_dir = Path(out_dir)
+    if preset not in ("quick", "paper"):
+        log(f"validate: unknown preset {preset!r} (quick or paper)")
+        return 2
+    cases = list(cases) if cases else list(ALL_CASES)
+    bad = [c for c in cases if c not in ALL_CASES]
+    if bad:
+        log(f"validate: unknown case(s) {bad}: expected some of {','.join(ALL_CASES)}")
+        return 2
+    out_dir.mkdir(parents=True, exist_ok=True)
+    extra = extra or {}
+    t0 = time.perf_counter()
+    results: dict[str, dict] = {}
+    for c in cases:
+        try:
+            if c == "WEC":
+                results[c] = run_wec_case(preset, out_dir, extra.get(c), log=log)
+            else:
+                results[c] = run_wave_case(c, preset, out_dir, extra.get(c), log=log)
+        except Exception as e:  # noqa: BLE001
+            results[c] = dict(ok=False, analysis_error=f"{type(e).__name__}: {e}", traceback=traceback.format_exc())
+            log(f"case {c} failed: {e}")
+    meta = dict(wall_s=time.perf_counter() - t0, machine=machine_description(),
+                command=command or f"wavecouple validate --preset {preset} --cases {','.join(cases)} --out {out_dir}")
+    try:
+        p = _fig8(results, out_dir / "fig8.png")
+        if p:
+            meta["fig8"] = p.name
+    except Exception as e:  # noqa: BLE001
+        meta["fig8_error"] = f"{type(e).__name__}: {e}"
+    if "WEC" in results:
+        try:
+            p = _wec_fig(results["WEC"], out_dir / "wec.png")
+            if p:
+                meta["wec_fig"] = p.name
+        except Exception as e:  # noqa: BLE001
+            meta["wec_fig_error"] = f"{type(e).__name__}: {e}"
+    (out_dir / "validation.md").write_text(render_markdown(preset, results, meta))
+    (out_dir / "validation.json").write_text(json.dumps(_json_clean(dict(
+        preset=preset, meta=meta, paper_table_iii=PAPER_TABLE_III, table_ii=TABLE_II,
+        results=_strip_series(results))), indent=1))
+    ok = all(r.get("ok") for r in results.values())
+    log(f"validation {'complete' if ok else 'finished with failures'}: {out_dir / 'validation.md'}")
+    return 0 if ok else 1

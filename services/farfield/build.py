@@ -1,0 +1,53 @@
+"""Build a :class:`~services.farfield.solver.FarField` from a scene (schemas.scene.Scene).
+
+Attribute names used (see ``schemas/scene.py``): ``scene.flume.length``,
+``.depth`` (m or None), ``.bathymetry`` ([[x, depth], ...] or None);
+``scene.wave.theory, .height, .period, .ramp, .seed, .gamma``;
+``scene.farfield.dx, .levels, .order, .dt, .generation, .absorption,
+.smoothing, .breaking_filter``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .grid import depth_profile
+from .solver import FarField
+
+__all__ = ["farfield_from_scene", "wave_depth"]
+
+
+def wave_depth(scene) -> float:
+    """Still-water depth (m) the incident wave is computed for: the flat depth,
+    or the bathymetry's depth at the inner edge of the generation zone (at x = 0
+    without one)."""
+    f = scene.flume
+    if f.bathymetry is None:
+        return float(f.depth)
+    gen = scene.farfield.generation
+    if gen is None:
+        xg = 0.0
+    else:
+        x0, x1 = gen
+        xg = x1 if x0 <= f.length - x1 else x0
+    return float(depth_profile(np.array([xg]), None, f.bathymetry)[0])
+
+
+def farfield_from_scene(scene, **overrides) -> FarField:
+    """The far field of ``scene`` (its wave built by :func:`services.waves.make_wave`);
+    ``overrides`` are passed on to :class:`FarField` (e.g. ``solver="direct"``)."""
+    from services.waves import make_wave
+
+    f, w, ff = scene.flume, scene.wave, scene.farfield
+    wave = make_wave(theory=w.theory, height=w.height, period=w.period, depth=wave_depth(scene),
+                     seed=getattr(w, "seed", 1), gamma=getattr(w, "gamma", 3.3))
+    kw = dict(length=f.length, dx=ff.dx, depth=f.depth,
+              bathymetry=None if f.bathymetry is None else [list(p) for p in f.bathymetry],
+              levels=ff.levels, order=ff.order, dt=ff.dt, wave=wave, ramp=w.ramp,
+              generation=None if ff.generation is None else tuple(ff.generation),
+              absorption=None if ff.absorption is None else tuple(ff.absorption),
+              smoothing=bool(ff.smoothing), breaking_filter=bool(ff.breaking_filter))
+    if f.bathymetry is not None:
+        kw["depth"] = None
+    kw.update(overrides)
+    return FarField(**kw)

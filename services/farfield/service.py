@@ -1,0 +1,121 @@
+"""The far-field service: a thin adapter from protocol messages to :class:`FarField` calls.
+
+``python -m services.farfield.service --connect tcp/HOST:7447`` (or ``wavecouple serve farfield``).
+The scene comes from the broker's Configure: a service host needs no scene file.
+
+Per step n (DESIGN.md §2): Step(n, t_n, points) → sample u, w at the layers' points (t_n) →
+RK4 step → sample again (t_{n+1}), η and Φ̃ at every zone's x_req, η at the gauges →
+FarfieldState.  In two-way mode the Feedback of step n is applied before Step n+1 is taken
+(a Step that arrives first waits for it).
+"""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from schemas.messages import (Checkpoint, CheckpointDone, Configure, FarfieldReady, FarfieldState, Feedback,
+                              Shutdown, Step, Surface, Velocities)
+from services import __version__
+from services.broker.protocol import RunFailed, ServiceLink, load_factory, run_service, service_argparser
+
+DEFAULT_FACTORY = "services.farfield.build:farfield_from_scene"
+
+
+def _body(link: ServiceLink, cfg: Configure, factory) -> int:
+    from schemas.scene import validate_scene
+
+    scene, _ = validate_scene(cfg.scene, "scene from the broker")
+    t0 = time.perf_counter()
+    ff = factory(scene)
+    x_req = {z.name: np.asarray(ff.grid_points_in(z.x[0], z.x[1]), float) for z in cfg.zones}
+    gauges = np.asarray(cfg.gauges, float)
+    nx = len(getattr(ff, "x", [])) or int(round(scene.flume.length / scene.farfield.dx)) + 1
+    link.send(FarfieldReady(**link.header(-1, ff.t), nx=nx, dx=scene.farfield.dx, levels=scene.farfield.levels,
+                            x_req=x_req, gauges=gauges, build_s=time.perf_counter() - t0))
+    two_way = cfg.mode == "two-way" and bool(cfg.zones)
+    expect = 0                 # next step to take
+    awaiting_feedback = None   # step whose Feedback must come before the next Step
+    held: Step | None = None   # a Step that arrived before that Feedback
+    idle_s = max(3600.0, 10 * scene.coupling.timeout_s)
+    while True:
+        msg = held if (held is not None and awaiting_feedback is None) else link.recv(timeout=idle_s)
+        if msg is held:
+            held = None
+        if msg is None:
+            raise RunFailed(f"no message from the broker for {idle_s:g} s")
+        if isinstance(msg, Shutdown):
+            link.log(f"shutdown: {msg.reason}")
+            return 0
+        if isinstance(msg, Feedback):
+            if msg.step != awaiting_feedback:
+                link.log(f"refused Feedback for step {msg.step} (awaiting {awaiting_feedback})")
+                continue
+            for zone, ow in msg.zones.items():
+                ff.overwrite(ow.x_lo, ow.x_hi, ow.x, ow.eta, ow.phi)
+            awaiting_feedback = None
+            continue
+        if isinstance(msg, Checkpoint):
+            path = Path(msg.path)
+            path.mkdir(parents=True, exist_ok=True)
+            fname = path / "farfield.h5"
+            import h5py
+            with h5py.File(fname, "w") as f:
+                g = f.create_group("farfield")
+                ff.save_checkpoint(g)
+                f.attrs["step"] = expect
+                f.attrs["version"] = __version__
+            link.send(CheckpointDone(**link.header(msg.step, ff.t), path=str(fname), tag=msg.tag))
+            continue
+        if not isinstance(msg, Step):
+            continue
+        if msg.step != expect:
+            link.log(f"refused Step {msg.step} (expected step {expect})")
+            continue
+        if awaiting_feedback is not None:
+            held = msg
+            continue
+        if abs(msg.dt - scene.farfield.dt) > 1e-12 * scene.farfield.dt or abs(msg.t - ff.t) > 1e-6 * max(1.0, msg.dt):
+            raise RunFailed(f"Step {msg.step}: t = {msg.t}, dt = {msg.dt} do not match the far field "
+                            f"(t = {ff.t}, dt = {scene.farfield.dt})")
+        tc = time.perf_counter()
+        start = {z: {s: ff.velocity(p.x, p.z) for s, p in sides.items()} for z, sides in msg.points.items()}
+        ff.step()
+        vel = {}
+        for z, sides in msg.points.items():
+            vel[z] = {}
+            for s, p in sides.items():
+                u, w = ff.velocity(p.x, p.z)
+                vel[z][s] = Velocities(u_start=start[z][s][0], w_start=start[z][s][1], u=u, w=w)
+        surf = {}
+        for z, xs in x_req.items():
+            eta, phi = ff.surface(xs)
+            surf[z] = Surface(eta=eta, phi=phi)
+        geta = ff.surface(gauges)[0] if gauges.size else np.zeros(0)
+        link.send(FarfieldState(**link.header(msg.step, ff.t), velocities=vel, surface=surf, gauges=geta,
+                                compute_s=time.perf_counter() - tc))
+        expect += 1
+        if two_way:
+            awaiting_feedback = msg.step
+
+
+def serve(*, connect: list[str], listen: list[str] | None = None, zenoh_config: str | None = None,
+          run_id: str | None = None, factory: str | None = None, announce_version: str | None = None,
+          wait_s: float = 600.0) -> int:
+    """Run the far-field service until the broker shuts it down.  Returns the exit code
+    (0 done, 1 failed, 2 refused by the broker)."""
+    fac = load_factory(factory, DEFAULT_FACTORY)
+    link = ServiceLink("farfield", None, connect=connect, listen=listen, zenoh_config=zenoh_config, run_id=run_id,
+                       version=announce_version or __version__, wait_s=wait_s)
+    return run_service(link, lambda lk, cfg: _body(lk, cfg, fac))
+
+
+def main(argv: list[str] | None = None) -> int:
+    a = service_argparser("farfield").parse_args(argv)
+    return serve(connect=a.connect, listen=a.listen, zenoh_config=a.zenoh_config, run_id=a.run_id,
+                 factory=a.factory, announce_version=a.announce_version, wait_s=a.wait)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

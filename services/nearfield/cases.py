@@ -1,0 +1,258 @@
+"""Stand-alone near-field cases for validating the SPH alone.
+
+``run_case(name, settings, out_dir) -> Path`` runs ``still-water``,
+``dam-break``, ``piston`` or ``decay`` and writes ``out_dir/results.h5``: root
+attrs ``status`` ('running', then 'complete' or 'failed: <reason>'), ``scene``
+(JSON of the settings used), ``version``, ``wall_time_s``; time series under
+``/case`` with a ``units`` attribute, appended and flushed as the run goes so
+a killed run keeps what it did.
+
+Dam break: Martin & Moyce (1952) column of width a = 2.25 in = 0.05715 m and
+height 2a (their n^2 = 2 series, the configuration of PySPH's dam_break_2d
+example), in a tank 8a long and 4a high; surge front Z = x/a against
+T = t sqrt(2 g / a).
+"""
+from __future__ import annotations
+
+import json
+import math
+import time
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from . import kernels as K
+from .solver import NearField
+from .wavemaker import piston_displacement, piston_stroke, wavenumber
+
+__all__ = ["CASES", "run_case", "case_settings"]
+
+A_MM = 0.05715  # Martin & Moyce column width, m (2.25 in)
+
+CASES = {
+    "still-water": dict(length=0.6, depth=0.3, dp=0.02, duration=2.0, output_dt=0.05,
+                        coefsound=20.0, threads=None),
+    "dam-break": dict(column_width=A_MM, column_height=2 * A_MM, tank_length=8 * A_MM,
+                      tank_height=4 * A_MM, dp=A_MM / 40, duration=0.3, output_dt=0.0025,
+                      alpha=0.1, coefsound=20.0, threads=None),
+    "piston": dict(depth=0.1, kd=1.0, height=0.02, dp=0.004, wavelengths=4.0,
+                   damping_wavelengths=1.25, periods=7.0, ramp_periods=2.0, output_dt=0.01,
+                   coefsound=10.0, threads=None),
+    "decay": dict(shape="box", width=0.2, draft=0.1, depth=0.4, tank_length=1.6, dp=0.0125,
+                  offset=0.02, duration=2.5, damping_length=0.4, output_dt=0.005,
+                  coefsound=10.0, body_inset=0.5, threads=None),
+}
+
+
+def case_settings(name, settings=None):
+    """Defaults of case ``name`` updated by ``settings``; unknown keys raise
+    ValueError naming the key, its value and the valid keys."""
+    if name not in CASES:
+        raise ValueError(f"unknown case {name!r}; valid cases: {sorted(CASES)}")
+    s = dict(CASES[name])
+    for k, v in (settings or {}).items():
+        if k not in s:
+            raise ValueError(f"case {name!r}: unknown setting {k!r} = {v!r}; valid keys: {sorted(s)}")
+        d = CASES[name][k]
+        if isinstance(d, float) and not isinstance(v, bool):
+            try:
+                v = float(v)
+            except (TypeError, ValueError):
+                raise ValueError(f"case {name!r}: setting {k!r} = {v!r} is not a number") from None
+        s[k] = v
+    return s
+
+
+def _version():
+    try:
+        from importlib.metadata import version
+        return version("wavecouple")
+    except Exception:  # pragma: no cover
+        return "0.1.0"
+
+
+class _Writer:
+    def __init__(self, path, name, settings):
+        self.f = h5py.File(path, "w")
+        self.f.attrs["status"] = "running"
+        self.f.attrs["scene"] = json.dumps(dict(case=name, **settings))
+        self.f.attrs["version"] = _version()
+        self.f.attrs["wall_time_s"] = 0.0
+        self.t0 = time.perf_counter()
+        self.g = self.f.create_group("case")
+
+    def series(self, name, units, tail=()):
+        ds = self.g.create_dataset(name, shape=(0,) + tuple(tail), maxshape=(None,) + tuple(tail),
+                                   dtype="f8", chunks=(256,) + tuple(tail))
+        ds.attrs["units"] = units
+        return ds
+
+    def append(self, **vals):
+        for k, v in vals.items():
+            ds = self.g[k]
+            n = ds.shape[0]
+            ds.resize(n + 1, axis=0)
+            ds[n] = v
+
+    def flush(self):
+        self.f.attrs["wall_time_s"] = time.perf_counter() - self.t0
+        self.f.flush()
+
+    def close(self, status):
+        self.f.attrs["status"] = status
+        self.flush()
+        self.f.close()
+
+
+def _front(nf):
+    """Surge front: the largest x of fluid particles near the bed, plus dp/2."""
+    fl = nf.I[K.KIND] == K.FLUID
+    x = nf.F[K.X, fl]
+    z = nf.F[K.Z, fl]
+    bed = -nf.depth_fn(x)
+    near = z < bed + 6 * nf.dp
+    return float(x[near].max() + 0.5 * nf.dp) if near.any() else float("nan")
+
+
+def _run_loop(nf, w, duration, dt_out, sample, drive=None):
+    n = int(math.ceil(duration / dt_out - 1e-9))
+    sample(0.0)
+    for i in range(1, n + 1):
+        t1 = min(i * dt_out, duration)
+        if drive is None:
+            nf.advance(t1)
+        else:
+            nf.advance(t1, **drive(nf.t, t1))
+        sample(t1)
+        w.flush()
+
+
+def run_case(name, settings=None, out_dir="."):
+    """Run a stand-alone case; returns the path of results.h5 (see module doc)."""
+    s = case_settings(name, settings)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "results.h5"
+    w = _Writer(path, name, s)
+    try:
+        _CASE_FN[name](s, w)
+    except BaseException as exc:  # keep what was done
+        w.close(f"failed: {type(exc).__name__}: {exc}")
+        raise
+    w.close("complete")
+    return path
+
+
+def _still_water(s, w):
+    nf = NearField(x0=0.0, x1=s["length"], dp=s["dp"], depth=s["depth"], z_top=0.25 * s["depth"],
+                   coefsound=s["coefsound"], threads=s["threads"], bed_extension=0.0)
+    xg = np.linspace(0.1, 0.9, 5) * s["length"]
+    w.g.create_dataset("gauge_x", data=xg).attrs["units"] = "m"
+    w.series("time", "s")
+    w.series("eta", "m", (xg.size,))
+    w.series("max_speed", "m/s")
+
+    def sample(t):
+        _, _, u, ww, _ = nf.particles("fluid")
+        w.append(time=t, eta=nf.surface_elevation(xg), max_speed=float(np.hypot(u, ww).max()))
+
+    _run_loop(nf, w, s["duration"], s["output_dt"], sample)
+    w.f.attrs["particles"] = nf.N
+    w.f.attrs["substeps"] = nf.diagnostics()["substeps"]
+
+
+def _dam_break(s, w):
+    a = s["column_width"]
+    nf = NearField(x0=0.0, x1=s["tank_length"], dp=s["dp"], depth=s["column_height"],
+                   z_top=s["tank_height"] - s["column_height"], fill_x=(0.0, a),
+                   alpha=s["alpha"], coefsound=s["coefsound"], threads=s["threads"],
+                   bed_extension=0.0)
+    w.series("time", "s")
+    w.series("front", "m")
+    w.series("time_star", "1 (t sqrt(2 g / a))")
+    w.series("front_star", "1 (x / a)")
+    fac = math.sqrt(2 * nf.g / a)
+
+    def sample(t):
+        x = _front(nf)
+        w.append(time=t, front=x, time_star=t * fac, front_star=x / a)
+
+    _run_loop(nf, w, s["duration"], s["output_dt"], sample)
+    w.f.attrs["particles"] = nf.N
+    w.f.attrs["substeps"] = nf.diagnostics()["substeps"]
+    w.f.attrs["compute_s"] = nf.diagnostics()["compute_s"]
+
+
+def _piston(s, w):
+    d, H = s["depth"], s["height"]
+    k = s["kd"] / d
+    g = 9.81
+    om = math.sqrt(g * k * math.tanh(k * d))
+    T = 2 * math.pi / om
+    L = 2 * math.pi / k
+    length = s["wavelengths"] * L + s["damping_wavelengths"] * L
+    xd0 = s["wavelengths"] * L
+    nf = NearField(x0=0.0, x1=length, dp=s["dp"], depth=d, wave_height=H,
+                   coefsound=s["coefsound"], threads=s["threads"],
+                   damping=[dict(x_start=xd0, x_end=length, redumax=10.0)],
+                   bed_extension=max(0.6 * piston_stroke(H, T, d) + 10 * s["dp"], 20 * s["dp"]))
+    xg = np.array([L, 1.5 * L, 2.0 * L, 2.5 * L])
+    w.g.create_dataset("gauge_x", data=xg).attrs["units"] = "m"
+    w.f["case"].attrs.update(dict(period=T, wavelength=L, stroke=piston_stroke(H, T, d),
+                                  target_height=H))
+    w.series("time", "s")
+    w.series("eta", "m", (xg.size,))
+    w.series("paddle", "m")
+    nl = nf.layer_z["left"].size
+
+    def drive(t0, t1):
+        return dict(left=(np.full(nl, float(piston_displacement(t0, H, T, d, s["ramp_periods"]))),
+                          np.full(nl, float(piston_displacement(t1, H, T, d, s["ramp_periods"])))))
+
+    def sample(t):
+        w.append(time=t, eta=nf.surface_elevation(xg),
+                 paddle=float(piston_displacement(t, H, T, d, s["ramp_periods"])))
+
+    _run_loop(nf, w, s["periods"] * T, s["output_dt"], sample, drive)
+    w.f.attrs["particles"] = nf.N
+
+
+def _decay(s, w):
+    depth, L = s["depth"], s["tank_length"]
+    from .geometry import BodySpec
+    rest = BodySpec.from_any(dict(shape=s["shape"], x=0.5 * L, width=s["width"], draft=s["draft"]))
+    mass = 1000.0 * rest.area_properties(s["dp"])[4]  # floats at the draft (Archimedes)
+    # built at the displaced position (fluid fills around it), mass of the rest draft
+    body = dict(shape=s["shape"], x=0.5 * L, width=s["width"], draft=s["draft"] - s["offset"],
+                height=rest.height, mass=mass, dof=["heave"])
+    dl = s["damping_length"]
+    damping = [dict(x_start=dl, x_end=0.0), dict(x_start=L - dl, x_end=L)] if dl > 0 else None
+    nf = NearField(x0=0.0, x1=L, dp=s["dp"], depth=depth, z_top=2 * s["draft"] + 4 * s["dp"],
+                   bodies=[body], coefsound=s["coefsound"], threads=s["threads"],
+                   damping=damping, bed_extension=0.0, body_inset=s["body_inset"])
+    b = w.g.create_group("bodies/0")
+    for nm, units in (("position", "m, m, rad"), ("velocity", "m/s, m/s, rad/s"),
+                      ("force", "N/m, N/m, N m/m")):
+        ds = b.create_dataset(nm, shape=(0, 3), maxshape=(None, 3), dtype="f8", chunks=(256, 3))
+        ds.attrs["units"] = units
+    w.series("time", "s")
+    st = nf.bodies_state()[0]
+    b.attrs.update(dict(mass=st["mass"], z_rest=float(nf._bpos[0, 1] - s["offset"]),
+                        draft_archimedes=s["draft"]))
+
+    def sample(t):
+        st = nf.bodies_state()[0]
+        w.append(time=t)
+        for nm in ("position", "velocity", "force"):
+            ds = b[nm]
+            n = ds.shape[0]
+            ds.resize(n + 1, axis=0)
+            ds[n] = st[nm]
+
+    _run_loop(nf, w, s["duration"], s["output_dt"], sample)
+    w.f.attrs["particles"] = nf.N
+
+
+_CASE_FN = {"still-water": _still_water, "dam-break": _dam_break, "piston": _piston,
+            "decay": _decay}

@@ -1,0 +1,251 @@
+"""Particle layouts of a near-field zone: fluid lattice, bed, end layers, bodies.
+
+All functions are vectorised numpy (no Python loop over particles; the loops
+here run over columns, layers or rings).  Coordinates: x along the flume, z up,
+z = 0 the still-water level, bed at z = -depth(x).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+BODY_SHAPES = ("box", "circle", "cylinder-hemisphere")
+BODY_DOFS = ("surge", "heave", "pitch")
+
+
+def depth_function(depth=None, bathymetry=None):
+    """Return d(x) (m, positive down): a flat ``depth`` or the piecewise-linear
+    ``bathymetry`` [[x, depth], ...] (constant beyond its ends)."""
+    if bathymetry is not None:
+        tab = np.asarray(bathymetry, dtype=float)
+        if tab.ndim != 2 or tab.shape[1] != 2 or tab.shape[0] < 1:
+            raise ValueError(f"bathymetry must be [[x, depth], ...], got shape {tab.shape}")
+        order = np.argsort(tab[:, 0], kind="stable")
+        bx, bd = tab[order, 0], tab[order, 1]
+        return lambda x: np.interp(np.asarray(x, dtype=float), bx, bd)
+    if depth is None:
+        raise ValueError("give depth or bathymetry")
+    d = float(depth)
+    if not d > 0:
+        raise ValueError(f"depth must be > 0, got {depth}")
+    return lambda x: np.full(np.shape(x), d, dtype=float)
+
+
+def surface_function(surface=None):
+    """Initial free surface eta0(x): 0 (still water) or piecewise linear [[x, eta], ...]."""
+    if surface is None:
+        return lambda x: np.zeros(np.shape(x), dtype=float)
+    tab = np.asarray(surface, dtype=float)
+    order = np.argsort(tab[:, 0], kind="stable")
+    sx, se = tab[order, 0], tab[order, 1]
+    return lambda x: np.interp(np.asarray(x, dtype=float), sx, se)
+
+
+def fluid_lattice(x0, x1, dp, depth_fn, eta_fn, fill_x=None):
+    """Fluid particles on a lattice of spacing dp: columns x_i = x0 + dp/2 + i dp
+    (x_i <= x1 - dp/2), rows hanging from the column's surface,
+    z = eta0(x_i) - dp/2 - k dp, kept while the particle's cell lies above the
+    bed (z - dp/2 >= -d(x_i)).  With a flat still surface every column ends
+    exactly at z = 0.  ``fill_x=(xa, xb)`` keeps only columns in [xa, xb]
+    (dam-break column).  Returns x, z, eta0 of the column of each particle."""
+    ncol = int(math.floor((x1 - x0) / dp + 1e-9))
+    xc = x0 + dp * (0.5 + np.arange(ncol))
+    if fill_x is not None:
+        xc = xc[(xc >= fill_x[0] - 1e-9 * dp) & (xc <= fill_x[1] + 1e-9 * dp)]
+    eta = eta_fn(xc)
+    bed = -depth_fn(xc)
+    nrow = np.floor((eta - bed) / dp + 1e-9).astype(np.int64)
+    nrow = np.maximum(nrow, 0)
+    tot = int(nrow.sum())
+    col = np.repeat(np.arange(xc.size), nrow)
+    start = np.concatenate(([0], np.cumsum(nrow)[:-1]))
+    k = np.arange(tot) - np.repeat(start, nrow)
+    x = xc[col]
+    z = eta[col] - dp * (0.5 + k)
+    return x, z, eta[col]
+
+
+def bed_particles(xa, xb, x0, dp, depth_fn, nlayers):
+    """Fixed bed: columns on the fluid lattice (x0 + dp/2 + i dp) from xa to xb,
+    ``nlayers`` rows below the bed line, z = -d(x) - dp/2 - k dp."""
+    i0 = int(math.floor((xa - x0) / dp))
+    i1 = int(math.ceil((xb - x0) / dp))
+    xc = x0 + dp * (0.5 + np.arange(i0, i1 + 1))
+    bed = -depth_fn(xc)
+    x = np.repeat(xc, nlayers)
+    z = np.repeat(bed, nlayers) - dp * (0.5 + np.tile(np.arange(nlayers), xc.size))
+    return x, z
+
+
+def layer_centres(z_lowest, z_top, dp):
+    """Layer centres from the lowest fluid row up, one dp apart, until the top
+    layer's upper face reaches z_top."""
+    n = int(math.ceil((z_top - z_lowest) / dp + 0.5 - 1e-9))
+    n = max(n, 1)
+    return z_lowest + dp * np.arange(n)
+
+
+def layer_particles(side, x_face, zc, dp, ncols):
+    """Particles of a stack of layers: each layer a row of ``ncols`` particles
+    outside the fluid (left: x < x_face, right: x > x_face), the first at dp/2
+    from the face.  Returns x, z, layer index (0-based within the side)."""
+    sgn = -1.0 if side == "left" else 1.0
+    cx = x_face + sgn * dp * (0.5 + np.arange(ncols))
+    x = np.tile(cx, zc.size)
+    z = np.repeat(zc, ncols)
+    lay = np.repeat(np.arange(zc.size), ncols)
+    return x, z, lay
+
+
+# ---------------------------------------------------------------------------
+# bodies
+# ---------------------------------------------------------------------------
+def _get(obj, key, default=None):
+    if isinstance(obj, dict):
+        return obj.get(key, default)
+    return getattr(obj, key, default)
+
+
+@dataclass
+class BodySpec:
+    """A rigid 2D section, per unit width.  ``z_bottom`` = -draft at rest."""
+
+    shape: str
+    x: float
+    width: float
+    draft: float
+    height: float
+    dof: tuple
+    mass: float | None = None
+    extra: dict = field(default_factory=dict)
+
+    @classmethod
+    def from_any(cls, b):
+        shape = _get(b, "shape")
+        if shape not in BODY_SHAPES:
+            raise ValueError(f"body shape {shape!r} is not one of {BODY_SHAPES}")
+        width = float(_get(b, "width"))
+        draft = float(_get(b, "draft"))
+        height = _get(b, "height")
+        if shape == "circle":
+            height = width
+        elif height is None:
+            height = 2.0 * draft
+        height = float(height)
+        if shape == "cylinder-hemisphere":
+            height = max(height, 0.5 * width)
+        dof = tuple(_get(b, "dof", ("heave",)) or ())
+        for d in dof:
+            if d not in BODY_DOFS:
+                raise ValueError(f"body dof {d!r} is not one of {BODY_DOFS}")
+        mass = _get(b, "mass")
+        return cls(shape=shape, x=float(_get(b, "x")), width=width, draft=draft,
+                   height=height, dof=dof, mass=None if mass is None else float(mass))
+
+    def to_dict(self):
+        return dict(shape=self.shape, x=self.x, width=self.width, draft=self.draft,
+                    height=self.height, dof=list(self.dof), mass=self.mass)
+
+    # shape in the rest frame: bottom at z = -draft, centred on x
+    def inside(self, px, pz, grow=0.0):
+        """Points inside the section grown by ``grow`` (rest frame)."""
+        b = self
+        R = 0.5 * b.width
+        lx = px - b.x
+        zb = -b.draft
+        if b.shape == "box":
+            return (np.abs(lx) < R + grow) & (pz > zb - grow) & (pz < zb + b.height + grow)
+        if b.shape == "circle":
+            return np.hypot(lx, pz - (zb + R)) < R + grow
+        zh = zb + R  # hemisphere centre
+        upper = (pz >= zh) & (np.abs(lx) < R + grow) & (pz < zb + b.height + grow)
+        lower = (pz < zh) & (np.hypot(lx, pz - zh) < R + grow)
+        return upper | lower
+
+    def particles(self, dp, nshell, inset=0.5):
+        """Boundary particles filling the section's outer shell (``nshell``
+        particle rows, enough to cover the kernel support), rest frame.  The
+        outer row lies ``inset`` dp inside the outline (0.5: the outline is
+        half a spacing outside the particles, as for the fluid lattice)."""
+        b = self
+        e = (inset - 0.5) * dp
+        if e != 0.0:
+            inner = BodySpec(shape=b.shape, x=b.x, width=b.width - 2 * e,
+                             draft=b.draft - e, height=b.height - 2 * e, dof=b.dof)
+            return inner.particles(dp, nshell, 0.5)
+        R = 0.5 * b.width
+        zb = -b.draft
+        if b.shape == "box":
+            nx = max(1, int(round(b.width / dp)))
+            nz = max(1, int(round(b.height / dp)))
+            sx, sz = b.width / nx, b.height / nz
+            gx, gz = np.meshgrid(-R + sx * (0.5 + np.arange(nx)), zb + sz * (0.5 + np.arange(nz)))
+            gx, gz = gx.ravel(), gz.ravel()
+            ix, iz = np.meshgrid(np.arange(nx), np.arange(nz))
+            ix, iz = ix.ravel(), iz.ravel()
+            shell = np.minimum(np.minimum(ix, nx - 1 - ix), np.minimum(iz, nz - 1 - iz)) < nshell
+            return b.x + gx[shell], gz[shell]
+        xs, zs = [], []
+        if b.shape == "circle":
+            cz = zb + R
+            for k in range(nshell):
+                r = R - dp * (0.5 + k)
+                if r < 0.25 * dp:
+                    xs.append(np.array([0.0]))
+                    zs.append(np.array([0.0]))
+                    break
+                n = max(3, int(round(2 * math.pi * r / dp)))
+                th = 2 * math.pi * (np.arange(n) + 0.5) / n
+                xs.append(r * np.cos(th))
+                zs.append(r * np.sin(th))
+            return b.x + np.concatenate(xs), cz + np.concatenate(zs)
+        # cylinder with a hemispherical bottom
+        zh = zb + R
+        top = zb + b.height
+        for k in range(nshell):
+            r = R - dp * (0.5 + k)
+            if r < 0.25 * dp:
+                break
+            n = max(2, int(round(math.pi * r / dp)))
+            th = math.pi + math.pi * (np.arange(n) + 0.5) / n
+            xs.append(r * np.cos(th))
+            zs.append(zh + r * np.sin(th))
+        nx = max(1, int(round(b.width / dp)))
+        sx = b.width / nx
+        nz = max(1, int(round((top - zh) / dp)))
+        sz = (top - zh) / nz
+        gx, gz = np.meshgrid(-R + sx * (0.5 + np.arange(nx)), zh + sz * (0.5 + np.arange(nz)))
+        ix, iz = np.meshgrid(np.arange(nx), np.arange(nz))
+        shell = (np.minimum(ix.ravel(), nx - 1 - ix.ravel()) < nshell) | (nz - 1 - iz.ravel() < nshell)
+        xs.append(gx.ravel()[shell])
+        zs.append(gz.ravel()[shell])
+        return b.x + np.concatenate(xs), np.concatenate(zs)
+
+    def area_properties(self, dp):
+        """Area, centroid (x, z) and polar second moment of area about the
+        centroid of the whole section, and its submerged area (z < 0) at rest,
+        by fine sampling (spacing <= dp/8)."""
+        b = self
+        s = min(dp / 8.0, b.width / 200.0)
+        R = 0.5 * b.width
+        xs = b.x - R + s * (0.5 + np.arange(int(math.ceil(b.width / s))))
+        zs = -b.draft + s * (0.5 + np.arange(int(math.ceil(b.height / s))))
+        gx, gz = np.meshgrid(xs, zs)
+        m = self.inside(gx, gz)
+        gx, gz = gx[m], gz[m]
+        area = gx.size * s * s
+        cx, cz = gx.mean(), gz.mean()
+        j = ((gx - cx) ** 2 + (gz - cz) ** 2).sum() * s * s
+        sub = np.count_nonzero(gz < 0.0) * s * s
+        if b.shape == "box":  # exact values
+            area = b.width * b.height
+            cx, cz = b.x, -b.draft + 0.5 * b.height
+            j = area * (b.width ** 2 + b.height ** 2) / 12.0
+            sub = b.width * min(b.draft, b.height)
+        elif b.shape == "circle":
+            area = math.pi * R * R
+            cx, cz = b.x, -b.draft + R
+            j = 0.5 * area * R * R
+        return area, cx, cz, j, sub

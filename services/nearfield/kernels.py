@@ -1,0 +1,556 @@
+"""Numba kernels of the near-field WCSPH solver.
+
+One small documented function per equation (PySPH style), then the few fused
+kernels that the solver calls every sub-step.  Every kernel is compiled with
+``cache=True`` so the test-suite pays the compile cost once per machine; the
+number of distinct kernels is kept small (sort, interact, reduce, predictor,
+corrector, eos and two probe kernels).
+
+State layout (structure of arrays, float64):
+
+``F`` (NF, N) float rows      ``I`` (NI, N) int64 rows
+  X, Z    position (m)           KIND   particle kind (FLUID, FIXED, LAYER, BODY, LOST)
+  U, W    velocity (m/s)         GRP    layer index (LAYER) or body index (BODY)
+  RHO     density (kg/m^3)       PID    original particle id
+  P, C    pressure (Pa), sound speed (m/s)
+  IR      1/rho (so that the pair loop needs a single division)
+  RX, RZ  reference coordinates: rest position (LAYER), body-frame offset (BODY)
+  X0 .. RHO0  Symplectic start-of-step copies (not permuted by the sort)
+
+``A`` (4, N): AX, AZ (m/s^2), DRHO (kg/m^3/s), VISC (max h-free viscous dt term, 1/s).
+
+Units are SI; the model is 2D x-z with gravity along -z, so masses are per
+unit width (kg/m) and densities kg/m^3.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+# rows of F
+X, Z, U, W, RHO, P, C, IR, RX, RZ, X0, Z0, U0, W0, RHO0 = range(15)
+NF = 15
+NF_SORT = 10  # rows X..RZ travel with the counting sort
+# rows of I
+KIND, GRP, PID, CELL = range(4)
+NI = 4
+# rows of A
+AX, AZ, DRHO, VISC = range(4)
+# particle kinds
+FLUID, FIXED, LAYER, BODY, LOST = 0, 1, 2, 3, 4
+
+
+# ---------------------------------------------------------------------------
+# equations (one function each)
+# ---------------------------------------------------------------------------
+@njit(cache=True, fastmath=True)
+def wendland_c2_w(r2, h):
+    """Wendland C2 kernel in 2D (Wendland 1995; Dehnen & Aly 2012, table 1):
+
+    W(q) = 7/(4 pi h^2) (1 - q/2)^4 (2q + 1),  q = r/h in [0, 2], support 2h.
+
+    DualSPHysics' default kernel.  Guidance: h = 1.2*sqrt(2)*dp in 2D
+    (coefh = 1.2) gives ~36 neighbours; fewer than ~20 makes it noisy.
+    """
+    q = math.sqrt(r2) / h
+    if q >= 2.0:
+        return 0.0
+    t = 1.0 - 0.5 * q
+    return 7.0 / (4.0 * math.pi * h * h) * t * t * t * t * (2.0 * q + 1.0)
+
+
+@njit(cache=True, fastmath=True)
+def wendland_c2_fac(r2, h):
+    """Gradient factor F with grad_i W_ij = F * (r_i - r_j) for Wendland C2 2D:
+
+    dW/dr = -5 q (1 - q/2)^3 * 7/(4 pi h^3)  =>  F = (dW/dr)/r = -35/(4 pi h^4) (1 - q/2)^3.
+    """
+    q = math.sqrt(r2) / h
+    t = 1.0 - 0.5 * q
+    return -35.0 / (4.0 * math.pi * h * h * h * h) * t * t * t
+
+
+@njit(cache=True, fastmath=True)
+def tait_pressure(rho, rho0, b, gamma):
+    """Tait equation of state (Monaghan 1994; Batchelor 1967):
+
+    P = B [ (rho/rho0)^gamma - 1 ],  B = c0^2 rho0 / gamma.
+
+    gamma = 7 for water.  Guidance: choose c0 about 10x the largest expected
+    flow speed (DualSPHysics: c0 = coefsound * sqrt(g * d_max), coefsound 10-20),
+    which keeps density fluctuations below ~1 %.
+    """
+    r = rho / rho0
+    if gamma == 7.0:
+        r2 = r * r
+        return b * (r2 * r2 * r2 * r - 1.0)
+    return b * (r ** gamma - 1.0)
+
+
+@njit(cache=True, fastmath=True)
+def sound_speed(rho, rho0, c0, gamma):
+    """Local sound speed of the Tait EOS: c = sqrt(dP/drho) = c0 (rho/rho0)^((gamma-1)/2)."""
+    r = rho / rho0
+    if gamma == 7.0:
+        return c0 * r * r * r
+    return c0 * r ** (0.5 * (gamma - 1.0))
+
+
+@njit(cache=True, fastmath=True)
+def monaghan_viscosity(dot_vr, r2, eta2, h, alpha, cbar, rhobar):
+    """Artificial viscosity Pi_ij (Monaghan 1992, eq. 4.1; DualSPHysics eq. 5):
+
+    Pi_ij = -alpha cbar mu_ij / rhobar  if v_ij . r_ij < 0, else 0,
+    mu_ij = h v_ij . r_ij / (r_ij^2 + eta^2),  eta^2 = 0.01 h^2.
+
+    alpha = 0.01 is DualSPHysics' wave-propagation default (0.1 for violent flows).
+    """
+    if dot_vr >= 0.0:
+        return 0.0
+    mu = h * dot_vr / (r2 + eta2)
+    return -alpha * cbar * mu / rhobar
+
+
+@njit(cache=True, fastmath=True)
+def hydrostatic_density_difference(dz, ddtgz, rho0, inv_gamma):
+    """rho^H_j - rho^H_i for dz = z_i - z_j (Fourtakas et al. 2019, eq. 13):
+
+    rho^H_ij = rho0 [ (1 + rho0 g dz / B)^(1/gamma) - 1 ],  ddtgz = rho0 g / B.
+
+    Evaluated as its 2nd-order Taylor series in x = ddtgz*dz (|x| < 1e-3 within
+    a kernel support for coefsound >= 10, so the error is < 1e-10 rho0).
+    """
+    x = ddtgz * dz
+    return rho0 * (inv_gamma * x + 0.5 * inv_gamma * (inv_gamma - 1.0) * x * x)
+
+
+@njit(cache=True, fastmath=True)
+def fourtakas_diffusion(rho_i, rho_j, drho_h, r2, eta2, dot_rgrad, vol_j, ddt_coef):
+    """Density diffusion term D_i, one pair (Fourtakas et al. 2019, eq. 12):
+
+    D_i = delta 2h c0 sum_j psi_ij (r_ji . grad_i W_ij) / (r^2 + eta^2) V_j,
+    psi_ij = (rho_j - rho_i) - rho^H_ij   (dynamic density difference).
+
+    ``ddt_coef`` = delta * 2h * c0 (DualSPHysics DDTkh*cs0; delta = 0.1).
+    ``dot_rgrad`` = r_ij . grad_i W_ij (negative), so r_ji . grad_i W = -dot_rgrad.
+    Fluid-fluid pairs only (DualSPHysics DensityDT=2).
+    """
+    return ddt_coef * ((rho_j - rho_i) - drho_h) * (-dot_rgrad) / (r2 + eta2) * vol_j
+
+
+@njit(cache=True, fastmath=True)
+def pressure_term(p_i, p_j, rho_i, rho_j):
+    """Symmetric pressure gradient factor (DualSPHysics eq. 3, momentum):
+
+    dv_i/dt = -sum_j m_j ((P_i + P_j)/(rho_i rho_j) + Pi_ij) grad_i W_ij + g.
+    """
+    return (p_i + p_j) / (rho_i * rho_j)
+
+
+# ---------------------------------------------------------------------------
+# cell-linked list: counting sort, physical reorder
+# ---------------------------------------------------------------------------
+@njit(parallel=True, cache=True)
+def sort_by_cell(F, I, gx0, gz0, inv_cs, ncx, ncz, cell_start, cursor, dest, fscr, iscr):
+    """Cell index of every particle (cell size 2h, row-major, x fastest), a
+    stable counting sort, and the physical reorder of rows X..RZ and
+    KIND..PID, CELL so that each row of three neighbouring cells is one
+    contiguous index range.  Particles outside the grid go to the sentinel
+    cell ``ncx*ncz`` at the end; fluid ones there become LOST.  ``fscr``
+    (NF_SORT, N) and ``iscr`` (NI, N) are preallocated scratch.  Returns the
+    number of particles in the grid (the active range)."""
+    n = F.shape[1]
+    ncell = ncx * ncz
+    x = F[X]
+    z = F[Z]
+    kind = I[KIND]
+    cell = I[CELL]
+    for c in range(ncell + 2):
+        cell_start[c] = 0
+    for i in range(n):
+        c = ncell
+        if kind[i] != LOST:
+            fx = (x[i] - gx0) * inv_cs
+            fz = (z[i] - gz0) * inv_cs
+            if fx >= 0.0 and fz >= 0.0 and fx < ncx and fz < ncz:
+                c = int(fz) * ncx + int(fx)
+            elif kind[i] == FLUID:
+                kind[i] = LOST
+        cell[i] = c
+        cell_start[c + 1] += 1
+    for c in range(ncell + 1):
+        cell_start[c + 1] += cell_start[c]
+    for c in range(ncell + 2):
+        cursor[c] = cell_start[c]
+    for i in range(n):
+        c = cell[i]
+        dest[i] = cursor[c]
+        cursor[c] += 1
+    for i in prange(n):
+        d = dest[i]
+        for r in range(NF_SORT):
+            fscr[r, d] = F[r, i]
+        for r in range(NI):
+            iscr[r, d] = I[r, i]
+    for i in prange(n):
+        for r in range(NF_SORT):
+            F[r, i] = fscr[r, i]
+        for r in range(NI):
+            I[r, i] = iscr[r, i]
+    return cell_start[ncell]
+
+
+# ---------------------------------------------------------------------------
+# the fused interaction pass
+# ---------------------------------------------------------------------------
+@njit(parallel=True, fastmath=True, cache=True)
+def interact(F, I, A, cell_start, ncx, ncz, nact, h, mass, alpha, ddt_coef, ddtgz,
+             rho0, inv_gamma, gravity):
+    """One gather pass over the 3x3 neighbouring cells for every particle:
+    continuity (DualSPHysics eq. 6, drho_i/dt = sum_j m_j v_ij . grad_i W_ij),
+    density diffusion (Fourtakas 2019), momentum with the symmetric pressure
+    term and Monaghan viscosity, and the viscous time-step term
+    max_j v_ij.r_ij/(r^2+eta^2).  Fluid particles interact with everything;
+    boundary particles (DBC, Crespo et al. 2007) only with fluid: their
+    density evolves by continuity, and BODY particles also collect the
+    fluid's force (for the rigid-body sum).  Writes A; allocates nothing.
+
+    The equations are those of the small functions above, written out with
+    1/rho precomputed so that a pair costs one sqrt and one division
+    (two when the pair approaches: the viscosity's mean density)."""
+    x = F[X]
+    z = F[Z]
+    u = F[U]
+    w = F[W]
+    rho = F[RHO]
+    p = F[P]
+    c = F[C]
+    ir = F[IR]
+    kind = I[KIND]
+    cell = I[CELL]
+    h2x4 = 4.0 * h * h
+    eta2 = 0.01 * h * h
+    inv_h = 1.0 / h
+    kfac = -35.0 / (4.0 * math.pi * h * h * h * h)   # Wendland C2 2D gradient factor
+    ddt_a = ddtgz * rho0 * inv_gamma                   # rho^H Taylor coefficients
+    ddt_b = 0.5 * ddtgz * ddtgz * rho0 * inv_gamma * (inv_gamma - 1.0)
+    for i in prange(nact):
+        ki = kind[i]
+        xi = x[i]
+        zi = z[i]
+        ui = u[i]
+        wi = w[i]
+        rhoi = rho[i]
+        iri = ir[i]
+        pri = p[i] * iri
+        ci = c[i]
+        axi = 0.0
+        azi = 0.0
+        dri = 0.0
+        ddi = 0.0
+        visc = 0.0
+        ci_cell = cell[i]
+        iz = ci_cell // ncx
+        ix = ci_cell - iz * ncx
+        jz0 = iz - 1 if iz > 0 else 0
+        jz1 = iz + 1 if iz < ncz - 1 else ncz - 1
+        jx0 = ix - 1 if ix > 0 else 0
+        jx1 = ix + 1 if ix < ncx - 1 else ncx - 1
+        fluid_i = ki == FLUID
+        dyn_i = ki == FLUID or ki == BODY
+        for jz in range(jz0, jz1 + 1):
+            j0 = cell_start[jz * ncx + jx0]
+            j1 = cell_start[jz * ncx + jx1 + 1]
+            for j in range(j0, j1):
+                dx = xi - x[j]
+                dz = zi - z[j]
+                r2 = dx * dx + dz * dz
+                if r2 >= h2x4 or r2 < 1e-18:
+                    continue
+                fluid_j = kind[j] == FLUID
+                if not (fluid_i or fluid_j):
+                    continue
+                t = 1.0 - 0.5 * math.sqrt(r2) * inv_h
+                fac = kfac * t * t * t
+                frx = fac * dx
+                frz = fac * dz
+                dvx = ui - u[j]
+                dvz = wi - w[j]
+                # continuity
+                dri += dvx * frx + dvz * frz
+                if not dyn_i:
+                    continue
+                irj = ir[j]
+                inv_r2e = 1.0 / (r2 + eta2)
+                rdotf = dx * frx + dz * frz
+                # density diffusion, fluid-fluid (Fourtakas 2019)
+                if fluid_i and fluid_j:
+                    drh = ddt_a * dz + ddt_b * dz * dz
+                    ddi += ((rho[j] - rhoi) - drh) * (-rdotf) * inv_r2e * irj
+                # momentum: (P_i + P_j)/(rho_i rho_j) + Pi_ij
+                dot_vr = dvx * dx + dvz * dz
+                dvr = dot_vr * inv_r2e
+                if dvr > visc:
+                    visc = dvr
+                pv = pri * irj + p[j] * irj * iri
+                if dot_vr < 0.0:
+                    pv -= alpha * 0.5 * (ci + c[j]) * h * dvr * 2.0 / (rhoi + rho[j])
+                axi -= pv * frx
+                azi -= pv * frz
+        A[AX, i] = mass * axi
+        A[AZ, i] = mass * azi - (gravity if fluid_i else 0.0)
+        A[DRHO, i] = mass * (dri + ddt_coef * ddi)
+        A[VISC, i] = visc
+
+
+@njit(cache=True)
+def reduce_step(F, I, A, nact, mass, bpos, bforce):
+    """Serial (deterministic) reductions after an interaction pass: the
+    largest fluid acceleration, viscous term and sound speed for the
+    time-step, and each body's force and moment, summed over its boundary
+    particles (floating formulation, Monaghan et al. 2003; Canelas et al. 2015):
+    F_b = sum_k m_k a_k,  M_b = sum_k (x_k - X)(m_k a_zk) - (z_k - Z)(m_k a_xk)
+    (moment counter-clockwise positive in the x-right, z-up view)."""
+    amax2 = 0.0
+    vmax = 0.0
+    cmax = 0.0
+    nb = bforce.shape[0]
+    for b in range(nb):
+        bforce[b, 0] = 0.0
+        bforce[b, 1] = 0.0
+        bforce[b, 2] = 0.0
+    kind = I[KIND]
+    grp = I[GRP]
+    for i in range(nact):
+        k = kind[i]
+        if k == FLUID:
+            a2 = A[AX, i] * A[AX, i] + A[AZ, i] * A[AZ, i]
+            if a2 > amax2:
+                amax2 = a2
+            if A[VISC, i] > vmax:
+                vmax = A[VISC, i]
+            if F[C, i] > cmax:
+                cmax = F[C, i]
+        elif k == BODY:
+            b = grp[i]
+            fx = mass * A[AX, i]
+            fz = mass * A[AZ, i]
+            bforce[b, 0] += fx
+            bforce[b, 1] += fz
+            bforce[b, 2] += (F[X, i] - bpos[b, 0]) * fz - (F[Z, i] - bpos[b, 1]) * fx
+    return math.sqrt(amax2), vmax, cmax
+
+
+@njit(cache=True, fastmath=True)
+def _boundary_kinematics(F, i, k, g, layer_d, layer_v, bpos, bvel):
+    """Prescribed motion of boundary particles: a LAYER particle sits at its
+    rest position shifted by its layer's displacement and moves with the
+    layer's velocity; a BODY particle follows its rigid body,
+    x = X + R(theta) r_ref, v = V + Omega e_y' x (x - X)."""
+    if k == LAYER:
+        F[X, i] = F[RX, i] + layer_d[g]
+        F[Z, i] = F[RZ, i]
+        F[U, i] = layer_v[g]
+        F[W, i] = 0.0
+    elif k == BODY:
+        ct = math.cos(bpos[g, 2])
+        st = math.sin(bpos[g, 2])
+        ox = ct * F[RX, i] - st * F[RZ, i]
+        oz = st * F[RX, i] + ct * F[RZ, i]
+        F[X, i] = bpos[g, 0] + ox
+        F[Z, i] = bpos[g, 1] + oz
+        F[U, i] = bvel[g, 0] - bvel[g, 2] * oz
+        F[W, i] = bvel[g, 1] + bvel[g, 2] * ox
+
+
+@njit(parallel=True, fastmath=True, cache=True)
+def eos(F, I, n, rho0, b, c0, gamma):
+    """Pressure and sound speed of every particle from its density (Tait)."""
+    for i in prange(n):
+        F[P, i] = tait_pressure(F[RHO, i], rho0, b, gamma)
+        F[C, i] = sound_speed(F[RHO, i], rho0, c0, gamma)
+        F[IR, i] = 1.0 / F[RHO, i]
+
+
+@njit(parallel=True, fastmath=True, cache=True)
+def predictor(F, I, A, nact, dt, rho0, b, c0, gamma, layer_d, layer_v, bpos, bvel):
+    """Symplectic predictor (DualSPHysics eq. 24; Leimkuhler 1996):
+    r^{n+1/2} = r^n + dt/2 v^n,  v^{n+1/2} = v^n + dt/2 a^n,
+    rho^{n+1/2} = rho^n + dt/2 (drho/dt)^n; boundary densities by the same
+    update, floored at rho0 (DualSPHysics keeps boundary rho >= rho0), and
+    boundary positions/velocities from their prescribed motion at t+dt/2."""
+    hdt = 0.5 * dt
+    kind = I[KIND]
+    grp = I[GRP]
+    for i in prange(nact):
+        k = kind[i]
+        F[RHO0, i] = F[RHO, i]
+        if k == FLUID:
+            F[X0, i] = F[X, i]
+            F[Z0, i] = F[Z, i]
+            F[U0, i] = F[U, i]
+            F[W0, i] = F[W, i]
+            F[X, i] += hdt * F[U, i]
+            F[Z, i] += hdt * F[W, i]
+            F[U, i] += hdt * A[AX, i]
+            F[W, i] += hdt * A[AZ, i]
+            F[RHO, i] += hdt * A[DRHO, i]
+        elif k != LOST:
+            r = F[RHO, i] + hdt * A[DRHO, i]
+            F[RHO, i] = r if r > rho0 else rho0
+            _boundary_kinematics(F, i, k, grp[i], layer_d, layer_v, bpos, bvel)
+        F[P, i] = tait_pressure(F[RHO, i], rho0, b, gamma)
+        F[C, i] = sound_speed(F[RHO, i], rho0, c0, gamma)
+        F[IR, i] = 1.0 / F[RHO, i]
+
+
+@njit(parallel=True, fastmath=True, cache=True)
+def corrector(F, I, A, nact, dt, rho0, b, c0, gamma, layer_d, layer_v, bpos, bvel,
+              damping, rho_min, rho_max):
+    """Symplectic corrector (DualSPHysics eqs. 25-26):
+    v^{n+1} = v^n + dt a^{n+1/2},  r^{n+1} = r^n + dt (v^n + v^{n+1})/2,
+    rho^{n+1} = rho^n (2 - eps)/(2 + eps),  eps = -(drho/dt / rho)^{n+1/2} dt.
+
+    Damping zones (rows of ``damping``: x_start, x_end, redumax 1/s), after
+    DualSPHysics' damping: inside a zone the new velocity is multiplied by
+    1 - dt redumax f^2, f = (x - x_start)/(x_end - x_start) in [0, 1] (x_end may
+    be smaller than x_start: the damping then grows towards smaller x).
+    Fluid with rho outside [rho_min, rho_max] becomes LOST (DualSPHysics RhopOut)."""
+    hdt = 0.5 * dt
+    kind = I[KIND]
+    grp = I[GRP]
+    nd = damping.shape[0]
+    for i in prange(nact):
+        k = kind[i]
+        if k == FLUID:
+            eps = -A[DRHO, i] / F[RHO, i] * dt
+            rn = F[RHO0, i] * (2.0 - eps) / (2.0 + eps)
+            un = F[U0, i] + dt * A[AX, i]
+            wn = F[W0, i] + dt * A[AZ, i]
+            for d in range(nd):
+                xa = damping[d, 0]
+                xb = damping[d, 1]
+                f = (F[X, i] - xa) / (xb - xa)
+                if f > 0.0:
+                    if f > 1.0:
+                        f = 1.0
+                    red = 1.0 - dt * damping[d, 2] * f * f
+                    if red < 0.0:
+                        red = 0.0
+                    un *= red
+                    wn *= red
+            F[X, i] = F[X0, i] + hdt * (un + F[U0, i])
+            F[Z, i] = F[Z0, i] + hdt * (wn + F[W0, i])
+            F[U, i] = un
+            F[W, i] = wn
+            F[RHO, i] = rn
+            if rn < rho_min or rn > rho_max or rn != rn:
+                kind[i] = LOST
+                F[U, i] = 0.0
+                F[W, i] = 0.0
+                F[RHO, i] = rho0
+        elif k != LOST:
+            r = F[RHO0, i] + dt * A[DRHO, i]
+            F[RHO, i] = r if r > rho0 else rho0
+            _boundary_kinematics(F, i, k, grp[i], layer_d, layer_v, bpos, bvel)
+        F[P, i] = tait_pressure(F[RHO, i], rho0, b, gamma)
+        F[C, i] = sound_speed(F[RHO, i], rho0, c0, gamma)
+        F[IR, i] = 1.0 / F[RHO, i]
+
+
+@njit(parallel=True, cache=True)
+def set_boundaries(F, I, n, layer_d, layer_v, bpos, bvel):
+    """Place every LAYER and BODY particle on its prescribed motion."""
+    kind = I[KIND]
+    grp = I[GRP]
+    for i in prange(n):
+        k = kind[i]
+        if k == LAYER or k == BODY:
+            _boundary_kinematics(F, i, k, grp[i], layer_d, layer_v, bpos, bvel)
+
+
+# ---------------------------------------------------------------------------
+# probes
+# ---------------------------------------------------------------------------
+@njit(cache=True, fastmath=True)
+def _sum_at(F, I, cell_start, gx0, gz0, inv_cs, ncx, ncz, h, px, pz, mode):
+    """Kernel sums at a point over fluid particles.  mode 0: sum_j W_j (times
+    dp^2 m / dp^2 by the caller: the kernel-weighted mass); mode 1: Shepard
+    sums (sum V_j W, sum V_j u_j W, sum V_j w_j W)."""
+    fx = (px - gx0) * inv_cs
+    fz = (pz - gz0) * inv_cs
+    s0 = 0.0
+    s1 = 0.0
+    s2 = 0.0
+    if not (fx >= 0.0 and fz >= 0.0 and fx < ncx and fz < ncz):
+        return s0, s1, s2
+    ix = int(fx)
+    iz = int(fz)
+    h2x4 = 4.0 * h * h
+    jz0 = iz - 1 if iz > 0 else 0
+    jz1 = iz + 1 if iz < ncz - 1 else ncz - 1
+    jx0 = ix - 1 if ix > 0 else 0
+    jx1 = ix + 1 if ix < ncx - 1 else ncx - 1
+    for jz in range(jz0, jz1 + 1):
+        for j in range(cell_start[jz * ncx + jx0], cell_start[jz * ncx + jx1 + 1]):
+            if I[KIND, j] != FLUID:
+                continue
+            dx = px - F[X, j]
+            dz = pz - F[Z, j]
+            r2 = dx * dx + dz * dz
+            if r2 >= h2x4:
+                continue
+            wk = wendland_c2_w(r2, h)
+            if mode == 0:
+                s0 += wk
+            else:
+                v = wk / F[RHO, j]
+                s0 += v
+                s1 += v * F[U, j]
+                s2 += v * F[W, j]
+    return s0, s1, s2
+
+
+@njit(parallel=True, fastmath=True, cache=True)
+def gauge_swl(F, I, cell_start, gx0, gz0, inv_cs, ncx, ncz, h, xs, zstart, zstop, dzs,
+              limit, out):
+    """Free-surface gauge after DualSPHysics' GaugeSwl: walk up the vertical
+    at each x from zstart in steps dzs; the kernel-weighted mass
+    M(z) = dp^2 sum_j m_j W(r - r_j) (~ m in the bulk, ~ m/2 at a flat
+    surface) is tested against ``limit`` (in units of dp^-2 * W sums, the
+    caller passes limit*m/(m dp^2) = limit/dp^2); the surface is the linear
+    interpolation between the last point above and the first below.
+    ``out`` gets nan where the first point is already below the limit."""
+    for k in prange(xs.shape[0]):
+        px = xs[k]
+        zprev = zstart[k]
+        mprev, _a, _b = _sum_at(F, I, cell_start, gx0, gz0, inv_cs, ncx, ncz, h, px, zprev, 0)
+        res = np.nan
+        if mprev >= limit:
+            zc = zprev
+            while zc < zstop:
+                zc = zprev + dzs
+                mc, _a, _b = _sum_at(F, I, cell_start, gx0, gz0, inv_cs, ncx, ncz, h, px, zc, 0)
+                if mc < limit:
+                    res = zprev + (mprev - limit) / (mprev - mc) * dzs
+                    break
+                zprev = zc
+                mprev = mc
+        out[k] = res
+
+
+@njit(parallel=True, fastmath=True, cache=True)
+def shepard_velocity(F, I, cell_start, gx0, gz0, inv_cs, ncx, ncz, h, xs, zs, out_u, out_w):
+    """Shepard-normalised fluid velocity at points:
+    u(r) = sum_j V_j u_j W(r - r_j) / sum_j V_j W(r - r_j), V_j = m_j/rho_j
+    (nan where no fluid particle is within 2h)."""
+    for k in prange(xs.shape[0]):
+        s0, s1, s2 = _sum_at(F, I, cell_start, gx0, gz0, inv_cs, ncx, ncz, h, xs[k], zs[k], 1)
+        if s0 > 0.0:
+            out_u[k] = s1 / s0
+            out_w[k] = s2 / s0
+        else:
+            out_u[k] = np.nan
+            out_w[k] = np.nan

@@ -1,0 +1,102 @@
+"""The near-field service for one SPH zone: a thin adapter from protocol messages to :class:`NearField` calls.
+
+``python -m services.nearfield.service --zone z1 --connect tcp/HOST:7447`` (or ``wavecouple serve nearfield``).
+
+Per step n: Drive(n, t_n → t_{n+1}, layer displacements at both ends, x_req) →
+``nf.advance`` → η_SPH and surface u, w at x_req, body states, diagnostics → NearfieldState.
+"""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from schemas.messages import (BodyInfo, BodyState, Checkpoint, CheckpointDone, Configure, Diagnostics, Drive,
+                              NearfieldReady, NearfieldState, Shutdown)
+from services import __version__
+from services.broker.protocol import RunFailed, ServiceLink, load_factory, run_service, service_argparser
+
+DEFAULT_FACTORY = "services.nearfield.build:nearfield_from_zone"
+
+
+def _body(link: ServiceLink, cfg: Configure, factory) -> int:
+    from schemas.scene import validate_scene
+
+    scene, _ = validate_scene(cfg.scene, "scene from the broker")
+    zone = scene.zone(link.zone)
+    t0 = time.perf_counter()
+    nf = factory(scene, link.zone)
+    diag = nf.diagnostics()
+    bodies = [BodyInfo(shape=b.shape, mass=float(s.get("mass", b.mass or 0.0)), dof=list(b.dof))
+              for b, s in zip(zone.bodies, nf.bodies_state())]
+    link.send(NearfieldReady(**link.header(-1, nf.t), zone=link.zone, particles=int(diag["particles"]), dp=zone.dp,
+                             layer_z_left=np.asarray(nf.layer_z["left"], float),
+                             layer_z_right=np.asarray(nf.layer_z["right"], float),
+                             layer_x_rest_left=float(nf.layer_x_rest["left"]),
+                             layer_x_rest_right=float(nf.layer_x_rest["right"]),
+                             bodies=bodies, build_s=time.perf_counter() - t0))
+    expect = 0
+    idle_s = max(3600.0, 10 * scene.coupling.timeout_s)
+    while True:
+        msg = link.recv(timeout=idle_s)
+        if msg is None:
+            raise RunFailed(f"no message from the broker for {idle_s:g} s")
+        if isinstance(msg, Shutdown):
+            link.log(f"shutdown: {msg.reason}")
+            return 0
+        if isinstance(msg, Checkpoint):
+            path = Path(msg.path)
+            path.mkdir(parents=True, exist_ok=True)
+            fname = path / f"nearfield-{link.zone}.h5"
+            import h5py
+            with h5py.File(fname, "w") as f:
+                g = f.create_group("nearfield")
+                nf.save_checkpoint(g)
+                f.attrs["step"] = expect
+                f.attrs["zone"] = link.zone
+                f.attrs["version"] = __version__
+            link.send(CheckpointDone(**link.header(msg.step, nf.t), path=str(fname), tag=msg.tag))
+            continue
+        if not isinstance(msg, Drive):
+            continue
+        if msg.step != expect or msg.zone != link.zone:
+            link.log(f"refused Drive for step {msg.step}, zone {msg.zone} (expected step {expect}, zone {link.zone})")
+            continue
+        if abs(msg.t - nf.t) > 1e-6 * max(1.0, msg.t_end - msg.t):
+            raise RunFailed(f"Drive {msg.step}: starts at t = {msg.t} but the zone is at t = {nf.t}")
+        tc = time.perf_counter()
+        nf.advance(msg.t_end, left=(msg.left_start, msg.left_end), right=(msg.right_start, msg.right_end))
+        eta = np.asarray(nf.surface_elevation(msg.x_req), float)
+        u, w = nf.surface_velocity(msg.x_req)
+        d = nf.diagnostics()
+        link.send(NearfieldState(
+            **link.header(msg.step, nf.t), zone=link.zone, eta_sph=eta, u_s=np.asarray(u, float),
+            w_s=np.asarray(w, float),
+            bodies=[BodyState(position=b["position"], velocity=b["velocity"], force=b["force"])
+                    for b in nf.bodies_state()],
+            diagnostics=Diagnostics(particles=int(d["particles"]), substeps=int(d["substeps"]),
+                                    compute_s=float(d["compute_s"]), dt_last=float(d["dt_last"]),
+                                    fluid_volume=float(d["fluid_volume"]), lost_particles=int(d["lost_particles"])),
+            step_s=time.perf_counter() - tc))
+        expect += 1
+
+
+def serve(*, zone: str, connect: list[str], listen: list[str] | None = None, zenoh_config: str | None = None,
+          run_id: str | None = None, factory: str | None = None, announce_version: str | None = None,
+          wait_s: float = 600.0) -> int:
+    """Run the near-field service of ``zone`` until the broker shuts it down (0 done, 1 failed, 2 refused)."""
+    fac = load_factory(factory, DEFAULT_FACTORY)
+    link = ServiceLink("nearfield", zone, connect=connect, listen=listen, zenoh_config=zenoh_config, run_id=run_id,
+                       version=announce_version or __version__, wait_s=wait_s)
+    return run_service(link, lambda lk, cfg: _body(lk, cfg, fac))
+
+
+def main(argv: list[str] | None = None) -> int:
+    a = service_argparser("nearfield").parse_args(argv)
+    return serve(zone=a.zone, connect=a.connect, listen=a.listen, zenoh_config=a.zenoh_config, run_id=a.run_id,
+                 factory=a.factory, announce_version=a.announce_version, wait_s=a.wait)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

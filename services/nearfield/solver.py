@@ -1,0 +1,538 @@
+"""NearField: one 2D weakly-compressible SPH zone with moving end layers,
+floating bodies and surface gauges (DualSPHysics v5 wave defaults).
+
+Equations (see :mod:`services.nearfield.kernels` for one function per equation):
+Wendland C2 kernel, h = 1.2 sqrt(2) dp; Tait EOS (gamma 7, c0 = coefsound
+sqrt(g d_max), B = c0^2 rho0 / gamma); Monaghan artificial viscosity (alpha
+0.01); Fourtakas et al. (2019) density diffusion (delta 0.1, coefficient
+delta 2h c0); Symplectic predictor-corrector with variable dt = CFL min(dt_f,
+dt_cv) (DualSPHysics: dt_f = sqrt(h/|a|max), dt_cv = h/(c_max + h max_ij
+v_ij.r_ij/(r^2+eta^2))); dynamic boundary particles (DBC) for bed, layers
+and bodies; rigid floating bodies from the summed boundary-particle forces.
+
+Precision: float64 throughout (measured: see bench/RESULTS_nearfield.md).
+"""
+from __future__ import annotations
+
+import json
+import math
+import time
+
+import numba
+import numpy as np
+
+from . import kernels as K
+from .geometry import (BodySpec, bed_particles, depth_function, fluid_lattice, layer_centres,
+                       layer_particles, surface_function)
+
+__all__ = ["NearField"]
+
+_VERSION = 1
+
+
+def _surface_offset(h, dp, limit):
+    """Height above a flat, uniform lattice's free surface (top row at -dp/2)
+    where the kernel-weighted mass dp^2 sum W falls to ``limit`` (in units of
+    m): 0.217 dp for the 2D limit 0.4 with h = 1.2 sqrt(2) dp.  The gauge
+    subtracts it so that a flat surface reads exactly (DualSPHysics' gauge does
+    not, and reads ~0.2 dp high)."""
+    nx = int(math.ceil(2 * h / dp)) + 2
+    xs = dp * (np.arange(-nx, nx + 1) + 0.5)
+    zs = -dp * (0.5 + np.arange(int(math.ceil(2 * h / dp)) + 3))
+    gx, gz = np.meshgrid(xs, zs)
+    gx, gz = gx.ravel(), gz.ravel()
+
+    def mass(zp):
+        r = np.hypot(gx, gz - zp)
+        q = r / h
+        w = np.where(q < 2, 7 / (4 * np.pi * h * h) * (1 - q / 2) ** 4 * (2 * q + 1), 0.0)
+        return w.sum() * dp * dp
+
+    a, b = -0.5 * dp, 2.0 * h
+    for _ in range(60):
+        m = 0.5 * (a + b)
+        if mass(m) > limit:
+            a = m
+        else:
+            b = m
+    return 0.5 * (a + b)
+
+
+class NearField:
+    """One SPH zone over fluid x in [x0, x1].  See the module docstring and
+    ``bench/RESULTS_nearfield.md``; all lengths m, times s, SI units.
+
+    Layers: at each end ("left" at x0, "right" at x1) a stack of boundary
+    layers one dp high from the bed up to ``z_top``, each ``ncols`` particles
+    thick (covering 2h), moving horizontally on its own displacement.
+
+    Extra keyword options beyond the contract (all JSON-serialisable):
+    ``fill_x`` (xa, xb): fluid only in that x range (dam break);
+    ``surface`` [[x, eta], ...]: initial free surface (lattice columns hang
+    from it; tests); ``bed_extension`` (m): bed beyond each end (default
+    max(2 d, 40 dp)); ``gauge_mass_limit`` (0.4, in units of m);
+    ``rho_out`` (700, 1300): density limits beyond which fluid is LOST;
+    ``grid_top`` (m): top of the neighbour grid (fluid above is LOST);
+    ``body_inset`` (dp, default 0.5): depth of a body's outer particle row
+    inside its outline.
+    ``damping``: None or a list of dicts {x_start, x_end, redumax (1/s, default 10)}.
+    """
+
+    def __init__(self, *, x0, x1, dp, depth=None, bathymetry=None, z_top=None, wave_height=0.0,
+                 bodies=(), coefsound=20.0, cfl=0.2, alpha=0.01, delta=0.1,
+                 h_factor=1.2 * math.sqrt(2.0), gamma=7, rho0=1000.0, g=9.81, damping=None,
+                 threads=None, fill_x=None, surface=None, bed_extension=None,
+                 gauge_mass_limit=0.4, rho_out=(700.0, 1300.0), grid_top=None, body_inset=0.5):
+        if not x1 > x0:
+            raise ValueError(f"x1 = {x1} must exceed x0 = {x0}")
+        if not dp > 0:
+            raise ValueError(f"dp must be > 0, got {dp}")
+        bodies = [BodySpec.from_any(b) for b in (bodies or ())]
+        kw = dict(x0=float(x0), x1=float(x1), dp=float(dp),
+                  depth=None if depth is None else float(depth),
+                  bathymetry=None if bathymetry is None else [list(map(float, r)) for r in bathymetry],
+                  z_top=None if z_top is None else float(z_top), wave_height=float(wave_height),
+                  bodies=[b.to_dict() for b in bodies], coefsound=float(coefsound), cfl=float(cfl),
+                  alpha=float(alpha), delta=float(delta), h_factor=float(h_factor),
+                  gamma=float(gamma), rho0=float(rho0), g=float(g),
+                  damping=self._norm_damping(damping),
+                  fill_x=None if fill_x is None else [float(fill_x[0]), float(fill_x[1])],
+                  surface=None if surface is None else [list(map(float, r)) for r in surface],
+                  bed_extension=None if bed_extension is None else float(bed_extension),
+                  gauge_mass_limit=float(gauge_mass_limit),
+                  rho_out=[float(rho_out[0]), float(rho_out[1])],
+                  grid_top=None if grid_top is None else float(grid_top),
+                  body_inset=float(body_inset))
+        self._params(kw)
+        self.threads = threads
+        self._build(bodies)
+        self._alloc()
+        K.eos(self.F, self.I, self.N, self.rho0, self.B, self.c0, self.gamma)
+        K.set_boundaries(self.F, self.I, self.N, self._ld, self._lv, self._bpos, self._bvel)
+        self._sort()
+
+    # ------------------------------------------------------------------ setup
+    @staticmethod
+    def _norm_damping(damping):
+        if not damping:
+            return []
+        if isinstance(damping, dict):
+            damping = [damping]
+        out = []
+        for d in damping:
+            out.append(dict(x_start=float(d["x_start"]), x_end=float(d["x_end"]),
+                            redumax=float(d.get("redumax", 10.0))))
+        return out
+
+    def _params(self, kw):
+        self._kw = kw
+        self.x0, self.x1, self.dp = kw["x0"], kw["x1"], kw["dp"]
+        self.depth_fn = depth_function(kw["depth"], kw["bathymetry"])
+        self.rho0, self.g, self.gamma = kw["rho0"], kw["g"], kw["gamma"]
+        self.h = kw["h_factor"] * self.dp
+        self.mass = self.rho0 * self.dp * self.dp
+        self.cfl, self.alpha = kw["cfl"], kw["alpha"]
+        xs = np.linspace(self.x0, self.x1, 201)
+        eta_fn = surface_function(kw["surface"])
+        self.d_max = float(np.max(eta_fn(xs) + self.depth_fn(xs)))
+        self.c0 = kw["coefsound"] * math.sqrt(self.g * self.d_max)
+        self.B = self.c0 ** 2 * self.rho0 / self.gamma
+        self.ddt_coef = kw["delta"] * 2.0 * self.h * self.c0
+        self.ddtgz = self.rho0 * self.g / self.B
+        self.ncols = int(math.ceil(2.0 * self.h / self.dp))
+        self.z_top = kw["z_top"] if kw["z_top"] is not None else 2.0 * kw["wave_height"] + 4.0 * self.dp
+        self._damp = np.array([[d["x_start"], d["x_end"], d["redumax"]] for d in kw["damping"]],
+                              dtype=np.float64).reshape(-1, 3)
+        self._gauge_limit = kw["gauge_mass_limit"] / (self.dp * self.dp)
+        self._gauge_offset = _surface_offset(self.h, self.dp, kw["gauge_mass_limit"])
+        self.cs = 2.0 * self.h
+
+    def _build(self, bodies):
+        dp, x0, x1 = self.dp, self.x0, self.x1
+        kw = self._kw
+        eta_fn = surface_function(kw["surface"])
+        fx, fz, feta = fluid_lattice(x0, x1, dp, self.depth_fn, eta_fn, kw["fill_x"])
+        # bodies: remove overlapping fluid
+        for b in bodies:
+            keep = ~b.inside(fx, fz, grow=0.5 * dp - 1e-9 * dp)
+            fx, fz, feta = fx[keep], fz[keep], feta[keep]
+        ext = kw["bed_extension"]
+        if ext is None:
+            ext = max(2.0 * self.d_max, 40.0 * dp)
+        self.bed_extension = ext
+        bx, bz = bed_particles(x0 - ext - self.ncols * dp, x1 + ext + self.ncols * dp, x0, dp,
+                               self.depth_fn, self.ncols)
+        # layers: from the lowest fluid row at each end
+        lz = {}
+        parts = []
+        nl_total = 0
+        self.layer_slice = {}
+        for side, xf in (("left", x0), ("right", x1)):
+            xcol = x0 + 0.5 * dp if side == "left" else x0 + dp * (math.floor((x1 - x0) / dp + 1e-9) - 0.5)
+            bed = -float(self.depth_fn(np.array([xcol]))[0])
+            eta_end = float(eta_fn(np.array([xcol]))[0])
+            nrow = math.floor((eta_end - bed) / dp + 1e-9)
+            zlow = eta_end - dp * (nrow - 0.5) if nrow > 0 else bed + 0.5 * dp
+            zc = layer_centres(zlow, self.z_top, dp)
+            lx, lzp, lay = layer_particles(side, xf, zc, dp, self.ncols)
+            parts.append((lx, lzp, lay + nl_total))
+            self.layer_slice[side] = (nl_total, nl_total + zc.size)
+            nl_total += zc.size
+            lz[side] = zc
+        self.layer_z = lz
+        self.layer_x_rest = {"left": x0, "right": x1}
+        self.n_layers = nl_total
+        # body particles
+        self.bodies = bodies
+        nb = len(bodies)
+        self._bmass = np.zeros(nb)
+        self._binertia = np.zeros(nb)
+        self._bdof = np.zeros((nb, 3))
+        self._bpos = np.zeros((nb, 3))
+        self._bvel = np.zeros((nb, 3))
+        self._bforce = np.zeros((nb, 3))
+        self._bpos0 = np.zeros((nb, 3))
+        self._bvel0 = np.zeros((nb, 3))
+        bparts = []
+        for ib, b in enumerate(bodies):
+            area, cx, cz, jarea, sub = b.area_properties(dp)
+            m = b.mass if b.mass is not None else self.rho0 * sub
+            self._bmass[ib] = m
+            self._binertia[ib] = m * jarea / area
+            self._bdof[ib] = [float(d in b.dof) for d in ("surge", "heave", "pitch")]
+            self._bpos[ib] = [cx, cz, 0.0]
+            px, pz = b.particles(dp, self.ncols, kw.get("body_inset", 0.5))
+            bparts.append((px, pz, np.full(px.size, ib)))
+        # assemble
+        nfl, nbed = fx.size, bx.size
+        nlay = sum(p[0].size for p in parts)
+        nbod = sum(p[0].size for p in bparts)
+        N = nfl + nbed + nlay + nbod
+        self.N = N
+        F = np.zeros((K.NF, N))
+        I = np.zeros((K.NI, N), dtype=np.int64)
+        xs = np.concatenate([fx, bx] + [p[0] for p in parts] + [p[0] for p in bparts])
+        zs = np.concatenate([fz, bz] + [p[1] for p in parts] + [p[1] for p in bparts])
+        kind = np.concatenate([np.full(nfl, K.FLUID), np.full(nbed, K.FIXED),
+                               np.full(nlay, K.LAYER), np.full(nbod, K.BODY)])
+        grp = np.concatenate([np.zeros(nfl + nbed, dtype=np.int64)] + [p[2] for p in parts]
+                             + [p[2] for p in bparts]).astype(np.int64)
+        F[K.X], F[K.Z] = xs, zs
+        I[K.KIND], I[K.GRP], I[K.PID] = kind, grp, np.arange(N)
+        # reference coordinates
+        F[K.RX], F[K.RZ] = xs, zs
+        s = nfl + nbed + nlay
+        for ib in range(nb):
+            sel = slice(s, s + bparts[ib][0].size)
+            F[K.RX, sel] -= self._bpos[ib, 0]
+            F[K.RZ, sel] -= self._bpos[ib, 1]
+            s += bparts[ib][0].size
+        # hydrostatic density: fluid from its column's surface; boundaries from
+        # the still-water surface where fluid lies above them
+        depth_below = np.zeros(N)
+        depth_below[:nfl] = feta - fz
+        if kw["fill_x"] is None:
+            wet = np.ones(N - nfl, dtype=bool)
+        else:
+            xa, xb = kw["fill_x"]
+            wet = (xs[nfl:] >= xa - self.h) & (xs[nfl:] <= xb + self.h)
+        sw = eta_fn(xs[nfl:])
+        depth_below[nfl:] = np.where(wet, np.maximum(sw - zs[nfl:], 0.0), 0.0)
+        F[K.RHO] = self.rho0 * (1.0 + self.rho0 * self.g * depth_below / self.B) ** (1.0 / self.gamma)
+        self.n_fluid0 = nfl
+        # neighbour grid
+        zb_min = float(np.min(zs)) if N else -1.0
+        top = max(self.z_top, float(np.max(zs)))
+        gtop = kw["grid_top"]
+        if gtop is None:
+            gtop = top + max(0.5 * (top - zb_min), 4 * self.cs)
+        self.gx0 = float(np.min(xs)) - 2 * self.cs
+        self.gz0 = zb_min - 2 * self.cs
+        self.ncx = int(math.ceil((float(np.max(xs)) + 2 * self.cs - self.gx0) / self.cs))
+        self.ncz = int(math.ceil((gtop - self.gz0) / self.cs))
+        self.t = 0.0
+        self._dt_next = self.cfl * self.h / self.c0
+        self._ld = np.zeros(self.n_layers)
+        self._lv = np.zeros(self.n_layers)
+        self.F, self.I = F, I
+        F[K.IR] = 1.0 / F[K.RHO]
+        self._substeps = 0
+        self._compute_s = 0.0
+        self._dt_last = 0.0
+
+    def _alloc(self):
+        N = self.N
+        self.A = np.zeros((4, N))
+        ncell = self.ncx * self.ncz
+        self._cell_start = np.zeros(ncell + 2, dtype=np.int64)
+        self._cursor = np.zeros(ncell + 2, dtype=np.int64)
+        self._dest = np.zeros(N, dtype=np.int64)
+        self._fscr = np.zeros((K.NF_SORT, N))
+        self._iscr = np.zeros((K.NI, N), dtype=np.int64)
+        self._inv_cs = 1.0 / self.cs
+        self._nact = 0
+
+    # ------------------------------------------------------------ stepping
+    def _sort(self):
+        self._nact = int(K.sort_by_cell(self.F, self.I, self.gx0, self.gz0, self._inv_cs, self.ncx,
+                                        self.ncz, self._cell_start, self._cursor, self._dest,
+                                        self._fscr, self._iscr))
+
+    def _interact(self):
+        K.interact(self.F, self.I, self.A, self._cell_start, self.ncx, self.ncz, self._nact,
+                   self.h, self.mass, self.alpha, self.ddt_coef, self.ddtgz, self.rho0,
+                   1.0 / self.gamma, self.g)
+        amax, vmax, cmax = K.reduce_step(self.F, self.I, self.A, self._nact, self.mass,
+                                         self._bpos, self._bforce)
+        # DualSPHysics DtVariable: dt_f = sqrt(h/|a|max), dt_cv = h/(c_max + h visc_max)
+        dtf = math.sqrt(self.h / amax) if amax > 0 else math.inf
+        cmax = max(cmax, self.c0)
+        dtcv = self.h / (cmax + self.h * vmax)
+        return self.cfl * min(dtf, dtcv)
+
+    def _body_acc(self):
+        """Rigid-body accelerations (surge, heave, pitch) from the fluid force
+        plus gravity, restricted to each body's dof: a = F/M + g, alpha = M_y/I."""
+        acc = np.zeros_like(self._bforce)
+        if acc.size:
+            acc[:, 0] = self._bforce[:, 0] / self._bmass
+            acc[:, 1] = self._bforce[:, 1] / self._bmass - self.g
+            acc[:, 2] = self._bforce[:, 2] / self._binertia
+            acc *= self._bdof
+        return acc
+
+    def _step(self, dt, ld_half, ld_end):
+        """One Symplectic step of size dt (DualSPHysics ComputeStep_Sym)."""
+        self._sort()
+        dtp = self._interact()
+        if self.bodies:
+            acc = self._body_acc()
+            self._bpos0[:] = self._bpos
+            self._bvel0[:] = self._bvel
+            self._bpos += 0.5 * dt * self._bvel
+            self._bvel += 0.5 * dt * acc
+        K.predictor(self.F, self.I, self.A, self._nact, dt, self.rho0, self.B, self.c0, self.gamma,
+                    ld_half, self._lv, self._bpos, self._bvel)
+        dtc = self._interact()
+        if self.bodies:
+            acc = self._body_acc()
+            vnew = self._bvel0 + dt * acc
+            self._bpos[:] = self._bpos0 + 0.5 * dt * (self._bvel0 + vnew)
+            self._bvel[:] = vnew
+        self._ld[:] = ld_end
+        K.corrector(self.F, self.I, self.A, self._nact, dt, self.rho0, self.B, self.c0, self.gamma,
+                    self._ld, self._lv, self._bpos, self._bvel, self._damp,
+                    self._kw["rho_out"][0], self._kw["rho_out"][1])
+        self._dt_next = min(dtp, dtc)
+        self._dt_last = dt
+        self._substeps += 1
+
+    def _side_pair(self, side, pair):
+        a, b = self.layer_slice[side]
+        n = b - a
+        d0 = np.broadcast_to(np.asarray(pair[0], dtype=float), (n,))
+        d1 = np.broadcast_to(np.asarray(pair[1], dtype=float), (n,))
+        return a, b, d0, d1
+
+    def advance(self, t_end, left=None, right=None):
+        """Advance to exactly ``t_end`` with variable-dt Symplectic sub-steps.
+
+        ``left``/``right``: (d_start, d_end), each a scalar or an array with one
+        displacement (m, from rest) per layer of that side; each layer moves
+        at the constant velocity (d_end - d_start)/(t_end - t) between them.
+        A side left out keeps its displacement (at rest velocity 0).  The
+        last sub-steps are shortened (a step never exceeds the remaining time;
+        one longer than half of it is halved) so that the run lands on t_end.
+        Returns the number of sub-steps."""
+        t0 = self.t
+        T = float(t_end) - t0
+        if T < 0:
+            raise ValueError(f"t_end = {t_end} is before the current time {t0}")
+        if T == 0:
+            return 0
+        tw = time.perf_counter()
+        if self.threads is not None:
+            numba.set_num_threads(int(self.threads))
+        d0 = self._ld.copy()
+        d1 = self._ld.copy()
+        for side, pair in (("left", left), ("right", right)):
+            if pair is None:
+                continue
+            a, b, s0, s1 = self._side_pair(side, pair)
+            d0[a:b] = s0
+            d1[a:b] = s1
+        self._lv[:] = (d1 - d0) / T
+        self._ld[:] = d0
+        K.set_boundaries(self.F, self.I, self.N, self._ld, self._lv, self._bpos, self._bvel)
+        n = 0
+        tol = 1e-12 * max(1.0, abs(float(t_end)))
+        while True:
+            rem = float(t_end) - self.t
+            if rem <= tol:
+                break
+            dt = self._dt_next
+            last = False
+            if dt >= rem:
+                dt = rem
+                last = True
+            elif dt > 0.5 * rem:
+                dt = 0.5 * rem
+            th = self.t + 0.5 * dt
+            ld_half = d0 + self._lv * (th - t0)
+            ld_end = d1 if last else d0 + self._lv * (self.t + dt - t0)
+            self._step(dt, ld_half, ld_end)
+            self.t = float(t_end) if last else self.t + dt
+            n += 1
+        self.t = float(t_end)
+        self._ld[:] = d1
+        K.set_boundaries(self.F, self.I, self.N, self._ld, self._lv, self._bpos, self._bvel)
+        self._compute_s += time.perf_counter() - tw
+        return n
+
+    # ------------------------------------------------------------ accessors
+    @property
+    def layer_displacement(self):
+        return {s: self._ld[a:b].copy() for s, (a, b) in self.layer_slice.items()}
+
+    def particles(self, kind="fluid"):
+        """(x, z, u, w, rho) of the particles of one kind ('fluid', 'fixed',
+        'layer', 'body', 'lost'), copies."""
+        code = {"fluid": K.FLUID, "fixed": K.FIXED, "layer": K.LAYER, "body": K.BODY,
+                "lost": K.LOST}[kind]
+        m = self.I[K.KIND] == code
+        F = self.F
+        return F[K.X, m].copy(), F[K.Z, m].copy(), F[K.U, m].copy(), F[K.W, m].copy(), F[K.RHO, m].copy()
+
+    def pressure(self):
+        """(x, z, p) of the fluid particles (Pa)."""
+        m = self.I[K.KIND] == K.FLUID
+        return self.F[K.X, m].copy(), self.F[K.Z, m].copy(), self.F[K.P, m].copy()
+
+    def _probe_args(self):
+        return (self.F, self.I, self._cell_start, self.gx0, self.gz0, self._inv_cs, self.ncx,
+                self.ncz, self.h)
+
+    def surface_elevation(self, xs, raw=False):
+        """Free-surface elevation (m, relative to still water) at each x, by the
+        DualSPHysics-style gauge: walking up from 2h above the bed in steps of
+        dp/4, the first height where the kernel-weighted mass dp^2 sum_j m_j W
+        falls below ``gauge_mass_limit``*m (0.4 m, the 2D default), linearly
+        interpolated.  Unless ``raw``, the height at which a flat lattice
+        surface crosses the same limit (0.217 dp for the defaults) is
+        subtracted, which makes a flat surface read exactly.  nan where there
+        is no fluid."""
+        xs = np.ascontiguousarray(np.atleast_1d(xs), dtype=float)
+        bed = -self.depth_fn(xs)
+        zstart = np.ascontiguousarray(bed + 0.5 * self.dp + 2.0 * self.h)
+        zstop = self.gz0 + self.ncz * self.cs
+        out = np.empty(xs.size)
+        K.gauge_swl(*self._probe_args(), xs, zstart, zstop, 0.25 * self.dp, self._gauge_limit, out)
+        bad = np.isnan(out)
+        if bad.any():  # shallow spots: start next to the bed
+            z2 = np.ascontiguousarray(bed[bad] + self.dp)
+            o2 = np.empty(int(bad.sum()))
+            K.gauge_swl(*self._probe_args(), np.ascontiguousarray(xs[bad]), z2, zstop,
+                        0.25 * self.dp, self._gauge_limit, o2)
+            out[bad] = o2
+        if not raw:
+            out -= self._gauge_offset
+        return out
+
+    def velocity_at(self, xs, zs):
+        """Shepard-normalised fluid velocity (u, w) at points (nan where dry)."""
+        xs = np.ascontiguousarray(np.atleast_1d(xs), dtype=float)
+        zs = np.ascontiguousarray(np.broadcast_to(np.atleast_1d(zs), xs.shape), dtype=float)
+        u = np.empty(xs.size)
+        w = np.empty(xs.size)
+        K.shepard_velocity(*self._probe_args(), xs, zs, u, w)
+        return u, w
+
+    def surface_velocity(self, xs, below=None):
+        """(u, w) a distance ``below`` (default dp) under the gauged surface."""
+        xs = np.atleast_1d(np.asarray(xs, dtype=float))
+        eta = self.surface_elevation(xs)
+        b = self.dp if below is None else float(below)
+        return self.velocity_at(xs, eta - b)
+
+    def bodies_state(self):
+        """Per body: position (x, z, rot) of the centre of mass (m, m, rad; rot
+        counter-clockwise positive seen with x right, z up), velocity (u, w,
+        omega), force (Fx, Fz, My): the fluid's force and moment about the
+        centre of mass per unit width (N/m, N m/m, gravity not included),
+        from the last force evaluation."""
+        return [dict(position=tuple(map(float, self._bpos[i])),
+                     velocity=tuple(map(float, self._bvel[i])),
+                     force=tuple(map(float, self._bforce[i])),
+                     mass=float(self._bmass[i]), inertia=float(self._binertia[i]))
+                for i in range(len(self.bodies))]
+
+    def diagnostics(self):
+        kind = self.I[K.KIND]
+        fl = kind == K.FLUID
+        return dict(particles=int(self.N), fluid_particles=int(fl.sum()),
+                    substeps=int(self._substeps), compute_s=float(self._compute_s),
+                    dt_last=float(self._dt_last),
+                    fluid_volume=float(np.sum(self.mass / self.F[K.RHO, fl])),
+                    lost_particles=int(np.count_nonzero(kind == K.LOST)))
+
+    # ------------------------------------------------------------ checkpoint
+    def save_checkpoint(self, group):
+        """Write the whole state to an h5py group (restore with load_checkpoint)."""
+        group.attrs["nearfield_version"] = _VERSION
+        group.attrs["kwargs"] = json.dumps(self._kw)
+        meta = dict(t=self.t, dt_next=self._dt_next, dt_last=self._dt_last,
+                    substeps=self._substeps, compute_s=self._compute_s, nact=self._nact,
+                    gx0=self.gx0, gz0=self.gz0, ncx=self.ncx, ncz=self.ncz,
+                    layer_slice=self.layer_slice, bed_extension=self.bed_extension,
+                    n_fluid0=self.n_fluid0, threads=self.threads)
+        group.attrs["meta"] = json.dumps(meta)
+        for name, arr in (("F", self.F), ("I", self.I), ("cell_start", self._cell_start),
+                          ("layer_d", self._ld), ("layer_v", self._lv), ("bpos", self._bpos),
+                          ("bvel", self._bvel), ("bforce", self._bforce), ("bmass", self._bmass),
+                          ("binertia", self._binertia), ("bdof", self._bdof),
+                          ("layer_z_left", self.layer_z["left"]),
+                          ("layer_z_right", self.layer_z["right"])):
+            if name in group:
+                del group[name]
+            group.create_dataset(name, data=arr)
+
+    @classmethod
+    def load_checkpoint(cls, group):
+        """Rebuild a NearField from ``save_checkpoint``; continuing it is
+        bit-identical to the uninterrupted run (same thread count)."""
+        kw = json.loads(group.attrs["kwargs"])
+        meta = json.loads(group.attrs["meta"])
+        self = cls.__new__(cls)
+        self._params(kw)
+        self.threads = meta["threads"]
+        self.bodies = [BodySpec.from_any(b) for b in kw["bodies"]]
+        self.F = np.array(group["F"])
+        self.I = np.array(group["I"])
+        self.N = self.F.shape[1]
+        self.gx0, self.gz0, self.ncx, self.ncz = meta["gx0"], meta["gz0"], meta["ncx"], meta["ncz"]
+        self._alloc()
+        self._cell_start[:] = np.array(group["cell_start"])
+        self._nact = meta["nact"]
+        self._ld = np.array(group["layer_d"])
+        self._lv = np.array(group["layer_v"])
+        for name in ("bpos", "bvel", "bforce", "bmass", "binertia", "bdof"):
+            setattr(self, "_" + name, np.array(group[name]).reshape(np.shape(group[name])))
+        nb = len(self.bodies)
+        self._bpos = self._bpos.reshape(nb, 3)
+        self._bvel = self._bvel.reshape(nb, 3)
+        self._bforce = self._bforce.reshape(nb, 3)
+        self._bdof = self._bdof.reshape(nb, 3)
+        self._bpos0 = np.zeros((nb, 3))
+        self._bvel0 = np.zeros((nb, 3))
+        self.layer_slice = {k: tuple(v) for k, v in meta["layer_slice"].items()}
+        self.n_layers = self._ld.size
+        self.layer_z = {"left": np.array(group["layer_z_left"]), "right": np.array(group["layer_z_right"])}
+        self.layer_x_rest = {"left": self.x0, "right": self.x1}
+        self.bed_extension = meta["bed_extension"]
+        self.n_fluid0 = meta["n_fluid0"]
+        self.t = meta["t"]
+        self._dt_next = meta["dt_next"]
+        self._dt_last = meta["dt_last"]
+        self._substeps = meta["substeps"]
+        self._compute_s = meta["compute_s"]
+        return self

@@ -1,0 +1,129 @@
+"""Near field: still water, moving layers, probes, checkpoint (coarse dp, 1 thread)."""
+import h5py
+import numba
+import numpy as np
+import pytest
+
+from services.nearfield import NearField
+
+
+@pytest.fixture(autouse=True)
+def one_thread():
+    n = numba.get_num_threads()
+    numba.set_num_threads(1)
+    yield
+    numba.set_num_threads(n)
+
+
+def test_still_water_tank_2s():
+    """Still water, 0.6 m tank, depth 0.3 m, dp = 0.02 m (15 particles deep), 2 s."""
+    dp, d = 0.02, 0.3
+    nf = NearField(x0=0.0, x1=0.6, dp=dp, depth=d, z_top=0.1)
+    xq = np.linspace(0.1, 0.5, 9)
+    eta0 = nf.surface_elevation(xq)
+    nf.advance(2.0)
+    assert nf.t == 2.0
+    x, z, p = nf.pressure()
+    ph = 1000.0 * 9.81 * (-z)
+    # every particle deeper than the kernel support (2h + dp/2) below the surface
+    deep = z < -(2 * nf.h + 0.5 * dp)
+    rel = np.abs(p[deep] - ph[deep]) / ph[deep]
+    assert rel.max() < 0.02, rel.max()
+    # row means below the surface layer (2h thick, where the kernel is truncated)
+    rows = np.round((-z - 0.5 * dp) / dp).astype(int)
+    for r in range(int(np.ceil(2 * nf.h / dp)), rows.max() + 1):
+        m = rows == r
+        assert abs(p[m].mean() - ph[m].mean()) / ph[m].mean() < 0.02, r
+    # surface within 0.2 dp of its start
+    eta = nf.surface_elevation(xq)
+    assert np.abs(eta - eta0).max() < 0.2 * dp
+    assert np.abs(eta).max() < 0.2 * dp
+    # no particle through any wall
+    xf, zf, u, w, _ = nf.particles("fluid")
+    assert xf.min() > 0.0 and xf.max() < 0.6 and zf.min() > -d
+    assert nf.diagnostics()["lost_particles"] == 0
+    assert np.hypot(u, w).max() < 0.05
+
+
+def test_layers_land_on_t_end_and_displacement():
+    dp = 0.02
+    nf = NearField(x0=0.0, x1=0.5, dp=dp, depth=0.2, wave_height=0.02)
+    nl, nr = nf.layer_z["left"].size, nf.layer_z["right"].size
+    assert nf.layer_z["left"][-1] + 0.5 * dp >= nf.z_top - 1e-9
+    d_end = np.linspace(0.0, 0.004, nl)
+    n = nf.advance(0.0123, left=(0.0, d_end), right=(0.0, -0.002))
+    assert n > 5
+    assert nf.t == 0.0123
+    np.testing.assert_array_equal(nf.layer_displacement["left"], d_end)
+    np.testing.assert_array_equal(nf.layer_displacement["right"], np.full(nr, -0.002))
+    n2 = nf.advance(0.02, left=(d_end, d_end + 0.001))
+    assert nf.t == 0.02 and n2 > 0
+    np.testing.assert_array_equal(nf.layer_displacement["left"], d_end + 0.001)
+    np.testing.assert_array_equal(nf.layer_displacement["right"], np.full(nr, -0.002))
+    x, z, u, w, _ = nf.particles("layer")
+    # every left layer particle sits at rest x + its layer's displacement
+    left = x < 0.25
+    zl = nf.layer_z["left"]
+    k = np.round((z[left] - zl[0]) / dp).astype(int)
+    rest = x[left] - (d_end + 0.001)[k]
+    cols = np.round((0.0 - rest) / dp - 0.5)
+    np.testing.assert_allclose(rest, -dp * (cols + 0.5), atol=1e-12)
+    np.testing.assert_allclose(u[left], 0.001 / 0.0077, rtol=1e-9)
+
+
+def test_surface_gauge_recovers_prescribed_sine():
+    """Lattice columns hanging from eta = 3 dp sin(2 pi x / 40 dp): gauge within 0.1 dp."""
+    dp = 0.01
+    a, lam = 3 * dp, 40 * dp
+    xs = np.linspace(0, 1.0, 401)
+    surf = np.c_[xs, a * np.sin(2 * np.pi * xs / lam)].tolist()
+    nf = NearField(x0=0.0, x1=1.0, dp=dp, depth=0.2, z_top=0.1, surface=surf)
+    xq = np.linspace(0.2, 0.8, 121)
+    err = nf.surface_elevation(xq) - a * np.sin(2 * np.pi * xq / lam)
+    assert np.abs(err).max() < 0.1 * dp
+    # DualSPHysics' raw reading sits ~0.22 dp high (documented offset)
+    raw = nf.surface_elevation(xq, raw=True) - nf.surface_elevation(xq)
+    np.testing.assert_allclose(raw, nf._gauge_offset)
+    assert 0.15 * dp < nf._gauge_offset < 0.3 * dp
+
+
+def test_shepard_velocity_recovers_linear_field():
+    from services.nearfield import kernels as K
+    dp = 0.02
+    nf = NearField(x0=0.0, x1=1.0, dp=dp, depth=0.4, z_top=0.1)
+    fl = nf.I[K.KIND] == K.FLUID
+    nf.F[K.U, fl] = 0.1 + 0.2 * nf.F[K.X, fl]
+    nf.F[K.W, fl] = -0.3 * nf.F[K.Z, fl]
+    xq = np.linspace(0.3, 0.7, 11)
+    zq = np.full(xq.size, -0.2)
+    u, w = nf.velocity_at(xq, zq)
+    np.testing.assert_allclose(u, 0.1 + 0.2 * xq, atol=1e-6)
+    np.testing.assert_allclose(w, 0.06, atol=1e-6)
+    us, ws = nf.surface_velocity(xq)
+    assert np.all(np.isfinite(us)) and np.all(np.isfinite(ws))
+    u2, _ = nf.velocity_at([5.0], [0.0])
+    assert np.isnan(u2[0])
+
+
+def _h5():
+    import uuid
+    return h5py.File(f"mem-{uuid.uuid4().hex}.h5", "w", driver="core", backing_store=False)
+
+
+def test_checkpoint_restore_continue_is_bit_identical():
+    dp = 0.02
+    kw = dict(x0=0.0, x1=0.5, dp=dp, depth=0.2, wave_height=0.02,
+              bodies=[dict(shape="box", x=0.25, width=0.1, draft=0.05, dof=["heave", "pitch"])],
+              surface=[[0.0, 0.01], [0.5, -0.01]])
+    a = NearField(**kw)
+    a.advance(0.03, left=(0.0, 0.002))
+    with _h5() as f:
+        a.save_checkpoint(f.create_group("nf"))
+        b = NearField.load_checkpoint(f["nf"])
+    for nf in (a, b):
+        nf.advance(0.06, left=(0.002, 0.004), right=(0.0, -0.001))
+    np.testing.assert_array_equal(a.F, b.F)
+    np.testing.assert_array_equal(a.I, b.I)
+    assert a.t == b.t and a.bodies_state() == b.bodies_state()
+    np.testing.assert_array_equal(a.surface_elevation([0.1, 0.4]), b.surface_elevation([0.1, 0.4]))
+    assert a.diagnostics()["substeps"] == b.diagnostics()["substeps"]

@@ -1,0 +1,138 @@
+"""The validation campaign's own logic, on synthetic records with known answers
+(no SPH, no far field: seconds).  The campaign itself: test_validation_quick.py."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from services.broker import validate as V
+from services.waves import make_wave, solve_dispersion
+
+
+def test_reflection_gauges_follow_mansard_funke():
+    L = 5.2
+    up, down = V.reflection_gauges(L, (20.0, 25.0))
+    assert up[-1] == pytest.approx(19.9) and down[0] == pytest.approx(25.5)
+    for g in (up, down):
+        x12, x13 = g[1] - g[0], g[2] - g[0]
+        assert x12 == pytest.approx(L / 10, abs=1e-3)
+        assert L / 6 < x13 < L / 3 and abs(x13 - L / 5) > 0.02 * L and abs(x13 - 0.3 * L) > 0.02 * L
+
+
+@pytest.mark.parametrize("kr", [0.0, 0.05, 0.3])
+def test_reflection_analysis_recovers_known_reflection(kr):
+    """Incident a cos(kx − ωt) + reflected Kr·a cos(kx + ωt + φ): the separation must
+    return Kr to 1e-6 (exact linear waves, whole periods) and the reference-run
+    difference must isolate the added reflection."""
+    T, d, a = 2.0, 1.0, 0.04
+    k = float(solve_dispersion(2 * math.pi / T, d))
+    w = 2 * math.pi / T
+    t = np.arange(0, 20.0, 0.05)
+    x = np.array([18.6, 19.12, 19.9])
+    X, TT = np.meshgrid(x, t)
+    inc = a * np.cos(k * X - w * TT)
+    absorber = 0.02 * a * np.cos(k * X + w * TT + 0.3)
+    zone = kr * a * np.cos(k * X + w * TT + 1.1)
+    r = V.reflection_analysis(t, inc + absorber + zone, x, d, T, 4.0, eta_ref=inc + absorber, t_ref=t)
+    assert r["a_I"] == pytest.approx(a, rel=1e-6)
+    assert r["Kr_ref"] == pytest.approx(0.02, abs=1e-6)
+    assert r["Kr_zone"] == pytest.approx(kr, abs=1e-6)
+    assert r["n_periods"] == 7
+
+
+def _synthetic_results(scene, scale_crest=1.0, scale_trough=1.0, kr=0.0):
+    """Results whose SPH and gauge records are the reference theory (scaled crest/
+    trough parts) plus an optional reflected linear wave upstream."""
+    case_wave = make_wave(theory="stokes2", height=0.08, period=2.0, depth=1.0)
+    T = 2.0
+    t = np.arange(0, 12.0 + 1e-9, 0.05)
+    ramp = np.clip(t / 2.0, 0, 1)
+
+    def eta(x, tt):
+        e = np.asarray(case_wave.eta(x, tt))
+        return np.where(e > 0, scale_crest * e, scale_trough * e)
+
+    gx = np.asarray(scene["run"]["gauges"], float)
+    k, w = case_wave.k, case_wave.omega
+    ge = np.stack([eta(x, t) * ramp + (kr * case_wave.height / 2 * np.cos(k * x + w * t) if x < 20 else 0)
+                   for x in gx], axis=1)
+    xq = np.arange(20.0, 25.0 + 1e-9, 0.1)
+    es = np.stack([eta(x, t) * ramp for x in xq], axis=1)
+    res = V.Results(status="complete", gt=t, gx=gx, geta=ge,
+                    zones={"z1": dict(time=t, x=xq, eta_sph=es, eta=es, attrs={}, bodies={})})
+    _ = T
+    return res
+
+
+def test_analyse_wave_case_on_theory_and_scaled_theory():
+    _, scene = V.preset_scene("II", "quick")
+    exact = _synthetic_results(scene)
+    scaled = _synthetic_results(scene, 0.95, 1.04, kr=0.06)
+    out = V.analyse_wave_case("II", scene, scaled, exact)
+    sph, alone = out["rows"]["sph"], out["rows"]["ff_alone"]
+    # the theory itself: crest/trough to the crest_trough fit's accuracy (≤ 0.1 % of a, its docstring)
+    assert alone["crest_acc"] == pytest.approx(100.0, abs=0.1)
+    assert alone["trough_acc"] == pytest.approx(100.0, abs=0.1)
+    assert sph["crest_acc"] == pytest.approx(95.0, abs=0.1)
+    assert sph["trough_acc"] == pytest.approx(104.0, abs=0.1)
+    h = 1.2 * math.sqrt(2) * 0.025
+    assert sph["crest_acc_h"] == pytest.approx(0.05 * out["crest_theory"] / h, rel=0.02)
+    assert sph["n_waves"] >= 1   # 12 s quick record: the steady window holds 1–2 whole waves
+    # the added upstream reflection is found (the scaled crest/trough add only harmonics
+    # outside the 0.7–1.3 f_p band and a small change of the first harmonic's amplitude)
+    assert out["upstream"]["Kr_zone"] == pytest.approx(0.06 / 0.995, rel=0.05)
+    assert out["downstream"]["Kr"] < 1e-3
+    assert out["Kt"] == pytest.approx(1.0, abs=0.03)
+
+
+def test_fit_decay_recovers_period_and_damping():
+    t = np.arange(0, 4.0, 0.01)
+    zeta, Tn, zeq = 0.12, 1.35, -0.17
+    wn = 2 * math.pi / Tn
+    wd = wn * math.sqrt(1 - zeta ** 2)
+    rng = np.random.default_rng(0)
+    z = zeq - 0.01 * np.exp(-zeta * wn * t) * np.cos(wd * t) + 2e-5 * rng.standard_normal(t.size)
+    f = V.fit_decay(t, z)
+    assert f["T_n"] == pytest.approx(Tn, rel=2e-3)
+    assert f["zeta"] == pytest.approx(zeta, abs=2e-3)
+    assert f["z_eq"] == pytest.approx(zeq, abs=1e-4)
+
+
+def test_piston_stroke_limits():
+    """Biesel's H/S → kd in shallow water and → 2 in deep water."""
+    S, k = V.piston_stroke(0.01, 20.0, 0.1)
+    assert 0.01 / S == pytest.approx(k * 0.1, rel=0.01)
+    S, k = V.piston_stroke(0.01, 0.5, 5.0)
+    assert 0.01 / S == pytest.approx(2.0, rel=1e-3)
+
+
+def test_heave_amplitude_of_a_sine():
+    t = np.arange(0, 16.0, 0.04)
+    z = -0.2 + 0.013 * np.sin(2 * math.pi * t / 1.6)
+    amp, zm, n = V.heave_amplitude(t, z, 1.6, (8.0, 16.0))
+    assert amp == pytest.approx(0.013, rel=2e-3)
+    assert zm == pytest.approx(-0.2, abs=1e-4)
+    assert n >= 3   # whole cycles between up-crossings inside a 5-period window
+
+
+@pytest.mark.parametrize("preset", ["quick", "paper"])
+def test_preset_scenes_validate_and_carry_the_gauges(preset):
+    for c in V.ALL_CASES:
+        scene, data = V.preset_scene(c, preset)
+        z = data["zones"][0]
+        xc = 0.5 * (z["x"][0] + z["x"][1])
+        g = data["run"]["gauges"]
+        assert xc in g
+        assert sum(1 for x in g if 18.0 < x < z["x"][0]) >= 3
+        assert sum(1 for x in g if z["x"][1] < x < 30.0) >= 3
+        if preset == "paper" and c in V.TABLE_II:
+            assert z["dp"] == pytest.approx(V.TABLE_II[c]["dp"])
+            assert data["wave"]["height"] == pytest.approx(V.TABLE_II[c]["height"])
+
+
+def test_render_markdown_with_a_failed_case(tmp_path):
+    md = V.render_markdown("quick", {"I": dict(ok=False, analysis_error="boom", rows={})}, dict(wall_s=1.0))
+    assert "failed" in md and "boom" in md
