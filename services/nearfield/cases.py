@@ -41,7 +41,7 @@ CASES = {
                    coefsound=10.0, threads=None),
     "decay": dict(shape="box", width=0.2, draft=0.1, depth=0.4, tank_length=1.6, dp=0.0125,
                   offset=0.02, duration=2.5, damping_length=0.4, output_dt=0.005,
-                  coefsound=10.0, body_inset=0.5, threads=None),
+                  coefsound=10.0, body_inset=1.0, threads=None),
 }
 
 

@@ -73,8 +73,12 @@ class NearField:
     max(2 d, 40 dp)); ``gauge_mass_limit`` (0.4, in units of m);
     ``rho_out`` (700, 1300): density limits beyond which fluid is LOST;
     ``grid_top`` (m): top of the neighbour grid (fluid above is LOST);
-    ``body_inset`` (dp, default 0.5): depth of a body's outer particle row
-    inside its outline.
+    ``body_inset`` (dp, default 1.0): depth of a body's outer particle row
+    inside its outline.  Measured: with DBC the fluid keeps ~half a dp more
+    clearance from a body than the lattice spacing, so with the row at dp/2
+    inside (0.5) a box floats 0.65 dp above Archimedes; at 1.0 it floats
+    0.25 dp high (decay case, B/dp = 16).  A calibration of the DBC gap, not
+    physics: mDBC would remove the need.
     ``damping``: None or a list of dicts {x_start, x_end, redumax (1/s, default 10)}.
     """
 
@@ -82,7 +86,7 @@ class NearField:
                  bodies=(), coefsound=20.0, cfl=0.2, alpha=0.01, delta=0.1,
                  h_factor=1.2 * math.sqrt(2.0), gamma=7, rho0=1000.0, g=9.81, damping=None,
                  threads=None, fill_x=None, surface=None, bed_extension=None,
-                 gauge_mass_limit=0.4, rho_out=(700.0, 1300.0), grid_top=None, body_inset=0.5):
+                 gauge_mass_limit=0.4, rho_out=(700.0, 1300.0), grid_top=None, body_inset=1.0):
         if not x1 > x0:
             raise ValueError(f"x1 = {x1} must exceed x0 = {x0}")
         if not dp > 0:
@@ -201,7 +205,7 @@ class NearField:
             self._binertia[ib] = m * jarea / area
             self._bdof[ib] = [float(d in b.dof) for d in ("surge", "heave", "pitch")]
             self._bpos[ib] = [cx, cz, 0.0]
-            px, pz = b.particles(dp, self.ncols, kw.get("body_inset", 0.5))
+            px, pz = b.particles(dp, self.ncols, kw.get("body_inset", 1.0))
             bparts.append((px, pz, np.full(px.size, ib)))
         # assemble
         nfl, nbed = fx.size, bx.size
