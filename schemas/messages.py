@@ -174,7 +174,7 @@ class Configure(Message):
     zone: Optional[str] = None
     zones: list[ZoneInfo] = Field(default_factory=list, description="zones the far field must serve")
     gauges: list[float] = Field(default_factory=list, description="far-field gauge positions, m")
-    checkpoint: Optional[str] = Field(default=None, description="restore from this checkpoint file before Ready")
+    checkpoint: Optional[str] = Field(default=None, description="reserved for resume: restore from this checkpoint before Ready (services refuse it for now)")
 
 
 class FarfieldReady(Message):

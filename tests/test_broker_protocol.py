@@ -11,7 +11,7 @@ import pytest
 
 from schemas import keys
 from schemas.codec import packb
-from schemas.messages import Diagnostics, Error, FarfieldState, NearfieldState, Register
+from schemas.messages import Diagnostics, Error, FarfieldState, NearfieldState
 from services.broker.protocol import BrokerLink, Refused, RunFailed, ServiceLink
 from services.transport import Link, open_router, open_session
 

@@ -263,7 +263,7 @@ def run_lockstep(bl: BrokerLink, plan: Plan, state: BrokerState, results=None, *
         if results is not None:
             t_end = time.perf_counter()
             nf_s = {zn: nfs[f"nearfield/{zn}"].step_s for zn in zones_out}
-            broker_s = (tb_nf - tb) + (t_end - tc)
+            broker_s = (tb_nf - tb) + (t_end - tc)  # interface maths (the results append is timed as write_s)
             wall_s = t_end - tw
             messaging = wall_s - ff.compute_s - max(nf_s.values(), default=0.0) - broker_s
             results.append(step=n, t=t_n1, gauges_eta=ff.gauges, zones=zones_out,

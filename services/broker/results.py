@@ -32,15 +32,24 @@ path                                   shape        meaning
 ``/timing/nearfield_s``                (nt, nz)     s, near-field advance per zone (attr ``zones``)
 ``/timing/broker_s``                   (nt,)        s, broker interface maths + results writing
 ``/timing/messaging_s``                (nt,)        s, the rest: wall − far field − slowest zone − broker
+``/timing/write_s``                    (nt,)        s, appending this step to results.h5 (off the
+                                                    critical path: a writer thread)
 =====================================  ===========  ==============================================
 
 Robustness: every dataset is chunked and resizable along time; each step is appended to all of
 them and the file flushed, so a broker killed between two steps leaves every finished step
 readable (``tests/test_broker_results.py`` kills a broker with SIGKILL mid-run and reads the file).
+With ``background=True`` (the broker's default) the appends happen, in order, on a writer thread
+so that the HDF5 calls (~0.3 ms each, ~20 per step) overlap the next step's solver time instead of
+adding to it; a bounded queue (64 steps) keeps a slow disk from eating memory, and
+:meth:`ResultsWriter.finish` drains it before the final status is written.
 """
 from __future__ import annotations
 
 import json
+import queue
+import threading
+import time
 from pathlib import Path
 
 import h5py
@@ -51,7 +60,7 @@ CHUNK_T = 256
 
 class ResultsWriter:
     def __init__(self, path: Path, *, scene_json: dict, version: str, run_id: str, mode: str,
-                 gauges_x, zones: dict[str, dict]):
+                 gauges_x, zones: dict[str, dict], background: bool = False):
         """``zones``: name → {"x": x_req, "nbodies": int, "nlayers": (nl_left, nl_right)}."""
         self.path = Path(path)
         self.f = h5py.File(self.path, "w")
@@ -108,7 +117,26 @@ class ResultsWriter:
         self.t_nf = self._grow(tg, "nearfield_s", (len(zones),), "s")
         self.t_broker = self._grow(tg, "broker_s", (), "s")
         self.t_msg = self._grow(tg, "messaging_s", (), "s")
+        self.t_write = self._grow(tg, "write_s", (), "s")
         f.flush()
+        self._error: BaseException | None = None
+        self._q: queue.Queue | None = None
+        self._thread: threading.Thread | None = None
+        if background:
+            self._q = queue.Queue(maxsize=64)
+            self._thread = threading.Thread(target=self._drain, name="results-writer", daemon=True)
+            self._thread.start()
+
+    def _drain(self) -> None:
+        while True:
+            item = self._q.get()
+            if item is None:
+                return
+            if self._error is None:
+                try:
+                    self._append(**item)
+                except BaseException as e:  # noqa: BLE001 - re-raised in the broker's thread
+                    self._error = e
 
     # ---- helpers
     def _fixed(self, g, name, data, units):
@@ -117,7 +145,8 @@ class ResultsWriter:
         return ds
 
     def _grow(self, g, name, tail: tuple, units: str, dtype="f8"):
-        ds = g.create_dataset(name, shape=(0,) + tail, maxshape=(None,) + tail, dtype=dtype,
+        # a zero-length tail (no gauges, no zones) gets an unlimited max so that its chunk is legal
+        ds = g.create_dataset(name, shape=(0,) + tail, maxshape=(None,) + tuple(s or None for s in tail), dtype=dtype,
                               chunks=(CHUNK_T,) + tuple(max(1, s) for s in tail),
                               fillvalue=np.nan if dtype == "f8" else 0)
         ds.attrs["units"] = units
@@ -129,14 +158,24 @@ class ResultsWriter:
         ds[self.n] = value
 
     # ---- one step
-    def append(self, *, step: int, t: float, gauges_eta, zones: dict[str, dict], timing: dict,
-               wall_time_s: float) -> None:
+    def append(self, **item) -> None:
+        """Append one coupling step (see :meth:`_append` for the fields); on the writer thread if any."""
+        if self._error is not None:
+            raise RuntimeError(f"writing {self.path} failed: {self._error}") from self._error
+        if self._q is not None:
+            self._q.put(item)
+        else:
+            self._append(**item)
+
+    def _append(self, *, step: int, t: float, gauges_eta, zones: dict[str, dict], timing: dict,
+                wall_time_s: float) -> None:
         """Append coupling step ``step`` (state at time ``t`` = t_{n+1}) and flush.
 
         ``zones``: name → {eta_sph, eta, eta_ff, phi, layer_left, layer_right, diagnostics (dict),
         bodies: [ {position, velocity, force} ]} (zones absent in mode none).
         ``timing``: {wall_s, farfield_s, nearfield_s: {zone: s}, broker_s, messaging_s}.
         """
+        tw = time.perf_counter()
         self._put(self.g_time, t)
         self._put(self.g_eta, np.asarray(gauges_eta, float))
         for name, d in self.zones.items():
@@ -162,12 +201,19 @@ class ResultsWriter:
         self._put(self.t_nf, [timing["nearfield_s"].get(z, np.nan) for z in self.zones])
         self._put(self.t_broker, timing["broker_s"])
         self._put(self.t_msg, timing["messaging_s"])
+        self._put(self.t_write, time.perf_counter() - tw)
         self.n += 1
         self.f.attrs["steps"] = self.n
         self.f.attrs["wall_time_s"] = float(wall_time_s)
         self.f.flush()
 
     def finish(self, status: str, wall_time_s: float, extra: dict | None = None) -> None:
+        if self._thread is not None:
+            self._q.put(None)
+            self._thread.join()
+            self._thread = None
+            if self._error is not None:
+                status = f"{status} (results writing failed: {self._error})"
         if not self.f.id.valid:
             return
         self.f.attrs["status"] = status

@@ -85,7 +85,8 @@ def broker_main(link: Link, scene, run_id: str, out_dir: Path, *, progress: bool
         zones = {z.name: dict(x=z.x_req, nbodies=z.nbodies, nlayers=(len(z.layer_z["left"]), len(z.layer_z["right"])))
                  for z in plan.zones.values()}
         results = ResultsWriter(out_dir / "results.h5", scene_json=plan.scene_json, version=__version__,
-                                run_id=run_id, mode=plan.mode, gauges_x=plan.gauges, zones=zones)
+                                run_id=run_id, mode=plan.mode, gauges_x=plan.gauges, zones=zones,
+                                background=os.environ.get("WAVECOUPLE_RESULTS_SYNC") != "1")
         state = initial_state(plan)
         import services.broker.interface  # noqa: F401 - its scipy import is not the first step's wall time
         bar.t0 = time.perf_counter()
@@ -270,11 +271,12 @@ def serve(role: str, *, zone: str | None = None, connect: list[str] | None = Non
             scene = load_any_scene(scene)
         from services.transport import make_config
         import zenoh
-        session = zenoh.open(make_config("router", listen=listen or ["tcp/0.0.0.0:7447"], connect=connect,
-                                         config_file=zenoh_config))
+        if not listen and not zenoh_config:
+            listen = ["tcp/0.0.0.0:7447"]
+        session = zenoh.open(make_config("router", listen=listen, connect=connect, config_file=zenoh_config))
         link = Link(session)
         rid = run_id or new_run_id()
-        log(f"run {rid}: listening on {listen or ['tcp/0.0.0.0:7447']}; waiting for the services")
+        log(f"run {rid}: listening on {listen or 'the endpoints of ' + str(zenoh_config)}; waiting for the services")
         try:
             ok, reason = broker_main(link, scene, rid, Path(out_dir), progress=progress)
         finally:
@@ -283,8 +285,9 @@ def serve(role: str, *, zone: str | None = None, connect: list[str] | None = Non
         if ok and report:
             _write_report(Path(out_dir))
         return 0 if ok else 1
-    if not connect:
-        print(f"serve {role}: --connect ENDPOINT is required (the broker's router)", file=sys.stderr)
+    if not connect and not zenoh_config:
+        print(f"serve {role}: --connect ENDPOINT (the broker's router) or --zenoh-config FILE is required",
+              file=sys.stderr)
         return 2
     if role == "farfield":
         from services.farfield.service import serve as ff_serve
@@ -326,12 +329,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--fake", action="store_true", help="fake solvers (services.broker.fakes)")
     p.add_argument("--listen", default=None)
     p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--serve", action="store_true", help="broker only (like `wavecouple serve broker`)")
     p.add_argument("--no-report", action="store_true")
     p.add_argument("--checkpoint-at", type=int, action="append", default=[],
                    help="after this many steps, checkpoint every service into OUT/checkpoint-<n>")
     a = p.parse_args(argv)
     scene = load_any_scene(a.scene, a.set)
     fac = {"farfield": "services.broker.fakes:farfield", "nearfield": "services.broker.fakes:nearfield"} if a.fake else None
+    if a.serve:  # the broker alone, as `wavecouple serve broker`: services are started by someone else
+        return serve("broker", scene=scene, listen=[a.listen] if a.listen else None, out_dir=a.out,
+                     progress=not a.no_progress, report=not a.no_report)
     cps = {n: Path(a.out) / f"checkpoint-{n}" for n in a.checkpoint_at}
     return run_scene(scene, Path(a.out), progress=not a.no_progress, listen=a.listen, report=not a.no_report,
                      factories=fac, checkpoint_at=cps or None)

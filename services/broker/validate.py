@@ -117,9 +117,12 @@ SHIPPED = {"I": "wave1_airy", "II": "wave2_stokes2", "III": "wave3_stokes3", "IV
 # Scene overrides per preset and case ("key=value" strings, as --set).  quick: the shipped
 # *_quick scenes (coarse dp, coefsound 10, 12 s); see QUICK_NOTES.  paper: the shipped
 # paper scenes (Table II dp, 40 s, the paper's domain).
+# zones.0.sph.threads=1: numba's parallel kernels slow down ~8x when the 2 cores are shared
+# (measured: dp 0.08 zone, 1.6 ms/step on 1 thread vs 13.9 ms on 2 under load 5)
+_ONE_THREAD = ["zones.0.sph.threads=1"]
 QUICK_OVERRIDES: dict[str, list[str]] = {
-    "I": [], "II": [], "III": [], "IV": [],
-    "WEC": ["run.duration=12.8"],
+    "I": list(_ONE_THREAD), "II": list(_ONE_THREAD), "III": list(_ONE_THREAD), "IV": list(_ONE_THREAD),
+    "WEC": ["run.duration=12.8"] + _ONE_THREAD,
 }
 PAPER_OVERRIDES: dict[str, list[str]] = {c: [] for c in ALL_CASES}
 QUICK_NOTES = ("quick preset: the shipped scenes/*_quick.toml — the paper's domain (50 m flume, "
@@ -438,7 +441,7 @@ def analyse_wave_case(case: str, scene: dict, coupled: Results, reference: Resul
             try:
                 ic = _gauge_idx(gx, xs)
                 kw = {}
-                if reference is not None and reference.gx.size:
+                if reference is not None and reference.gx.size and reference.gt.size > 4:
                     ir = _gauge_idx(reference.gx, xs)
                     kw = dict(eta_ref=reference.geta[:, ir], t_ref=reference.gt)
                 r = reflection_analysis(coupled.gt, coupled.geta[:, ic], np.asarray(xs), d, T, t_start, **kw)
@@ -681,10 +684,32 @@ def _wec_standalone(scene: dict, decay_time: float, still_time: float, log) -> d
 # --------------------------------------------------------------------------- running
 
 
-def _run_scene(scene, out: Path, log) -> tuple[int, float, str]:
+def _reusable(scene, out: Path) -> float | None:
+    """Wall time of a finished run in ``out`` of exactly this scene (validation_scene.json
+    written beside its results.h5), else None."""
+    try:
+        stored = json.loads((out / "validation_scene.json").read_text())
+        if stored.get("scene") != scene.model_dump(mode="json"):
+            return None
+        r = read_results(out / "results.h5")
+        return float(stored["wall_s"]) if r.status.startswith("complete") else None
+    except (OSError, ValueError, KeyError):
+        return None
+
+
+def _mark(scene, out: Path, wall: float) -> None:
+    (out / "validation_scene.json").write_text(json.dumps(dict(scene=scene.model_dump(mode="json"), wall_s=wall)))
+
+
+def _run_scene(scene, out: Path, log, reuse: bool = False) -> tuple[int, float, str]:
     from services.broker.run import run_scene
 
     out.mkdir(parents=True, exist_ok=True)
+    if reuse:
+        w = _reusable(scene, out)
+        if w is not None:
+            log(f"  {out.name}: reusing the finished run in {out} ({w:.0f} s wall)")
+            return 0, w, ""
     t0 = time.perf_counter()
     try:
         rc = int(run_scene(scene, out, progress=False, report=False))
@@ -695,10 +720,51 @@ def _run_scene(scene, out: Path, log) -> tuple[int, float, str]:
         (out / "validation_error.txt").write_text(traceback.format_exc())
     wall = time.perf_counter() - t0
     log(f"  {out.name}: rc {rc}, {wall:.0f} s wall {why}")
+    if rc == 0:
+        _mark(scene, out, wall)
     return rc, wall, why
 
 
-def run_wave_case(case: str, preset: str, out_dir: Path, extra: list[str] | None = None, log=print) -> dict:
+def run_farfield_inprocess(scene, out: Path, log, reuse: bool = False) -> tuple[int, float, str]:
+    """The far-field-alone run in this process (FarField + analysis.record_gauges), writing
+    a results.h5 with the /gauges layout; the fallback when ``run_scene`` in mode
+    ``none`` fails.  Same solver, same scene."""
+    import h5py
+
+    from services.farfield.analysis import record_gauges
+    from services.farfield.build import farfield_from_scene
+
+    out.mkdir(parents=True, exist_ok=True)
+    if reuse:
+        w = _reusable(scene, out)
+        if w is not None:
+            log(f"  {out.name}: reusing the finished run in {out} ({w:.0f} s wall)")
+            return 0, w, ""
+    t0 = time.perf_counter()
+    try:
+        ff = farfield_from_scene(scene)
+        xg = np.asarray(scene.run.gauges, float)
+        t, eta = record_gauges(ff, float(scene.run.duration), xg)
+        wall = time.perf_counter() - t0
+        with h5py.File(out / "results.h5", "w") as f:
+            f.attrs["status"] = "complete"
+            f.attrs["scene"] = json.dumps(scene.model_dump(mode="json"))
+            f.attrs["wall_time_s"] = wall
+            f.attrs["mode"] = "none (in-process FarField, validate.run_farfield_inprocess)"
+            g = f.create_group("gauges")
+            g.create_dataset("time", data=t).attrs["units"] = "s"
+            g.create_dataset("x", data=xg).attrs["units"] = "m"
+            g.create_dataset("eta", data=eta).attrs["units"] = "m"
+        log(f"  {out.name} (in-process far field): {wall:.0f} s wall")
+        _mark(scene, out, wall)
+        return 0, wall, ""
+    except Exception as e:  # noqa: BLE001
+        (out / "validation_error.txt").write_text(traceback.format_exc())
+        return 1, time.perf_counter() - t0, f"{type(e).__name__}: {e}"
+
+
+def run_wave_case(case: str, preset: str, out_dir: Path, extra: list[str] | None = None, log=print,
+                  reuse: bool = False) -> dict:
     from schemas.scene import validate_scene
 
     scene, data = preset_scene(case, preset, extra)
@@ -710,8 +776,11 @@ def run_wave_case(case: str, preset: str, out_dir: Path, extra: list[str] | None
                                                                 PAPER_OVERRIDES).get(case, [])) + list(extra or []),
                                 duration=float(data["run"]["duration"]))
     log(f"case {case}: {src} {' '.join(info['overrides'])}")
-    rc_r, wall_r, why_r = _run_scene(ref_scene, cdir / "reference", log)
-    rc_c, wall_c, why_c = _run_scene(scene, cdir / "coupled", log)
+    rc_r, wall_r, why_r = _run_scene(ref_scene, cdir / "reference", log, reuse)
+    if rc_r != 0:
+        info["reference_fallback"] = f"run_scene in mode none failed ({why_r or 'rc 1'}): far field run in-process"
+        rc_r, wall_r, why_r = run_farfield_inprocess(ref_scene, cdir / "reference", log, reuse)
+    rc_c, wall_c, why_c = _run_scene(scene, cdir / "coupled", log, reuse)
     info.update(rc_reference=rc_r, rc_coupled=rc_c, wall_reference_s=wall_r, wall_coupled_s=wall_c,
                 error_reference=why_r, error_coupled=why_c)
     try:
@@ -731,7 +800,8 @@ def run_wave_case(case: str, preset: str, out_dir: Path, extra: list[str] | None
     return info
 
 
-def run_wec_case(preset: str, out_dir: Path, extra: list[str] | None = None, log=print) -> dict:
+def run_wec_case(preset: str, out_dir: Path, extra: list[str] | None = None, log=print,
+                 reuse: bool = False) -> dict:
     scene, data = preset_scene("WEC", preset, extra)
     src = data.pop("_source")
     cdir = out_dir / "WEC"
@@ -739,7 +809,7 @@ def run_wec_case(preset: str, out_dir: Path, extra: list[str] | None = None, log
                                 overrides=list((QUICK_OVERRIDES if preset == "quick" else
                                                 PAPER_OVERRIDES).get("WEC", [])) + list(extra or []))
     log(f"case WEC: {src} {' '.join(info['overrides'])}")
-    rc, wall, why = _run_scene(scene, cdir / "coupled", log)
+    rc, wall, why = _run_scene(scene, cdir / "coupled", log, reuse)
     info.update(rc_coupled=rc, wall_coupled_s=wall, error_coupled=why)
     try:
         from services.broker.report import write_report
@@ -780,7 +850,7 @@ def run_wec_case(preset: str, out_dir: Path, extra: list[str] | None = None, log
     else:
         info.setdefault("notes", []).append(f"coupled WEC run has no body record (status {cpl.status})")
     try:
-        info["standalone"] = run_wec_standalone(data, cdir / "standalone", log=log)
+        info["standalone"] = run_wec_standalone(data, cdir / "standalone", reuse=reuse, log=log)
     except Exception as e:  # noqa: BLE001
         info["standalone_error"] = f"{type(e).__name__}: {e}"
         info["traceback"] = traceback.format_exc()
@@ -985,10 +1055,17 @@ def render_markdown(preset: str, results: dict, meta: dict) -> str:
 
 
 def run_validation(preset: str = "quick", cases: list[str] | None = None, out_dir: Path = Path("validation"), *,
-                   extra: dict[str, list[str]] | None = None, command: str | None = None, log=print) -> int:
+                   extra: dict[str, list[str]] | None = None, command: str | None = None, log=print,
+                   reuse: bool = False) -> int:
     """Run the campaign (see the module doc); returns 0 when every case ran and was
     analysed, 1 otherwise, 2 for bad arguments.  ``extra``: per-case "key=value"
-    overrides on top of the preset's (bench scripts: e.g. a coarser dp for ``paper``)."""
+    overrides on top of the preset's (bench scripts: e.g. a coarser dp for ``paper``).
+    ``reuse``: keep a finished run of exactly the same scene found in ``out_dir``
+    (re-analysis without re-running)."""
+    import os
+
+    for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(k, "1")   # children inherit: no BLAS oversubscription on shared cores
     out_dir = Path(out_dir)
     if preset not in ("quick", "paper"):
         log(f"validate: unknown preset {preset!r} (quick or paper)")
@@ -1005,9 +1082,9 @@ def run_validation(preset: str = "quick", cases: list[str] | None = None, out_di
     for c in cases:
         try:
             if c == "WEC":
-                results[c] = run_wec_case(preset, out_dir, extra.get(c), log=log)
+                results[c] = run_wec_case(preset, out_dir, extra.get(c), log=log, reuse=reuse)
             else:
-                results[c] = run_wave_case(c, preset, out_dir, extra.get(c), log=log)
+                results[c] = run_wave_case(c, preset, out_dir, extra.get(c), log=log, reuse=reuse)
         except Exception as e:  # noqa: BLE001
             results[c] = dict(ok=False, analysis_error=f"{type(e).__name__}: {e}", traceback=traceback.format_exc())
             log(f"case {c} failed: {e}")
@@ -1033,3 +1110,68 @@ def run_validation(preset: str = "quick", cases: list[str] | None = None, out_di
     ok = all(r.get("ok") for r in results.values())
     log(f"validation {'complete' if ok else 'finished with failures'}: {out_dir / 'validation.md'}")
     return 0 if ok else 1
+
+
+# --------------------------------------------------------------------------- stability
+
+
+def zone_volume(x_req, eta_sph, depth: float, x0: float, x1: float, layer_left=None, layer_right=None) -> np.ndarray:
+    """Fluid volume per unit width (m²) between the zone's layers, per step, from the SPH
+    surface: ∫ (d + η_SPH) dx over [x0, x1] (trapezoid on x_req, extended to x0 and x1
+    with the end values), plus the strips the layers have opened (mean layer
+    displacement × the water column there: left moves +x shrink it, right moves +x grow it)."""
+    xq = np.asarray(x_req, float)
+    e = np.asarray(eta_sph, float)
+    xs = np.concatenate([[x0], xq, [x1]])
+    es = np.concatenate([e[:, :1], e, e[:, -1:]], axis=1)
+    V = np.trapz(depth + es, xs, axis=1)
+    if layer_left is not None:
+        V -= np.mean(np.asarray(layer_left, float), axis=1) * (depth + es[:, 0])
+    if layer_right is not None:
+        V += np.mean(np.asarray(layer_right, float), axis=1) * (depth + es[:, -1])
+    return V
+
+
+def stability_analysis(res: Results, scene: dict) -> dict:
+    """Blow-up, particle loss and fluid volume of a long coupled run (issue 6, Show):
+    the zone volume from :func:`zone_volume`, averaged over each period (running mean
+    over one period), relative to its still-water value (x1 − x0)·d."""
+    z = scene["zones"][0]
+    zd = res.zones.get(z["name"])
+    T = float(scene["wave"]["period"])
+    d = float(scene["flume"]["depth"])
+    H = float(scene["wave"]["height"])
+    out: dict[str, Any] = dict(status=res.status, duration=float(scene["run"]["duration"]), periods=None)
+    if zd is None or "eta_sph" not in zd or zd["time"].size < 2:
+        out["ok"] = False
+        out["why"] = "no zone record"
+        return out
+    t = zd["time"]
+    e = zd["eta_sph"]
+    out["periods"] = float(t[-1] / T)
+    out["t_end"] = float(t[-1])
+    out["finite"] = bool(np.all(np.isfinite(e)))
+    out["max_abs_eta_over_H"] = float(np.nanmax(np.abs(e)) / H)
+    ff_ok = bool(res.geta.size == 0 or np.all(np.isfinite(res.geta)))
+    out["farfield_finite"] = ff_ok
+    lost = zd.get("lost_particles")
+    out["lost_particles_end"] = int(np.asarray(lost)[-1]) if lost is not None and np.asarray(lost).size else None
+    parts = zd.get("particles")
+    out["particles_constant"] = bool(np.all(np.asarray(parts) == np.asarray(parts)[0])) if parts is not None and np.asarray(parts).size else None
+    x0, x1 = float(z["x"][0]), float(z["x"][1])
+    V = zone_volume(zd["x"], np.nan_to_num(e, nan=-d), d, x0, x1, zd.get("layer_left"), zd.get("layer_right"))
+    V0 = (x1 - x0) * d
+    dt = float(np.median(np.diff(t)))
+    n = max(1, int(round(T / dt)))
+    Vm = np.convolve(V, np.ones(n) / n, mode="valid")
+    rel = (Vm - V0) / V0
+    out["volume_rel_max"] = float(np.max(np.abs(rel)))
+    out["volume_rel_end"] = float(rel[-1])
+    out["volume_rel_series_every_period"] = rel[::n].tolist()
+    if "fluid_volume" in zd:
+        fv = np.asarray(zd["fluid_volume"], float)
+        out["particle_volume_rel_max"] = float(np.max(np.abs(fv / fv[0] - 1)))
+    ok = (res.status.startswith("complete") and out["finite"] and ff_ok and out["max_abs_eta_over_H"] < 2.0
+          and (out["lost_particles_end"] in (0, None)) and out["volume_rel_max"] < 0.01)
+    out["ok"] = bool(ok)
+    return out

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["RelaxationZone", "relaxation_weight", "ramp_factor"]
+__all__ = ["RelaxationZone", "relaxation_weight", "ramp_factor", "ramp_square_integral"]
 
 
 def relaxation_weight(s: np.ndarray, shape: str = "exp") -> np.ndarray:
@@ -43,6 +43,19 @@ def ramp_factor(t: float, ramp: float) -> float:
     if t <= 0.0:
         return 0.0
     return 0.5 * (1.0 - np.cos(np.pi * t / ramp))
+
+
+def ramp_square_integral(t: float, ramp: float) -> float:
+    """∫₀ᵗ r(s)² ds (s) of :func:`ramp_factor` r: the weight of the Bernoulli
+    constant's drift of the target surface potential during the ramp."""
+    if t <= 0.0:
+        return 0.0
+    if ramp <= 0.0:
+        return float(t)
+    if t >= ramp:
+        return 0.375 * ramp + (t - ramp)
+    a = np.pi * t / ramp
+    return float(0.25 * (1.5 * t - 2.0 * ramp / np.pi * np.sin(a) + ramp / (4.0 * np.pi) * np.sin(2.0 * a)))
 
 
 class RelaxationZone:

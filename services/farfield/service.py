@@ -27,6 +27,8 @@ def _body(link: ServiceLink, cfg: Configure, factory) -> int:
     from schemas.scene import validate_scene
 
     scene, _ = validate_scene(cfg.scene, "scene from the broker")
+    if cfg.checkpoint is not None:
+        raise RunFailed("resuming from a checkpoint is not implemented yet (Configure.checkpoint is reserved)")
     t0 = time.perf_counter()
     ff = factory(scene)
     x_req = {z.name: np.asarray(ff.grid_points_in(z.x[0], z.x[1]), float) for z in cfg.zones}

@@ -40,9 +40,9 @@ import scipy.sparse.linalg as spla
 from .filters import breaking_mask, savgol_smooth
 from .grid import depth_profile, fd_matrix_1d, lagrange_weights, sigma_levels
 from .operators import SigmaLaplace, gmres_solve
-from .relaxation import RelaxationZone, ramp_factor
+from .relaxation import RelaxationZone, ramp_factor, ramp_square_integral
 
-__all__ = ["FarField", "courant_dt_limit"]
+__all__ = ["FarField", "courant_dt_limit", "bernoulli_constant"]
 
 _SOLVERS = ("auto", "direct", "gmres", "linear")
 
@@ -56,6 +56,31 @@ def courant_dt_limit(dx: float, g: float = 9.81, safety: float = 0.5) -> float:
     above the ``safety = 1`` value for orders 2, 4 and 6, so 0.5 is safe.
     """
     return safety * 2.83 * np.sqrt(dx / (np.pi * g))
+
+
+def bernoulli_constant(wave, g: float = 9.81, nx: int = 64, nt: int = 16) -> float:
+    """Earth-frame Bernoulli constant C (m²/s²) of a wave theory on its surface,
+    C = Φ_t + g η + ½ (u² + w²) at z = η, averaged over one wavelength and period.
+
+    The theories' potentials are periodic in time with zero mean level, so C is
+    the time mean of ½|u|² on the surface, O((a ω)²) — for wave III of the
+    paper C/g = 1.1 mm.  Eq. 2 takes C = 0, so the far field's target surface
+    potential is Φ̃_theory − C t: without this term the relaxation zones pin a
+    potential that the free-surface condition cannot follow, and the mismatch
+    drives a slow slosh of the mean level of order C/g.  Exact to ~1e-9
+    relative for the stream function; for the truncated Stokes expansions it
+    is the mean of a slightly non-constant field.
+    """
+    L = float(wave.wavelength)
+    T = float(wave.period)
+    x = np.linspace(0.0, L, nx, endpoint=False)[:, None]
+    t = np.linspace(0.0, T, nt, endpoint=False)[None, :]
+    X, Tt = np.broadcast_arrays(x, t)
+    e = wave.eta(X, Tt)
+    eps = 1e-5 * T
+    pt = (wave.potential(X, e, Tt + eps) - wave.potential(X, e, Tt - eps)) / (2 * eps)
+    u, w = wave.velocity(X, e, Tt)
+    return float(np.mean(pt + g * e + 0.5 * (u * u + w * w)))
 
 
 class FarField:
@@ -81,6 +106,13 @@ class FarField:
     stretching : σ levels, "sine" (surface clustered) or "uniform".
     gmres_rtol : relative residual of the GMRES solves.
     relaxation_shape : "exp" (Engsig-Karup) or "poly" (paper eq. 5).
+    initial : "still" (still water, the waves come in from the generation zone,
+        ramped) or "wave" (hot start: the wave theory at t = 0 everywhere, faded
+        out across the absorption zone; the ramp is then ignored).  A cold start
+        sends a wave front carrying the wave's mass transport into still water;
+        the bump of mean level it carries is partly reflected by the zones as a
+        long wave (period ≈ 20 s in the 50 m flume) that modulates the mean
+        level and the wave height at the gauges for many tens of seconds.
     """
 
     def __init__(self, *, length: float, dx: float, depth: float | None = None, bathymetry=None,
@@ -90,7 +122,7 @@ class FarField:
                  walls: bool = True, stretching: str = "sine", gmres_rtol: float = 1e-8,
                  relaxation_shape: str = "exp", smoothing_every: int = 1,
                  smoothing_window: int = 13, smoothing_degree: int = 6, precond_order: int = 2,
-                 wall_closure: str = "mirror"):
+                 wall_closure: str = "mirror", initial: str = "still"):
         if order not in (2, 4, 6):
             raise ValueError("order must be 2, 4 or 6")
         if solver not in _SOLVERS:
@@ -107,7 +139,7 @@ class FarField:
             solver=solver, walls=bool(walls), stretching=stretching, gmres_rtol=float(gmres_rtol),
             relaxation_shape=relaxation_shape, smoothing_every=int(smoothing_every),
             smoothing_window=int(smoothing_window), smoothing_degree=int(smoothing_degree),
-            precond_order=int(precond_order), wall_closure=wall_closure)
+            precond_order=int(precond_order), wall_closure=wall_closure, initial=initial)
         self.length, self.dt, self.g = float(length), float(dt), float(g)
         self.order, self.walls, self.ramp = int(order), bool(walls), float(ramp)
         self.wave = wave
@@ -138,6 +170,13 @@ class FarField:
             self._lup = spla.splu(opp.assemble(np.zeros(nx)).tocsc(), permc_spec="NATURAL")
         else:
             self._lup = self._lu0
+        # Bernoulli constant of the target (nonlinear path), see bernoulli_constant()
+        self.bernoulli = 0.0
+        if wave is not None and not self.linear and hasattr(wave, "wavelength"):
+            try:
+                self.bernoulli = bernoulli_constant(wave, self.g)
+            except Exception:      # an irregular sea without a single wavelength: skip
+                self.bernoulli = 0.0
         self.zones: list[RelaxationZone] = []
         if generation is not None:
             if wave is None:
@@ -148,6 +187,21 @@ class FarField:
         # state
         self.eta = np.zeros(nx)
         self.phi = np.zeros(nx)
+        if initial not in ("still", "wave"):
+            raise ValueError("initial must be 'still' or 'wave'")
+        if initial == "wave":
+            if wave is None:
+                raise ValueError("initial='wave' needs a wave")
+            self.ramp = 0.0
+            fade = np.ones(nx)
+            for z in self.zones:
+                if z.kind == "absorption":
+                    fade[z.idx] = 1.0 - z.w
+            self.eta = fade * wave.eta(self.x, 0.0)
+            if self.linear:
+                self.phi = fade * wave.potential(self.x, np.zeros(nx), 0.0)
+            else:
+                self.phi = fade * wave.phi_surface(self.x, 0.0)
         self.t = 0.0
         self.step_index = 0
         self._phi_prev = np.zeros(self.op.n)     # last Laplace solution (GMRES first guess)
@@ -215,6 +269,10 @@ class FarField:
         return -ex * px + w * s, -self.g * eta - 0.5 * (px * px - w * w * s)
 
     def _relax(self, eta: np.ndarray, phis: np.ndarray, t: float) -> None:
+        """Relaxation of η, Φ̃ (in place) at time t: generation toward the ramped
+        theory, absorption toward still water; on the nonlinear path both targets
+        of Φ̃ carry the uniform drift −C ∫r² dt of the Bernoulli constant C."""
+        drift = -self.bernoulli * ramp_square_integral(t, self.ramp) if self.bernoulli else 0.0
         for z in self.zones:
             if z.kind == "generation":
                 r = ramp_factor(t, self.ramp)
@@ -222,12 +280,12 @@ class FarField:
                 if self.linear:
                     tp = r * self.wave.potential(z.x, np.zeros_like(z.x), t)
                 else:
-                    tp = r * self.wave.phi_surface(z.x, t)
+                    tp = r * self.wave.phi_surface(z.x, t) + drift
                 z.apply(eta, te)
                 z.apply(phis, tp)
             else:
                 z.apply(eta, 0.0)
-                z.apply(phis, 0.0)
+                z.apply(phis, drift)
 
     # ------------------------------------------------------------------ stepping
     def step(self) -> None:

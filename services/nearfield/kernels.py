@@ -1,23 +1,37 @@
 """Numba kernels of the near-field WCSPH solver.
 
-One small documented function per equation (PySPH style), then the few fused
-kernels that the solver calls every sub-step.  Every kernel is compiled with
-``cache=True`` so the test-suite pays the compile cost once per machine; the
-number of distinct kernels is kept small (sort, interact, reduce, predictor,
-corrector, eos and two probe kernels).
+One small documented function per equation (PySPH style), then the fused
+kernels of a sub-step and ``run_steps``, which runs the whole sub-step
+sequence (sort, two interaction passes, predictor, corrector, body motion,
+dt reduction) up to ``t_end`` in one compiled call: no Python per sub-step.
+Every kernel is compiled with ``cache=True``.
 
-State layout (structure of arrays, float64):
+State layout (structure of arrays, float64 master state):
 
 ``F`` (NF, N) float rows      ``I`` (NI, N) int64 rows
   X, Z    position (m)           KIND   particle kind (FLUID, FIXED, LAYER, BODY, LOST)
   U, W    velocity (m/s)         GRP    layer index (LAYER) or body index (BODY)
   RHO     density (kg/m^3)       PID    original particle id
-  P, C    pressure (Pa), sound speed (m/s)
-  IR      1/rho (so that the pair loop needs a single division)
+  P, C    pressure (Pa), sound speed (m/s)          CELL   neighbour cell (size h)
+  IR      1/rho
   RX, RZ  reference coordinates: rest position (LAYER), body-frame offset (BODY)
   X0 .. RHO0  Symplectic start-of-step copies (not permuted by the sort)
 
+``Q`` (N, NQ) float32: the pair loop's copy of each particle's u, w,
+rho - rho0, 1/rho, p, c (one contiguous 32-byte record per neighbour;
+positions are read from F in float64 so that r_ij is exact before it is
+rounded to float32).  Written by the sort (start of a step) and by the
+predictor (for the second pass).
+
 ``A`` (4, N): AX, AZ (m/s^2), DRHO (kg/m^3/s), VISC (max h-free viscous dt term, 1/s).
+
+Neighbour search: cells of size h, a 5 x 5 gather (72 candidates per
+particle for 36 neighbours, against 103 for cells of 2h and 3 x 3).  The
+counting sort keys fluid particles first (block [0, nfl)) and boundary
+particles after them (block [nfl, nact)), each block sorted by cell; lost
+particles go to the end.  So fluid-fluid, fluid-boundary and
+boundary-fluid pairs are separate loops with no kind test inside, and
+boundary-boundary pairs are never visited.
 
 Units are SI; the model is 2D x-z with gravity along -z, so masses are per
 unit width (kg/m) and densities kg/m^3.
@@ -27,7 +41,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit, parallel_chunksize, prange
 
 # rows of F
 X, Z, U, W, RHO, P, C, IR, RX, RZ, X0, Z0, U0, W0, RHO0 = range(15)
@@ -36,10 +50,16 @@ NF_SORT = 10  # rows X..RZ travel with the counting sort
 # rows of I
 KIND, GRP, PID, CELL = range(4)
 NI = 4
+# columns of Q (float32 pair-loop copy)
+QU, QW, QRD, QIR, QP, QC = range(6)
+NQ = 8  # padded to 32 bytes
 # rows of A
 AX, AZ, DRHO, VISC = range(4)
 # particle kinds
 FLUID, FIXED, LAYER, BODY, LOST = 0, 1, 2, 3, 4
+# fast-math flags without nnan/ninf (the corrector tests rho for nan)
+FM = {'nsz', 'arcp', 'contract', 'afn', 'reassoc'}
+CHUNK = 128  # dynamic prange chunk (load balance on a shared machine)
 
 
 # ---------------------------------------------------------------------------
@@ -153,41 +173,53 @@ def pressure_term(p_i, p_j, rho_i, rho_j):
 # cell-linked list: counting sort, physical reorder
 # ---------------------------------------------------------------------------
 @njit(parallel=True, cache=True)
-def sort_by_cell(F, I, gx0, gz0, inv_cs, ncx, ncz, cell_start, cursor, dest, fscr, iscr):
-    """Cell index of every particle (cell size 2h, row-major, x fastest), a
-    stable counting sort, and the physical reorder of rows X..RZ and
-    KIND..PID, CELL so that each row of three neighbouring cells is one
-    contiguous index range.  Particles outside the grid go to the sentinel
-    cell ``ncx*ncz`` at the end; fluid ones there become LOST.  ``fscr``
-    (NF_SORT, N) and ``iscr`` (NI, N) are preallocated scratch.  Returns the
-    number of particles in the grid (the active range)."""
+def sort_by_cell(F, I, Q, gx0, gz0, inv_cs, ncx, ncz, rho0, cell_start, cursor, dest, fscr, iscr):
+    """Cell of every particle (cell size h, row-major, x fastest), a stable
+    counting sort on the key cell (fluid) / ncell + cell (boundary) /
+    2 ncell (outside the grid or LOST), the physical reorder of rows X..RZ
+    and KIND..CELL, and the float32 pair-loop copy ``Q``.  So fluid particles
+    occupy [0, nfl) and boundary particles [nfl, nact), each by cell, and
+    each row of five neighbouring cells is one contiguous index range of
+    each block.  Fluid outside the grid becomes LOST.  ``fscr`` (NF_SORT, N)
+    and ``iscr`` (NI, N) are preallocated scratch.  Returns (nfl, nact)."""
     n = F.shape[1]
     ncell = ncx * ncz
+    nkey = 2 * ncell + 1
     x = F[X]
     z = F[Z]
     kind = I[KIND]
     cell = I[CELL]
-    for c in range(ncell + 2):
-        cell_start[c] = 0
-    for i in range(n):
+    for i in prange(n):
         c = ncell
-        if kind[i] != LOST:
+        k = kind[i]
+        if k != LOST:
             fx = (x[i] - gx0) * inv_cs
             fz = (z[i] - gz0) * inv_cs
             if fx >= 0.0 and fz >= 0.0 and fx < ncx and fz < ncz:
                 c = int(fz) * ncx + int(fx)
-            elif kind[i] == FLUID:
+            elif k == FLUID:
                 kind[i] = LOST
         cell[i] = c
-        cell_start[c + 1] += 1
-    for c in range(ncell + 1):
-        cell_start[c + 1] += cell_start[c]
-    for c in range(ncell + 2):
-        cursor[c] = cell_start[c]
+    for c in range(nkey + 1):
+        cell_start[c] = 0
     for i in range(n):
         c = cell[i]
-        dest[i] = cursor[c]
-        cursor[c] += 1
+        if c == ncell:
+            key = 2 * ncell
+        elif kind[i] == FLUID:
+            key = c
+        else:
+            key = ncell + c
+        dest[i] = key
+        cell_start[key + 1] += 1
+    for c in range(nkey):
+        cell_start[c + 1] += cell_start[c]
+    for c in range(nkey + 1):
+        cursor[c] = cell_start[c]
+    for i in range(n):
+        key = dest[i]
+        dest[i] = cursor[key]
+        cursor[key] += 1
     for i in prange(n):
         d = dest[i]
         for r in range(NF_SORT):
@@ -199,151 +231,228 @@ def sort_by_cell(F, I, gx0, gz0, inv_cs, ncx, ncz, cell_start, cursor, dest, fsc
             F[r, i] = fscr[r, i]
         for r in range(NI):
             I[r, i] = iscr[r, i]
-    return cell_start[ncell]
+        _write_q(F, Q, i, rho0)
+    return cell_start[ncell], cell_start[2 * ncell]
+
+
+@njit(cache=True, inline="always")
+def _write_q(F, Q, i, rho0):
+    Q[i, QU] = F[U, i]
+    Q[i, QW] = F[W, i]
+    Q[i, QRD] = F[RHO, i] - rho0
+    Q[i, QIR] = F[IR, i]
+    Q[i, QP] = F[P, i]
+    Q[i, QC] = F[C, i]
 
 
 # ---------------------------------------------------------------------------
 # the fused interaction pass
 # ---------------------------------------------------------------------------
-@njit(parallel=True, fastmath=True, cache=True)
-def interact(F, I, A, cell_start, ncx, ncz, nact, h, mass, alpha, ddt_coef, ddtgz,
+@njit(parallel=True, fastmath=True, cache=True, boundscheck=False)
+def interact(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, h, mass, alpha, ddt_coef, ddtgz,
              rho0, inv_gamma, gravity):
-    """One gather pass over the 3x3 neighbouring cells for every particle:
-    continuity (DualSPHysics eq. 6, drho_i/dt = sum_j m_j v_ij . grad_i W_ij),
-    density diffusion (Fourtakas 2019), momentum with the symmetric pressure
-    term and Monaghan viscosity, and the viscous time-step term
-    max_j v_ij.r_ij/(r^2+eta^2).  Fluid particles interact with everything;
-    boundary particles (DBC, Crespo et al. 2007) only with fluid: their
-    density evolves by continuity, and BODY particles also collect the
-    fluid's force (for the rigid-body sum).  Writes A; allocates nothing.
+    """One gather pass over the 5x5 neighbouring cells (size h) for every
+    particle: continuity (DualSPHysics eq. 6, drho_i/dt = sum_j m_j v_ij .
+    grad_i W_ij), density diffusion (Fourtakas 2019, fluid-fluid pairs),
+    momentum with the symmetric pressure term and Monaghan viscosity, and
+    the viscous time-step term max_j v_ij.r_ij/(r^2+eta^2).  Fluid particles
+    interact with fluid and boundary particles; boundary particles (DBC,
+    Crespo et al. 2007) only with fluid: their density evolves by continuity,
+    and BODY particles also collect the fluid's force (for the rigid-body
+    sum).  Writes A; allocates nothing.
 
     The equations are those of the small functions above, written out with
-    1/rho precomputed so that a pair costs one sqrt and one division
-    (two when the pair approaches: the viscosity's mean density)."""
+    1/rho precomputed; r_ij is formed in float64 from F and rounded to
+    float32, all pair arithmetic is float32 (``Q``), each particle's sums are
+    float32 over its ~36 neighbours (relative rounding ~1e-6 of the summed
+    terms) and are stored in float64."""
     x = F[X]
     z = F[Z]
-    u = F[U]
-    w = F[W]
-    rho = F[RHO]
-    p = F[P]
-    c = F[C]
-    ir = F[IR]
     kind = I[KIND]
     cell = I[CELL]
+    ncell = ncx * ncz
+    f4 = np.float32
     h2x4 = 4.0 * h * h
-    eta2 = 0.01 * h * h
-    inv_h = 1.0 / h
-    kfac = -35.0 / (4.0 * math.pi * h * h * h * h)   # Wendland C2 2D gradient factor
-    ddt_a = ddtgz * rho0 * inv_gamma                   # rho^H Taylor coefficients
-    ddt_b = 0.5 * ddtgz * ddtgz * rho0 * inv_gamma * (inv_gamma - 1.0)
-    for i in prange(nact):
-        ki = kind[i]
-        xi = x[i]
-        zi = z[i]
-        ui = u[i]
-        wi = w[i]
-        rhoi = rho[i]
-        iri = ir[i]
-        pri = p[i] * iri
-        ci = c[i]
-        axi = 0.0
-        azi = 0.0
-        dri = 0.0
-        ddi = 0.0
-        visc = 0.0
-        ci_cell = cell[i]
-        iz = ci_cell // ncx
-        ix = ci_cell - iz * ncx
-        jz0 = iz - 1 if iz > 0 else 0
-        jz1 = iz + 1 if iz < ncz - 1 else ncz - 1
-        jx0 = ix - 1 if ix > 0 else 0
-        jx1 = ix + 1 if ix < ncx - 1 else ncx - 1
-        fluid_i = ki == FLUID
-        dyn_i = ki == FLUID or ki == BODY
-        for jz in range(jz0, jz1 + 1):
-            j0 = cell_start[jz * ncx + jx0]
-            j1 = cell_start[jz * ncx + jx1 + 1]
-            for j in range(j0, j1):
-                dx = xi - x[j]
-                dz = zi - z[j]
-                r2 = dx * dx + dz * dz
-                if r2 >= h2x4 or r2 < 1e-18:
-                    continue
-                fluid_j = kind[j] == FLUID
-                if not (fluid_i or fluid_j):
-                    continue
-                t = 1.0 - 0.5 * math.sqrt(r2) * inv_h
-                fac = kfac * t * t * t
-                frx = fac * dx
-                frz = fac * dz
-                dvx = ui - u[j]
-                dvz = wi - w[j]
-                # continuity
-                dri += dvx * frx + dvz * frz
-                if not dyn_i:
-                    continue
-                irj = ir[j]
-                inv_r2e = 1.0 / (r2 + eta2)
-                rdotf = dx * frx + dz * frz
-                # density diffusion, fluid-fluid (Fourtakas 2019)
-                if fluid_i and fluid_j:
-                    drh = ddt_a * dz + ddt_b * dz * dz
-                    ddi += ((rho[j] - rhoi) - drh) * (-rdotf) * inv_r2e * irj
-                # momentum: (P_i + P_j)/(rho_i rho_j) + Pi_ij
-                dot_vr = dvx * dx + dvz * dz
-                dvr = dot_vr * inv_r2e
-                if dvr > visc:
-                    visc = dvr
-                pv = pri * irj + p[j] * irj * iri
-                if dot_vr < 0.0:
-                    pv -= alpha * 0.5 * (ci + c[j]) * h * dvr * 2.0 / (rhoi + rho[j])
-                axi -= pv * frx
-                azi -= pv * frz
-        A[AX, i] = mass * axi
-        A[AZ, i] = mass * azi - (gravity if fluid_i else 0.0)
-        A[DRHO, i] = mass * (dri + ddt_coef * ddi)
-        A[VISC, i] = visc
+    eta2 = f4(0.01 * h * h)
+    one = f4(1.0)
+    zero = f4(0.0)
+    half_inv_h = f4(0.5 / h)
+    kfac = f4(-35.0 / (4.0 * math.pi * h * h * h * h))   # Wendland C2 2D gradient factor
+    ddt_a = f4(ddtgz * rho0 * inv_gamma)                   # rho^H Taylor coefficients
+    ddt_b = f4(0.5 * ddtgz * ddtgz * rho0 * inv_gamma * (inv_gamma - 1.0))
+    alpha_h = f4(alpha * h)
+    rho0x2 = f4(2.0 * rho0)
+    with parallel_chunksize(CHUNK):
+        for i in prange(nact):
+            ki = kind[i]
+            xi = x[i]
+            zi = z[i]
+            ui = Q[i, QU]
+            wi = Q[i, QW]
+            rdi = Q[i, QRD]
+            iri = Q[i, QIR]
+            pi = Q[i, QP]
+            ci = Q[i, QC]
+            axi = zero
+            azi = zero
+            dri = zero
+            ddi = zero
+            visc = zero
+            ci_cell = cell[i]
+            iz = ci_cell // ncx
+            ix = ci_cell - iz * ncx
+            jz0 = iz - 2 if iz > 1 else 0
+            jz1 = iz + 2 if iz < ncz - 2 else ncz - 1
+            jx0 = ix - 2 if ix > 1 else 0
+            jx1 = ix + 2 if ix < ncx - 2 else ncx - 1
+            if ki == FLUID:
+                # fluid neighbours: continuity, diffusion, momentum
+                for jz in range(jz0, jz1 + 1):
+                    row = jz * ncx
+                    for j in range(cell_start[row + jx0], cell_start[row + jx1 + 1]):
+                        dxd = xi - x[j]
+                        dzd = zi - z[j]
+                        r2d = dxd * dxd + dzd * dzd
+                        if r2d >= h2x4 or r2d < 1e-18:
+                            continue
+                        dx = f4(dxd)
+                        dz = f4(dzd)
+                        r2 = f4(r2d)
+                        t = one - half_inv_h * math.sqrt(r2)
+                        fac = kfac * t * t * t
+                        dot_vr = (ui - Q[j, QU]) * dx + (wi - Q[j, QW]) * dz
+                        dri += fac * dot_vr
+                        irj = Q[j, QIR]
+                        rdj = Q[j, QRD]
+                        inv_r2e = one / (r2 + eta2)
+                        drh = (ddt_a + ddt_b * dz) * dz
+                        ddi -= ((rdj - rdi) - drh) * fac * r2 * inv_r2e * irj
+                        dvr = dot_vr * inv_r2e
+                        if dvr > visc:
+                            visc = dvr
+                        pv = (pi + Q[j, QP]) * iri * irj
+                        if dot_vr < zero:
+                            pv -= alpha_h * (ci + Q[j, QC]) * dvr / (rho0x2 + rdi + rdj)
+                        pf = pv * fac
+                        axi -= pf * dx
+                        azi -= pf * dz
+                # boundary neighbours: continuity, momentum
+                for jz in range(jz0, jz1 + 1):
+                    row = ncell + jz * ncx
+                    for j in range(cell_start[row + jx0], cell_start[row + jx1 + 1]):
+                        dxd = xi - x[j]
+                        dzd = zi - z[j]
+                        r2d = dxd * dxd + dzd * dzd
+                        if r2d >= h2x4 or r2d < 1e-18:
+                            continue
+                        dx = f4(dxd)
+                        dz = f4(dzd)
+                        r2 = f4(r2d)
+                        t = one - half_inv_h * math.sqrt(r2)
+                        fac = kfac * t * t * t
+                        dot_vr = (ui - Q[j, QU]) * dx + (wi - Q[j, QW]) * dz
+                        dri += fac * dot_vr
+                        irj = Q[j, QIR]
+                        inv_r2e = one / (r2 + eta2)
+                        dvr = dot_vr * inv_r2e
+                        if dvr > visc:
+                            visc = dvr
+                        pv = (pi + Q[j, QP]) * iri * irj
+                        if dot_vr < zero:
+                            pv -= alpha_h * (ci + Q[j, QC]) * dvr / (rho0x2 + rdi + Q[j, QRD])
+                        pf = pv * fac
+                        axi -= pf * dx
+                        azi -= pf * dz
+            else:
+                body = ki == BODY
+                for jz in range(jz0, jz1 + 1):
+                    row = jz * ncx
+                    for j in range(cell_start[row + jx0], cell_start[row + jx1 + 1]):
+                        dxd = xi - x[j]
+                        dzd = zi - z[j]
+                        r2d = dxd * dxd + dzd * dzd
+                        if r2d >= h2x4 or r2d < 1e-18:
+                            continue
+                        dx = f4(dxd)
+                        dz = f4(dzd)
+                        r2 = f4(r2d)
+                        t = one - half_inv_h * math.sqrt(r2)
+                        fac = kfac * t * t * t
+                        dot_vr = (ui - Q[j, QU]) * dx + (wi - Q[j, QW]) * dz
+                        dri += fac * dot_vr
+                        if body:
+                            irj = Q[j, QIR]
+                            pv = (pi + Q[j, QP]) * iri * irj
+                            if dot_vr < zero:
+                                inv_r2e = one / (r2 + eta2)
+                                pv -= (alpha_h * (ci + Q[j, QC]) * dot_vr * inv_r2e
+                                       / (rho0x2 + rdi + Q[j, QRD]))
+                            pf = pv * fac
+                            axi -= pf * dx
+                            azi -= pf * dz
+            A[AX, i] = mass * axi
+            A[AZ, i] = mass * azi - (gravity if ki == FLUID else 0.0)
+            A[DRHO, i] = mass * (dri + ddt_coef * ddi)
+            A[VISC, i] = visc
 
 
-@njit(cache=True)
-def reduce_step(F, I, A, nact, mass, bpos, bforce):
-    """Serial (deterministic) reductions after an interaction pass: the
-    largest fluid acceleration, viscous term and sound speed for the
-    time-step, and each body's force and moment, summed over its boundary
-    particles (floating formulation, Monaghan et al. 2003; Canelas et al. 2015):
-    F_b = sum_k m_k a_k,  M_b = sum_k (x_k - X)(m_k a_zk) - (z_k - Z)(m_k a_xk)
-    (moment counter-clockwise positive in the x-right, z-up view)."""
+@njit(parallel=True, cache=True)
+def reduce_step(F, I, A, nfl, nact, mass, bpos, bforce, red):
+    """Reductions after an interaction pass: the largest fluid acceleration,
+    viscous term and sound speed for the time-step (parallel over fixed
+    chunks, then serial: max is exact, so the result does not depend on the
+    thread count), and each body's force and moment, summed serially in
+    particle order over the boundary block (floating formulation, Monaghan et
+    al. 2003; Canelas et al. 2015): F_b = sum_k m_k a_k,
+    M_b = sum_k (x_k - X)(m_k a_zk) - (z_k - Z)(m_k a_xk)
+    (moment counter-clockwise positive in the x-right, z-up view).
+    ``red`` (nchunk, 3) is scratch."""
+    nch = red.shape[0]
+    kind = I[KIND]
+    for c in prange(nch):
+        a0 = (nfl * c) // nch
+        a1 = (nfl * (c + 1)) // nch
+        amax2 = 0.0
+        vmax = 0.0
+        cmax = 0.0
+        for i in range(a0, a1):
+            if kind[i] == FLUID:
+                a2 = A[AX, i] * A[AX, i] + A[AZ, i] * A[AZ, i]
+                if a2 > amax2:
+                    amax2 = a2
+                if A[VISC, i] > vmax:
+                    vmax = A[VISC, i]
+                if F[C, i] > cmax:
+                    cmax = F[C, i]
+        red[c, 0] = amax2
+        red[c, 1] = vmax
+        red[c, 2] = cmax
     amax2 = 0.0
     vmax = 0.0
     cmax = 0.0
+    for c in range(nch):
+        amax2 = max(amax2, red[c, 0])
+        vmax = max(vmax, red[c, 1])
+        cmax = max(cmax, red[c, 2])
     nb = bforce.shape[0]
-    for b in range(nb):
-        bforce[b, 0] = 0.0
-        bforce[b, 1] = 0.0
-        bforce[b, 2] = 0.0
-    kind = I[KIND]
-    grp = I[GRP]
-    for i in range(nact):
-        k = kind[i]
-        if k == FLUID:
-            a2 = A[AX, i] * A[AX, i] + A[AZ, i] * A[AZ, i]
-            if a2 > amax2:
-                amax2 = a2
-            if A[VISC, i] > vmax:
-                vmax = A[VISC, i]
-            if F[C, i] > cmax:
-                cmax = F[C, i]
-        elif k == BODY:
-            b = grp[i]
-            fx = mass * A[AX, i]
-            fz = mass * A[AZ, i]
-            bforce[b, 0] += fx
-            bforce[b, 1] += fz
-            bforce[b, 2] += (F[X, i] - bpos[b, 0]) * fz - (F[Z, i] - bpos[b, 1]) * fx
+    if nb > 0:
+        for b in range(nb):
+            bforce[b, 0] = 0.0
+            bforce[b, 1] = 0.0
+            bforce[b, 2] = 0.0
+        grp = I[GRP]
+        for i in range(nfl, nact):
+            if kind[i] == BODY:
+                b = grp[i]
+                fx = mass * A[AX, i]
+                fz = mass * A[AZ, i]
+                bforce[b, 0] += fx
+                bforce[b, 1] += fz
+                bforce[b, 2] += (F[X, i] - bpos[b, 0]) * fz - (F[Z, i] - bpos[b, 1]) * fx
     return math.sqrt(amax2), vmax, cmax
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=FM)
 def _boundary_kinematics(F, i, k, g, layer_d, layer_v, bpos, bvel):
     """Prescribed motion of boundary particles: a LAYER particle sits at its
     rest position shifted by its layer's displacement and moves with the
@@ -365,48 +474,54 @@ def _boundary_kinematics(F, i, k, g, layer_d, layer_v, bpos, bvel):
         F[W, i] = bvel[g, 1] + bvel[g, 2] * ox
 
 
-@njit(parallel=True, fastmath=True, cache=True)
+@njit(cache=True, fastmath=FM, inline="always")
+def _eos_row(F, i, rho0, b, c0, gamma):
+    F[P, i] = tait_pressure(F[RHO, i], rho0, b, gamma)
+    F[C, i] = sound_speed(F[RHO, i], rho0, c0, gamma)
+    F[IR, i] = 1.0 / F[RHO, i]
+
+
+@njit(parallel=True, fastmath=FM, cache=True)
 def eos(F, I, n, rho0, b, c0, gamma):
     """Pressure and sound speed of every particle from its density (Tait)."""
     for i in prange(n):
-        F[P, i] = tait_pressure(F[RHO, i], rho0, b, gamma)
-        F[C, i] = sound_speed(F[RHO, i], rho0, c0, gamma)
-        F[IR, i] = 1.0 / F[RHO, i]
+        _eos_row(F, i, rho0, b, c0, gamma)
 
 
-@njit(parallel=True, fastmath=True, cache=True)
-def predictor(F, I, A, nact, dt, rho0, b, c0, gamma, layer_d, layer_v, bpos, bvel):
+@njit(parallel=True, fastmath=FM, cache=True)
+def predictor(F, I, A, Q, nact, dt, rho0, b, c0, gamma, layer_d, layer_v, bpos, bvel):
     """Symplectic predictor (DualSPHysics eq. 24; Leimkuhler 1996):
     r^{n+1/2} = r^n + dt/2 v^n,  v^{n+1/2} = v^n + dt/2 a^n,
     rho^{n+1/2} = rho^n + dt/2 (drho/dt)^n; boundary densities by the same
     update, floored at rho0 (DualSPHysics keeps boundary rho >= rho0), and
-    boundary positions/velocities from their prescribed motion at t+dt/2."""
+    boundary positions/velocities from their prescribed motion at t+dt/2.
+    Refreshes ``Q`` for the second interaction pass."""
     hdt = 0.5 * dt
     kind = I[KIND]
     grp = I[GRP]
-    for i in prange(nact):
-        k = kind[i]
-        F[RHO0, i] = F[RHO, i]
-        if k == FLUID:
-            F[X0, i] = F[X, i]
-            F[Z0, i] = F[Z, i]
-            F[U0, i] = F[U, i]
-            F[W0, i] = F[W, i]
-            F[X, i] += hdt * F[U, i]
-            F[Z, i] += hdt * F[W, i]
-            F[U, i] += hdt * A[AX, i]
-            F[W, i] += hdt * A[AZ, i]
-            F[RHO, i] += hdt * A[DRHO, i]
-        elif k != LOST:
-            r = F[RHO, i] + hdt * A[DRHO, i]
-            F[RHO, i] = r if r > rho0 else rho0
-            _boundary_kinematics(F, i, k, grp[i], layer_d, layer_v, bpos, bvel)
-        F[P, i] = tait_pressure(F[RHO, i], rho0, b, gamma)
-        F[C, i] = sound_speed(F[RHO, i], rho0, c0, gamma)
-        F[IR, i] = 1.0 / F[RHO, i]
+    with parallel_chunksize(CHUNK * 8):
+        for i in prange(nact):
+            k = kind[i]
+            F[RHO0, i] = F[RHO, i]
+            if k == FLUID:
+                F[X0, i] = F[X, i]
+                F[Z0, i] = F[Z, i]
+                F[U0, i] = F[U, i]
+                F[W0, i] = F[W, i]
+                F[X, i] += hdt * F[U, i]
+                F[Z, i] += hdt * F[W, i]
+                F[U, i] += hdt * A[AX, i]
+                F[W, i] += hdt * A[AZ, i]
+                F[RHO, i] += hdt * A[DRHO, i]
+            elif k != LOST:
+                r = F[RHO, i] + hdt * A[DRHO, i]
+                F[RHO, i] = r if r > rho0 else rho0
+                _boundary_kinematics(F, i, k, grp[i], layer_d, layer_v, bpos, bvel)
+            _eos_row(F, i, rho0, b, c0, gamma)
+            _write_q(F, Q, i, rho0)
 
 
-@njit(parallel=True, fastmath=True, cache=True)
+@njit(parallel=True, fastmath=FM, cache=True)
 def corrector(F, I, A, nact, dt, rho0, b, c0, gamma, layer_d, layer_v, bpos, bvel,
               damping, rho_min, rho_max):
     """Symplectic corrector (DualSPHysics eqs. 25-26):
@@ -422,42 +537,41 @@ def corrector(F, I, A, nact, dt, rho0, b, c0, gamma, layer_d, layer_v, bpos, bve
     kind = I[KIND]
     grp = I[GRP]
     nd = damping.shape[0]
-    for i in prange(nact):
-        k = kind[i]
-        if k == FLUID:
-            eps = -A[DRHO, i] / F[RHO, i] * dt
-            rn = F[RHO0, i] * (2.0 - eps) / (2.0 + eps)
-            un = F[U0, i] + dt * A[AX, i]
-            wn = F[W0, i] + dt * A[AZ, i]
-            for d in range(nd):
-                xa = damping[d, 0]
-                xb = damping[d, 1]
-                f = (F[X, i] - xa) / (xb - xa)
-                if f > 0.0:
-                    if f > 1.0:
-                        f = 1.0
-                    red = 1.0 - dt * damping[d, 2] * f * f
-                    if red < 0.0:
-                        red = 0.0
-                    un *= red
-                    wn *= red
-            F[X, i] = F[X0, i] + hdt * (un + F[U0, i])
-            F[Z, i] = F[Z0, i] + hdt * (wn + F[W0, i])
-            F[U, i] = un
-            F[W, i] = wn
-            F[RHO, i] = rn
-            if rn < rho_min or rn > rho_max or rn != rn:
-                kind[i] = LOST
-                F[U, i] = 0.0
-                F[W, i] = 0.0
-                F[RHO, i] = rho0
-        elif k != LOST:
-            r = F[RHO0, i] + dt * A[DRHO, i]
-            F[RHO, i] = r if r > rho0 else rho0
-            _boundary_kinematics(F, i, k, grp[i], layer_d, layer_v, bpos, bvel)
-        F[P, i] = tait_pressure(F[RHO, i], rho0, b, gamma)
-        F[C, i] = sound_speed(F[RHO, i], rho0, c0, gamma)
-        F[IR, i] = 1.0 / F[RHO, i]
+    with parallel_chunksize(CHUNK * 8):
+        for i in prange(nact):
+            k = kind[i]
+            if k == FLUID:
+                eps = -A[DRHO, i] / F[RHO, i] * dt
+                rn = F[RHO0, i] * (2.0 - eps) / (2.0 + eps)
+                un = F[U0, i] + dt * A[AX, i]
+                wn = F[W0, i] + dt * A[AZ, i]
+                for d in range(nd):
+                    xa = damping[d, 0]
+                    xb = damping[d, 1]
+                    f = (F[X, i] - xa) / (xb - xa)
+                    if f > 0.0:
+                        if f > 1.0:
+                            f = 1.0
+                        red = 1.0 - dt * damping[d, 2] * f * f
+                        if red < 0.0:
+                            red = 0.0
+                        un *= red
+                        wn *= red
+                F[X, i] = F[X0, i] + hdt * (un + F[U0, i])
+                F[Z, i] = F[Z0, i] + hdt * (wn + F[W0, i])
+                F[U, i] = un
+                F[W, i] = wn
+                F[RHO, i] = rn
+                if rn < rho_min or rn > rho_max or rn != rn:
+                    kind[i] = LOST
+                    F[U, i] = 0.0
+                    F[W, i] = 0.0
+                    F[RHO, i] = rho0
+            elif k != LOST:
+                r = F[RHO0, i] + dt * A[DRHO, i]
+                F[RHO, i] = r if r > rho0 else rho0
+                _boundary_kinematics(F, i, k, grp[i], layer_d, layer_v, bpos, bvel)
+            _eos_row(F, i, rho0, b, c0, gamma)
 
 
 @njit(parallel=True, cache=True)
@@ -472,13 +586,124 @@ def set_boundaries(F, I, n, layer_d, layer_v, bpos, bvel):
 
 
 # ---------------------------------------------------------------------------
+# the whole sub-step loop
+# ---------------------------------------------------------------------------
+# par: the physical constants, in this order
+(P_H, P_MASS, P_ALPHA, P_DDT, P_DDTGZ, P_RHO0, P_INVG, P_G, P_B, P_C0, P_GAMMA, P_CFL,
+ P_RHOMIN, P_RHOMAX, P_GX0, P_GZ0, P_INVCS) = range(17)
+NPAR = 17
+# tt: times, in and out
+T_START, T_NOW, T_END, T_DTNEXT, T_DTLAST = range(5)
+
+
+@njit(cache=True)
+def _interact_dt(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, par, bpos, bforce, red):
+    """Interaction pass, reductions and the DualSPHysics DtVariable step
+    CFL min(dt_f, dt_cv), dt_f = sqrt(h/|a|max), dt_cv = h/(c_max + h visc_max)."""
+    h = par[P_H]
+    interact(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, h, par[P_MASS], par[P_ALPHA],
+             par[P_DDT], par[P_DDTGZ], par[P_RHO0], par[P_INVG], par[P_G])
+    amax, vmax, cmax = reduce_step(F, I, A, nfl, nact, par[P_MASS], bpos, bforce, red)
+    dtf = math.sqrt(h / amax) if amax > 0 else math.inf
+    cmax = max(cmax, par[P_C0])
+    dtcv = h / (cmax + h * vmax)
+    return par[P_CFL] * min(dtf, dtcv)
+
+
+@njit(cache=True)
+def _body_acc(bforce, bmass, binertia, bdof, g, acc):
+    """Rigid-body accelerations (surge, heave, pitch) from the fluid force
+    plus gravity, restricted to each body's dof: a = F/M + g, alpha = M_y/I."""
+    for b in range(bforce.shape[0]):
+        acc[b, 0] = bforce[b, 0] / bmass[b] * bdof[b, 0]
+        acc[b, 1] = (bforce[b, 1] / bmass[b] - g) * bdof[b, 1]
+        acc[b, 2] = bforce[b, 2] / binertia[b] * bdof[b, 2]
+
+
+@njit(cache=True)
+def run_steps(F, I, A, Q, cell_start, cursor, dest, fscr, iscr, red, ncx, ncz, par, tt,
+              d0, d1, lv, ld, ldh, bpos, bvel, bforce, bpos0, bvel0, bacc, bmass, binertia,
+              bdof, damping):
+    """Symplectic sub-steps (DualSPHysics ComputeStep_Sym) from tt[T_NOW] to
+    exactly tt[T_END], with variable dt: a step never exceeds the remaining
+    time, one longer than half of it is halved, the last one lands on t_end.
+    Layer l sits at d0[l] + lv[l] (t - tt[T_START]) (``ld`` holds the
+    displacement of the last corrector, ``ldh`` is scratch).  Rigid bodies
+    follow the same predictor-corrector on their summed force.  Updates tt
+    (T_NOW, T_DTNEXT, T_DTLAST); returns (sub-steps, nfl, nact)."""
+    t0 = tt[T_START]
+    t = tt[T_NOW]
+    t_end = tt[T_END]
+    dt_next = tt[T_DTNEXT]
+    dt_last = tt[T_DTLAST]
+    rho0 = par[P_RHO0]
+    bb = par[P_B]
+    c0 = par[P_C0]
+    gamma = par[P_GAMMA]
+    g = par[P_G]
+    nb = bpos.shape[0]
+    nl = ld.shape[0]
+    tol = 1e-12 * max(1.0, abs(t_end))
+    n = 0
+    nfl = 0
+    nact = 0
+    while True:
+        rem = t_end - t
+        if rem <= tol:
+            break
+        dt = dt_next
+        last = False
+        if dt >= rem:
+            dt = rem
+            last = True
+        elif dt > 0.5 * rem:
+            dt = 0.5 * rem
+        th = t + 0.5 * dt
+        for l in range(nl):
+            ldh[l] = d0[l] + lv[l] * (th - t0)
+        nfl, nact = sort_by_cell(F, I, Q, par[P_GX0], par[P_GZ0], par[P_INVCS], ncx, ncz, rho0,
+                                 cell_start, cursor, dest, fscr, iscr)
+        dtp = _interact_dt(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, par, bpos, bforce, red)
+        if nb > 0:
+            _body_acc(bforce, bmass, binertia, bdof, g, bacc)
+            for b in range(nb):
+                for k in range(3):
+                    bpos0[b, k] = bpos[b, k]
+                    bvel0[b, k] = bvel[b, k]
+                    bpos[b, k] += 0.5 * dt * bvel[b, k]
+                    bvel[b, k] += 0.5 * dt * bacc[b, k]
+        predictor(F, I, A, Q, nact, dt, rho0, bb, c0, gamma, ldh, lv, bpos, bvel)
+        dtc = _interact_dt(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, par, bpos, bforce, red)
+        if nb > 0:
+            _body_acc(bforce, bmass, binertia, bdof, g, bacc)
+            for b in range(nb):
+                for k in range(3):
+                    vnew = bvel0[b, k] + dt * bacc[b, k]
+                    bpos[b, k] = bpos0[b, k] + 0.5 * dt * (bvel0[b, k] + vnew)
+                    bvel[b, k] = vnew
+        for l in range(nl):
+            ld[l] = d1[l] if last else d0[l] + lv[l] * (t + dt - t0)
+        corrector(F, I, A, nact, dt, rho0, bb, c0, gamma, ld, lv, bpos, bvel, damping,
+                  par[P_RHOMIN], par[P_RHOMAX])
+        dt_next = min(dtp, dtc)
+        dt_last = dt
+        t = t_end if last else t + dt
+        n += 1
+    tt[T_NOW] = t
+    tt[T_DTNEXT] = dt_next
+    tt[T_DTLAST] = dt_last
+    return n, nfl, nact
+
+
+# ---------------------------------------------------------------------------
 # probes
 # ---------------------------------------------------------------------------
 @njit(cache=True, fastmath=True)
 def _sum_at(F, I, cell_start, gx0, gz0, inv_cs, ncx, ncz, h, px, pz, mode):
-    """Kernel sums at a point over fluid particles.  mode 0: sum_j W_j (times
-    dp^2 m / dp^2 by the caller: the kernel-weighted mass); mode 1: Shepard
-    sums (sum V_j W, sum V_j u_j W, sum V_j w_j W)."""
+    """Kernel sums at a point over fluid particles (the fluid block of the
+    5x5 cells around it).  mode 0: sum_j W_j (times dp^2 m / dp^2 by the
+    caller: the kernel-weighted mass); mode 1: Shepard sums (sum V_j W,
+    sum V_j u_j W, sum V_j w_j W)."""
     fx = (px - gx0) * inv_cs
     fz = (pz - gz0) * inv_cs
     s0 = 0.0
@@ -489,10 +714,10 @@ def _sum_at(F, I, cell_start, gx0, gz0, inv_cs, ncx, ncz, h, px, pz, mode):
     ix = int(fx)
     iz = int(fz)
     h2x4 = 4.0 * h * h
-    jz0 = iz - 1 if iz > 0 else 0
-    jz1 = iz + 1 if iz < ncz - 1 else ncz - 1
-    jx0 = ix - 1 if ix > 0 else 0
-    jx1 = ix + 1 if ix < ncx - 1 else ncx - 1
+    jz0 = iz - 2 if iz > 1 else 0
+    jz1 = iz + 2 if iz < ncz - 2 else ncz - 1
+    jx0 = ix - 2 if ix > 1 else 0
+    jx1 = ix + 2 if ix < ncx - 2 else ncx - 1
     for jz in range(jz0, jz1 + 1):
         for j in range(cell_start[jz * ncx + jx0], cell_start[jz * ncx + jx1 + 1]):
             if I[KIND, j] != FLUID:

@@ -24,6 +24,8 @@ def _body(link: ServiceLink, cfg: Configure, factory) -> int:
     from schemas.scene import validate_scene
 
     scene, _ = validate_scene(cfg.scene, "scene from the broker")
+    if cfg.checkpoint is not None:
+        raise RunFailed("resuming from a checkpoint is not implemented yet (Configure.checkpoint is reserved)")
     zone = scene.zone(link.zone)
     t0 = time.perf_counter()
     nf = factory(scene, link.zone)

@@ -10,7 +10,10 @@ dt_cv) (DualSPHysics: dt_f = sqrt(h/|a|max), dt_cv = h/(c_max + h max_ij
 v_ij.r_ij/(r^2+eta^2))); dynamic boundary particles (DBC) for bed, layers
 and bodies; rigid floating bodies from the summed boundary-particle forces.
 
-Precision: float64 throughout (measured: see bench/RESULTS_nearfield.md).
+Precision: float64 master state (positions, velocities, densities,
+integration); the pair loop works in float32 on r_ij formed in float64 (see
+:mod:`services.nearfield.kernels`).  The whole sub-step loop of ``advance``
+is one compiled call (``kernels.run_steps``).  Speed: bench/RESULTS_nearfield.md.
 """
 from __future__ import annotations
 
@@ -27,7 +30,7 @@ from .geometry import (BodySpec, bed_particles, depth_function, fluid_lattice, l
 
 __all__ = ["NearField"]
 
-_VERSION = 1
+_VERSION = 2
 
 
 def _surface_offset(h, dp, limit):
@@ -149,7 +152,7 @@ class NearField:
                               dtype=np.float64).reshape(-1, 3)
         self._gauge_limit = kw["gauge_mass_limit"] / (self.dp * self.dp)
         self._gauge_offset = _surface_offset(self.h, self.dp, kw["gauge_mass_limit"])
-        self.cs = 2.0 * self.h
+        self.cs = self.h  # neighbour cells of size h, 5 x 5 gather
 
     def _build(self, bodies):
         dp, x0, x1 = self.dp, self.x0, self.x1
@@ -195,8 +198,6 @@ class NearField:
         self._bpos = np.zeros((nb, 3))
         self._bvel = np.zeros((nb, 3))
         self._bforce = np.zeros((nb, 3))
-        self._bpos0 = np.zeros((nb, 3))
-        self._bvel0 = np.zeros((nb, 3))
         bparts = []
         for ib, b in enumerate(bodies):
             area, cx, cz, jarea, sub = b.area_properties(dp)
@@ -249,10 +250,10 @@ class NearField:
         top = max(self.z_top, float(np.max(zs)))
         gtop = kw["grid_top"]
         if gtop is None:
-            gtop = top + max(0.5 * (top - zb_min), 4 * self.cs)
-        self.gx0 = float(np.min(xs)) - 2 * self.cs
-        self.gz0 = zb_min - 2 * self.cs
-        self.ncx = int(math.ceil((float(np.max(xs)) + 2 * self.cs - self.gx0) / self.cs))
+            gtop = top + max(0.5 * (top - zb_min), 8 * self.h)
+        self.gx0 = float(np.min(xs)) - 4 * self.h
+        self.gz0 = zb_min - 4 * self.h
+        self.ncx = int(math.ceil((float(np.max(xs)) + 4 * self.h - self.gx0) / self.cs))
         self.ncz = int(math.ceil((gtop - self.gz0) / self.cs))
         self.t = 0.0
         self._dt_next = self.cfl * self.h / self.c0
@@ -268,68 +269,36 @@ class NearField:
         N = self.N
         self.A = np.zeros((4, N))
         ncell = self.ncx * self.ncz
-        self._cell_start = np.zeros(ncell + 2, dtype=np.int64)
-        self._cursor = np.zeros(ncell + 2, dtype=np.int64)
+        self._cell_start = np.zeros(2 * ncell + 2, dtype=np.int64)
+        self._cursor = np.zeros(2 * ncell + 2, dtype=np.int64)
         self._dest = np.zeros(N, dtype=np.int64)
         self._fscr = np.zeros((K.NF_SORT, N))
         self._iscr = np.zeros((K.NI, N), dtype=np.int64)
+        self.Q = np.zeros((N, K.NQ), dtype=np.float32)
+        self._red = np.zeros((64, 3))
         self._inv_cs = 1.0 / self.cs
         self._nact = 0
+        self._nfl = 0
+        par = np.zeros(K.NPAR)
+        par[K.P_H], par[K.P_MASS], par[K.P_ALPHA] = self.h, self.mass, self.alpha
+        par[K.P_DDT], par[K.P_DDTGZ], par[K.P_RHO0] = self.ddt_coef, self.ddtgz, self.rho0
+        par[K.P_INVG], par[K.P_G], par[K.P_B] = 1.0 / self.gamma, self.g, self.B
+        par[K.P_C0], par[K.P_GAMMA], par[K.P_CFL] = self.c0, self.gamma, self.cfl
+        par[K.P_RHOMIN], par[K.P_RHOMAX] = self._kw["rho_out"]
+        par[K.P_GX0], par[K.P_GZ0], par[K.P_INVCS] = self.gx0, self.gz0, self._inv_cs
+        self._par = par
+        self._tt = np.zeros(5)
+        nb = self._bpos.shape[0]
+        self._bacc = np.zeros((nb, 3))
+        self._bpos0 = np.zeros((nb, 3))
+        self._bvel0 = np.zeros((nb, 3))
 
     # ------------------------------------------------------------ stepping
     def _sort(self):
-        self._nact = int(K.sort_by_cell(self.F, self.I, self.gx0, self.gz0, self._inv_cs, self.ncx,
-                                        self.ncz, self._cell_start, self._cursor, self._dest,
-                                        self._fscr, self._iscr))
-
-    def _interact(self):
-        K.interact(self.F, self.I, self.A, self._cell_start, self.ncx, self.ncz, self._nact,
-                   self.h, self.mass, self.alpha, self.ddt_coef, self.ddtgz, self.rho0,
-                   1.0 / self.gamma, self.g)
-        amax, vmax, cmax = K.reduce_step(self.F, self.I, self.A, self._nact, self.mass,
-                                         self._bpos, self._bforce)
-        # DualSPHysics DtVariable: dt_f = sqrt(h/|a|max), dt_cv = h/(c_max + h visc_max)
-        dtf = math.sqrt(self.h / amax) if amax > 0 else math.inf
-        cmax = max(cmax, self.c0)
-        dtcv = self.h / (cmax + self.h * vmax)
-        return self.cfl * min(dtf, dtcv)
-
-    def _body_acc(self):
-        """Rigid-body accelerations (surge, heave, pitch) from the fluid force
-        plus gravity, restricted to each body's dof: a = F/M + g, alpha = M_y/I."""
-        acc = np.zeros_like(self._bforce)
-        if acc.size:
-            acc[:, 0] = self._bforce[:, 0] / self._bmass
-            acc[:, 1] = self._bforce[:, 1] / self._bmass - self.g
-            acc[:, 2] = self._bforce[:, 2] / self._binertia
-            acc *= self._bdof
-        return acc
-
-    def _step(self, dt, ld_half, ld_end):
-        """One Symplectic step of size dt (DualSPHysics ComputeStep_Sym)."""
-        self._sort()
-        dtp = self._interact()
-        if self.bodies:
-            acc = self._body_acc()
-            self._bpos0[:] = self._bpos
-            self._bvel0[:] = self._bvel
-            self._bpos += 0.5 * dt * self._bvel
-            self._bvel += 0.5 * dt * acc
-        K.predictor(self.F, self.I, self.A, self._nact, dt, self.rho0, self.B, self.c0, self.gamma,
-                    ld_half, self._lv, self._bpos, self._bvel)
-        dtc = self._interact()
-        if self.bodies:
-            acc = self._body_acc()
-            vnew = self._bvel0 + dt * acc
-            self._bpos[:] = self._bpos0 + 0.5 * dt * (self._bvel0 + vnew)
-            self._bvel[:] = vnew
-        self._ld[:] = ld_end
-        K.corrector(self.F, self.I, self.A, self._nact, dt, self.rho0, self.B, self.c0, self.gamma,
-                    self._ld, self._lv, self._bpos, self._bvel, self._damp,
-                    self._kw["rho_out"][0], self._kw["rho_out"][1])
-        self._dt_next = min(dtp, dtc)
-        self._dt_last = dt
-        self._substeps += 1
+        nfl, nact = K.sort_by_cell(self.F, self.I, self.Q, self.gx0, self.gz0, self._inv_cs,
+                                   self.ncx, self.ncz, self.rho0, self._cell_start, self._cursor,
+                                   self._dest, self._fscr, self._iscr)
+        self._nfl, self._nact = int(nfl), int(nact)
 
     def _side_pair(self, side, pair):
         a, b = self.layer_slice[side]
@@ -368,25 +337,19 @@ class NearField:
         self._lv[:] = (d1 - d0) / T
         self._ld[:] = d0
         K.set_boundaries(self.F, self.I, self.N, self._ld, self._lv, self._bpos, self._bvel)
-        n = 0
-        tol = 1e-12 * max(1.0, abs(float(t_end)))
-        while True:
-            rem = float(t_end) - self.t
-            if rem <= tol:
-                break
-            dt = self._dt_next
-            last = False
-            if dt >= rem:
-                dt = rem
-                last = True
-            elif dt > 0.5 * rem:
-                dt = 0.5 * rem
-            th = self.t + 0.5 * dt
-            ld_half = d0 + self._lv * (th - t0)
-            ld_end = d1 if last else d0 + self._lv * (self.t + dt - t0)
-            self._step(dt, ld_half, ld_end)
-            self.t = float(t_end) if last else self.t + dt
-            n += 1
+        ldh = np.empty_like(self._ld)
+        tt = self._tt
+        tt[K.T_START], tt[K.T_NOW], tt[K.T_END] = t0, t0, float(t_end)
+        tt[K.T_DTNEXT], tt[K.T_DTLAST] = self._dt_next, self._dt_last
+        n, nfl, nact = K.run_steps(self.F, self.I, self.A, self.Q, self._cell_start, self._cursor,
+                                   self._dest, self._fscr, self._iscr, self._red, self.ncx, self.ncz,
+                                   self._par, tt, d0, d1, self._lv, self._ld, ldh, self._bpos,
+                                   self._bvel, self._bforce, self._bpos0, self._bvel0, self._bacc,
+                                   self._bmass, self._binertia, self._bdof, self._damp)
+        if n:
+            self._nfl, self._nact = int(nfl), int(nact)
+            self._dt_next, self._dt_last = float(tt[K.T_DTNEXT]), float(tt[K.T_DTLAST])
+            self._substeps += int(n)
         self.t = float(t_end)
         self._ld[:] = d1
         K.set_boundaries(self.F, self.I, self.N, self._ld, self._lv, self._bpos, self._bvel)
@@ -486,6 +449,7 @@ class NearField:
         group.attrs["kwargs"] = json.dumps(self._kw)
         meta = dict(t=self.t, dt_next=self._dt_next, dt_last=self._dt_last,
                     substeps=self._substeps, compute_s=self._compute_s, nact=self._nact,
+                    nfl=self._nfl,
                     gx0=self.gx0, gz0=self.gz0, ncx=self.ncx, ncz=self.ncz,
                     layer_slice=self.layer_slice, bed_extension=self.bed_extension,
                     n_fluid0=self.n_fluid0, threads=self.threads)
@@ -514,9 +478,6 @@ class NearField:
         self.I = np.array(group["I"])
         self.N = self.F.shape[1]
         self.gx0, self.gz0, self.ncx, self.ncz = meta["gx0"], meta["gz0"], meta["ncx"], meta["ncz"]
-        self._alloc()
-        self._cell_start[:] = np.array(group["cell_start"])
-        self._nact = meta["nact"]
         self._ld = np.array(group["layer_d"])
         self._lv = np.array(group["layer_v"])
         for name in ("bpos", "bvel", "bforce", "bmass", "binertia", "bdof"):
@@ -526,8 +487,12 @@ class NearField:
         self._bvel = self._bvel.reshape(nb, 3)
         self._bforce = self._bforce.reshape(nb, 3)
         self._bdof = self._bdof.reshape(nb, 3)
-        self._bpos0 = np.zeros((nb, 3))
-        self._bvel0 = np.zeros((nb, 3))
+        self._bmass = self._bmass.reshape(nb)
+        self._binertia = self._binertia.reshape(nb)
+        self._alloc()
+        self._cell_start[:] = np.array(group["cell_start"])
+        self._nact = meta["nact"]
+        self._nfl = meta["nfl"]
         self.layer_slice = {k: tuple(v) for k, v in meta["layer_slice"].items()}
         self.n_layers = self._ld.size
         self.layer_z = {"left": np.array(group["layer_z_left"]), "right": np.array(group["layer_z_right"])}

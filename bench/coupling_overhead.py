@@ -1,0 +1,89 @@
+"""Messaging + broker overhead per coupling step, with fake solvers that do (almost) nothing.
+
+    python bench/coupling_overhead.py [--steps 2000] [--zones 1 2] [--out /tmp/wc-bench]
+
+Runs the embedded default (router inside the broker on 127.0.0.1, far field and near field(s)
+as child processes, services.broker.fakes solvers) and reads /timing of results.h5:
+
+* overhead = wall_s − farfield_s − max(nearfield_s): everything a coupling step costs beyond
+  the solvers' own compute: encoding/decoding, Zenoh round trips (Step→FarfieldState,
+  Drive→NearfieldState, Feedback), the broker's interface maths and the results append+flush;
+* broker_s: the broker's interface maths alone; write_s: the results append + flush (on the
+  critical path with ``WAVECOUPLE_RESULTS_SYNC=1``, else on the writer thread).
+
+Prints a Markdown table (median, 99th percentile, worst) to paste into bench/RESULTS_coupling.md.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from schemas.scene import validate_scene  # noqa: E402
+from services.broker.fakes import tiny_scene  # noqa: E402
+from services.broker.run import run_scene  # noqa: E402
+
+FAKES = {"farfield": "services.broker.fakes:farfield", "nearfield": "services.broker.fakes:nearfield"}
+
+
+def one(steps: int, zones: int, mode: str, out: Path) -> dict:
+    d = tiny_scene(mode, zones, duration=steps * 0.05, timeout_s=60)
+    scene, _ = validate_scene(d)
+    t0 = time.perf_counter()
+    rc = run_scene(scene, out, progress=False, report=False, factories=FAKES)
+    total = time.perf_counter() - t0
+    assert rc == 0, f"bench run failed (logs in {out / 'logs'})"
+    with h5py.File(out / "results.h5", "r") as f:
+        wall = f["timing/wall_s"][:]
+        ff = f["timing/farfield_s"][:]
+        nf = f["timing/nearfield_s"][:]
+        br = f["timing/broker_s"][:]
+        wr = f["timing/write_s"][:]
+    nfmax = nf.max(axis=1) if nf.shape[1] else np.zeros_like(wall)
+    sync = os.environ.get("WAVECOUPLE_RESULTS_SYNC") == "1"
+    # wall_s stops before the results append; a synchronous append is on the critical path too
+    over = wall - ff - nfmax + (wr if sync else 0.0)
+    skip = min(20, len(over) // 10)  # warm-up (first publishes declare the keys, caches fill)
+    o, b = over[skip:], br[skip:]
+    ms = lambda a, q: 1e3 * float(np.percentile(a, q))  # noqa: E731
+    return dict(writer="sync" if sync else "thread", write_median=ms(wr[skip:], 50), mode=mode, zones=zones, steps=len(wall), median=ms(o, 50), p99=ms(o, 99), worst=1e3 * float(o.max()),
+                broker_median=ms(b, 50), solver_median=1e3 * float(np.median((ff + nfmax)[skip:])),
+                share=float(o.sum() / wall.sum()), total_s=total)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--steps", type=int, default=2000)
+    ap.add_argument("--zones", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--modes", nargs="+", default=["two-way", "none"])
+    ap.add_argument("--out", default="/tmp/wc-bench")
+    a = ap.parse_args(argv)
+    rows = []
+    for mode in a.modes:
+        for z in (a.zones if mode != "none" else [0]):
+            r = one(a.steps, z, mode, Path(a.out) / f"{mode}-{z}")
+            rows.append(r)
+            print(r, file=sys.stderr)
+    print(f"\nmachine: {platform.node()} {platform.machine()} {os.cpu_count()} CPUs, {platform.platform()}, "
+          f"Python {platform.python_version()}; load average {os.getloadavg()[0]:.1f}")
+    print(f"command: python bench/coupling_overhead.py --steps {a.steps} --zones {' '.join(map(str, a.zones))} "
+          f"--modes {' '.join(a.modes)}\n")
+    print("| results writer | mode | zones | steps | overhead median (ms) | p99 (ms) | worst (ms) | "
+          "broker maths median (ms) | results append median (ms) |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        print(f"| {r['writer']} | {r['mode']} | {r['zones']} | {r['steps']} | {r['median']:.2f} | {r['p99']:.2f} | "
+              f"{r['worst']:.1f} | {r['broker_median']:.2f} | {r['write_median']:.2f} |")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,60 @@
+"""Far field alone in the paper's 50 m flume: Table II waves II, III, IV
+generated in [0, 20] m and absorbed in [30, 50] m, dx 0.1 m, 10 σ levels,
+dt 0.05 s, order 6; gauge at x = 22.5 m, crest and trough averaged over the
+last five periods of a 40 s run (issue 3).  Also the reflection coefficient
+of the absorbing zone (three-gauge Mansard & Funke separation) for wave II."""
+
+import numpy as np
+import pytest
+
+from services.farfield.analysis import crest_trough, record_gauges, reflection_coefficient
+from services.farfield.solver import FarField
+from services.waves import make_wave
+
+FLUME = dict(length=50.0, dx=0.1, levels=10, order=6, dt=0.05, generation=(0.0, 20.0),
+             absorption=(30.0, 50.0))
+GAUGES = [22.5, 24.0, 24.52, 25.3]     # 22.5 m: the paper's; the others L/10, L/4 apart
+
+
+def run_flume(theory, H, T, d, initial, ramp=0.0, t_end=40.0):
+    w = make_wave(theory=theory, height=H, period=T, depth=d)
+    ff = FarField(depth=d, wave=w, ramp=ramp, initial=initial, **FLUME)
+    t, eta = record_gauges(ff, t_end, GAUGES)
+    c, tr = crest_trough(t, eta[:, 0], T)
+    return w, ff, t, eta, c, tr
+
+
+@pytest.mark.slow
+def test_wave_II_stokes2_cold_start_and_reflection():
+    """Wave II (Stokes 2nd, H 0.08 m, T 2 s, d 1 m) from still water with a 2T ramp,
+    the shipped-scene way: crest and trough within 1 %, height within 0.2 %
+    (measured −0.35 %, +0.68 %, +0.14 %); absorbing-zone reflection < 2 %
+    (measured ~0.5 %) from gauges 24.0, 24.52, 25.3 m over t ∈ [26, 40] s."""
+    w, ff, t, eta, c, tr = run_flume("stokes2", 0.08, 2.0, 1.0, "still", ramp=4.0)
+    assert not ff.linear and ff.method == "gmres"
+    assert abs(c / w.crest - 1) < 0.01
+    assert abs(tr / w.trough - 1) < 0.01
+    assert abs((c - tr) / w.height - 1) < 0.002
+    m = t >= 40.0 - 7 * 2.0 - 1e-9
+    Kr = reflection_coefficient(t[m][1:], eta[m][1:, 1:], GAUGES[1:], 1.0, 2.0)
+    assert Kr < 0.02, Kr
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("H,d", [(0.15, 0.7), (0.06, 0.3)], ids=["III", "IV"])
+def test_waves_III_IV_stream_function(H, d):
+    """Waves III (H 0.15 m, d 0.7 m) and IV (H 0.06 m, d 0.3 m), T 2 s, against
+    Fenton's stream function, hot start (theory in the flume at t = 0, faded out
+    over the absorbing zone; waves then generated for 40 s): crest and trough
+    within 1 % and height within 0.2 % (measured III +0.03 %, −0.14 %, −0.04 %;
+    IV −0.03 %, +0.14 %, +0.03 %).  A cold start instead sends a front carrying
+    the waves' mass transport that leaves a long-wave slosh of the mean level
+    (±2.5 mm for III, period ≈ 20 s) still present at 30–40 s."""
+    w, ff, t, eta, c, tr = run_flume("stream", H, 2.0, d, "wave")
+    assert abs(c / w.crest - 1) < 0.01
+    assert abs(tr / w.trough - 1) < 0.01
+    assert abs((c - tr) / w.height - 1) < 0.002
+    # stable, and the wave height at 22.5 m steady over the run: period 10 vs 20
+    c10, t10 = crest_trough(t, eta[:, 0], 2.0, n_periods=1, t_end=20.0)
+    c20, t20 = crest_trough(t, eta[:, 0], 2.0, n_periods=1, t_end=40.0)
+    assert abs((c20 - t20) / (c10 - t10) - 1) < 0.01
