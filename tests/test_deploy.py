@@ -80,8 +80,10 @@ def _auth_router(tmp_path, port):
     users = tmp_path / "users.txt"
     users.write_text("farfield:s3cret\n")
     text = (DEPLOY / "zenoh-router-auth.json5").read_text()
-    text = text.replace("tcp/0.0.0.0:7447", f"tcp/127.0.0.1:{port}").replace("/etc/wavecouple/auth/users.txt",
-                                                                              str(users))
+    # the shipped config listens on every interface of a host; the test listens on loopback only
+    text = re.sub(r"tcp/[0-9.]+:7447", f"tcp/127.0.0.1:{port}", text)
+    assert f"tcp/127.0.0.1:{port}" in text
+    text = text.replace("/etc/wavecouple/auth/users.txt", str(users))
     p = tmp_path / "router.json5"
     p.write_text(text)
     return zenoh.open(make_config("router", config_file=p))

@@ -48,7 +48,7 @@ def _synthetic_results(scene, scale_crest=1.0, scale_trough=1.0, kr=0.0):
     trough parts) plus an optional reflected linear wave upstream."""
     case_wave = make_wave(theory="stokes2", height=0.08, period=2.0, depth=1.0)
     T = 2.0
-    t = np.arange(0, 12.0 + 1e-9, 0.05)
+    t = np.arange(0, 24.0 + 1e-9, 0.05)
     ramp = np.clip(t / 2.0, 0, 1)
 
     def eta(x, tt):
@@ -80,7 +80,7 @@ def test_analyse_wave_case_on_theory_and_scaled_theory():
     assert sph["trough_acc"] == pytest.approx(104.0, abs=0.1)
     h = 1.2 * math.sqrt(2) * 0.025
     assert sph["crest_acc_h"] == pytest.approx(0.05 * out["crest_theory"] / h, rel=0.02)
-    assert sph["n_waves"] >= 1   # 12 s quick record: the steady window holds 1–2 whole waves
+    assert sph["n_waves"] >= 3   # 24 s record: the steady window is the last 5 periods
     # the added upstream reflection is found (the scaled crest/trough add only harmonics
     # outside the 0.7–1.3 f_p band and a small change of the first harmonic's amplitude)
     assert out["upstream"]["Kr_zone"] == pytest.approx(0.06 / 0.995, rel=0.05)
@@ -135,4 +135,27 @@ def test_preset_scenes_validate_and_carry_the_gauges(preset):
 
 def test_render_markdown_with_a_failed_case(tmp_path):
     md = V.render_markdown("quick", {"I": dict(ok=False, analysis_error="boom", rows={})}, dict(wall_s=1.0))
-    assert "failed" in md and "boom" in md
+    assert "no result" in md and "boom" in md
+
+
+def test_short_record_has_no_steady_window():
+    """A 12 s record of wave II at the zone centre ends before the wave train from the
+    20 m generation zone is steady there: no row, a note instead (never a transient
+    passed off as the steady wave)."""
+    _, scene = V.preset_scene("II", "quick")
+    r = _synthetic_results(scene)
+    n = int(12.0 / 0.05) + 1
+    r.gt, r.geta = r.gt[:n], r.geta[:n]
+    z = r.zones["z1"]
+    z["time"], z["eta_sph"], z["eta"] = z["time"][:n], z["eta_sph"][:n], z["eta"][:n]
+    out = V.analyse_wave_case("II", scene, r, None)
+    assert "sph" not in out["rows"] and any("steady window" in m for m in out["notes"])
+
+
+def test_effective_source_of_the_paper_generation_zone():
+    _, scene = V.preset_scene("II", "quick")
+    xs = V.effective_source(scene)
+    assert xs == pytest.approx(20.0 - 0.312 * 20.0, abs=0.01)
+    # the exponential weight is 1 % there
+    from services.farfield.relaxation import relaxation_weight
+    assert relaxation_weight(np.array([xs / 20.0]))[0] == pytest.approx(0.01, rel=1e-6)

@@ -120,15 +120,22 @@ SHIPPED = {"I": "wave1_airy", "II": "wave2_stokes2", "III": "wave3_stokes3", "IV
 # zones.0.sph.threads=1: numba's parallel kernels slow down ~8x when the 2 cores are shared
 # (measured: dp 0.08 zone, 1.6 ms/step on 1 thread vs 13.9 ms on 2 under load 5)
 _ONE_THREAD = ["zones.0.sph.threads=1"]
+# I, IV and WEC: coarser than the shipped quick scenes (dp 0.02, 0.015, 0.03), whose cost on
+# 1 core (≈ 96, 68 and 20 s per simulated s, plus 2.3x that for the WEC's stand-alone flume)
+# does not fit the campaign's time on 2 shared cores; II and III keep the shipped dp 0.025.
 QUICK_OVERRIDES: dict[str, list[str]] = {
-    "I": list(_ONE_THREAD), "II": list(_ONE_THREAD), "III": list(_ONE_THREAD), "IV": list(_ONE_THREAD),
-    "WEC": ["run.duration=12.8"] + _ONE_THREAD,
+    "I": ["zones.0.dp=0.04"] + _ONE_THREAD,
+    "II": list(_ONE_THREAD),
+    "III": list(_ONE_THREAD),
+    "IV": ["zones.0.dp=0.03"] + _ONE_THREAD,
+    "WEC": ["zones.0.dp=0.04", "run.duration=16"] + _ONE_THREAD,
 }
 PAPER_OVERRIDES: dict[str, list[str]] = {c: [] for c in ALL_CASES}
 QUICK_NOTES = ("quick preset: the shipped scenes/*_quick.toml — the paper's domain (50 m flume, "
                "generation 0–20 m, zone 20–25 m, absorption 30–50 m) and far field (dx 0.1 m, 10 σ levels, "
-               "6th order, dt 0.05 s), but coarse SPH dp (I 0.02, II 0.025, III 0.025, IV 0.015, WEC 0.03 m instead "
-               "of Table II's 0.002/0.01/0.01/0.005/0.01), coefsound 10 instead of 20, a 2 s ramp and 12 s "
+               "6th order, dt 0.05 s), but coarse SPH dp (I 0.04, II 0.025, III 0.025, IV 0.03, WEC 0.04 m instead "
+               "of Table II's 0.002/0.01/0.01/0.005/0.01; I, IV and WEC coarser still than the shipped quick "
+               "scenes' 0.02/0.015/0.03, for time), coefsound 10 instead of 20, a 2 s ramp and 12 s "
                "records (6 periods; WEC 12.8 s) instead of 40 s, so the steady window holds only the last "
                "2–3 waves, and the absorber's reflection never comes back within the record.")
 
@@ -301,10 +308,31 @@ def read_results(path: Path) -> Results:
 # --------------------------------------------------------------------------- wave analysis
 
 
-def _window_for(scene: dict, t: np.ndarray, x: float, period: float) -> tuple[float, float]:
+# Where the generation zone effectively makes the wave: the relaxation weight of the
+# exponential profile, w = (exp(χ^3.5) − 1)/(e − 1), is 1 % at χ = ln(1 + 0.01 (e − 1))^(1/3.5)
+# = 0.312 of the zone length from its inner edge; closer to the edge the zone hardly
+# forces the wave, which must travel from there (measured: wave I, far field alone, at
+# 22.5 m: 58 % of the theory's crest over 7–12 s when the window is timed from the edge).
+SOURCE_CHI = math.log1p(0.01 * (math.e - 1.0)) ** (1.0 / 3.5)
+
+
+def effective_source(scene: dict) -> float:
+    """x (m) from which the incident wave train travels (see SOURCE_CHI); the
+    generation zone's inner edge minus 0.31 of its length; 0 without one."""
     gen = (scene.get("farfield") or {}).get("generation")
-    edge = float(gen[1]) if gen else 0.0
-    dist = max(float(x) - edge, 0.0)
+    if not gen:
+        return 0.0
+    x0, x1 = float(gen[0]), float(gen[1])
+    L = float(scene["flume"]["length"])
+    if x0 <= L - x1:   # outer end on the left: the wave leaves through x1
+        return x1 - SOURCE_CHI * (x1 - x0)
+    return x0 + SOURCE_CHI * (x1 - x0)
+
+
+def _window_for(scene: dict, t: np.ndarray, x: float, period: float) -> tuple[float, float]:
+    """The steady window (accuracy.steady_window) with the travel measured from
+    :func:`effective_source`, not from the generation zone's inner edge."""
+    dist = max(float(x) - effective_source(scene), 0.0)
     ramp = float((scene.get("wave") or {}).get("ramp", 0.0) or 0.0)
     return steady_window(t, period, ramp, distance=dist, depth=float(scene["flume"]["depth"]) if dist > 0 else None)
 
@@ -397,9 +425,12 @@ def analyse_wave_case(case: str, scene: dict, coupled: Results, reference: Resul
     if zd is not None and zd.get("time") is not None and zd["time"].size > 4 and "eta_sph" in zd:
         xq = zd["x"]
         ic = int(np.argmin(np.abs(xq - xc)))
-        win = _window_for(scene, zd["time"], float(xq[ic]), T)
-        out["rows"]["sph"] = dict(accuracy_row(zd["time"], zd["eta_sph"][:, ic], T, win, crest_th, trough_th, dp),
-                                  x=float(xq[ic]), series="coupled: SPH surface η_SPH at the zone centre")
+        try:
+            win = _window_for(scene, zd["time"], float(xq[ic]), T)
+            out["rows"]["sph"] = dict(accuracy_row(zd["time"], zd["eta_sph"][:, ic], T, win, crest_th, trough_th, dp),
+                                      x=float(xq[ic]), series="coupled: SPH surface η_SPH at the zone centre")
+        except ValueError as e:
+            out["notes"].append(f"SPH surface at the zone centre: no steady window ({e})")
         out["zone_attrs"] = zd.get("attrs", {})
         out["sph_series"] = dict(t=zd["time"], eta=zd["eta_sph"][:, ic], x=float(xq[ic]))
         for k in ("fluid_volume", "lost_particles"):
@@ -411,12 +442,24 @@ def analyse_wave_case(case: str, scene: dict, coupled: Results, reference: Resul
         if res is None or res.gt.size < 4 or res.gx.size == 0:
             continue
         j = int(np.argmin(np.abs(res.gx - xc)))
-        win = _window_for(scene, res.gt, float(res.gx[j]), T)
+        out[label + "_series"] = dict(t=res.gt, eta=res.geta[:, j], x=float(res.gx[j]))
+        try:
+            win = _window_for(scene, res.gt, float(res.gx[j]), T)
+        except ValueError as e:
+            out["notes"].append(f"{label}: no steady window ({e})")
+            continue
         out["rows"][label] = dict(accuracy_row(res.gt, res.geta[:, j], T, win, crest_th, trough_th, dp),
                                   x=float(res.gx[j]),
                                   series=("coupled: far-field gauge at the zone centre" if label == "ff_coupled"
                                           else "far field alone: gauge at the zone centre"))
-        out[label + "_series"] = dict(t=res.gt, eta=res.geta[:, j], x=float(res.gx[j]))
+    # coupled against the far field alone over the same window: independent of how
+    # steady the incident wave is (both runs share it)
+    a = out["rows"].get("ff_alone")
+    for key in ("sph", "ff_coupled"):
+        r = out["rows"].get(key)
+        if r and a and a.get("n_waves") and r.get("n_waves"):
+            r["crest_vs_alone"] = 100.0 * r["crest"] / a["crest"]
+            r["trough_vs_alone"] = 100.0 * r["trough"] / a["trough"]
     # reflection / transmission
     gen = (scene.get("farfield") or {}).get("generation")
     absn = (scene.get("farfield") or {}).get("absorption")
@@ -426,7 +469,7 @@ def analyse_wave_case(case: str, scene: dict, coupled: Results, reference: Resul
         down = [x for x in gx if x > zx[1] and (absn is None or x < float(absn[0]))][:3]
         cg = group_velocity(T, d)
         ramp = float(w.get("ramp", 0.0) or 0.0)
-        edge = float(gen[1]) if gen else 0.0
+        edge = effective_source(scene)
         for side, xs in (("upstream", up), ("downstream", down)):
             if len(xs) < 2:
                 out["notes"].append(f"reflection {side}: fewer than 2 gauges")
@@ -841,7 +884,7 @@ def run_wec_case(preset: str, out_dir: Path, extra: list[str] | None = None, log
             gen = data["farfield"].get("generation")
             up = [x for x in cpl.gx if x < zx[0] and (gen is None or x > float(gen[0]))][-3:]
             cg = group_velocity(T, d)
-            t_start = float(w.get("ramp", 0)) + (zx[0] - float(gen[1] if gen else 0) + 2 * (zx[0] - min(up))) / cg + 2 * T
+            t_start = float(w.get("ramp", 0)) + (zx[0] - effective_source(data) + (zx[0] - min(up))) / cg + 2 * T
             r = reflection_analysis(cpl.gt, cpl.geta[:, _gauge_idx(cpl.gx, up)], np.asarray(up), d, T, t_start)
             info["coupled"]["incident_amp"] = r["a_I"]
             info["coupled"]["Kr_upstream"] = r["Kr"]
@@ -966,15 +1009,15 @@ def render_markdown(preset: str, results: dict, meta: dict) -> str:
     if waves:
         L += ["## Table III: accuracy at the zone centre", "",
               "| wave | series | dp (m) | waves | crest acc % | crest acc_h | trough acc % | trough acc_h | "
-              "paper crest | paper trough | wall (s) | wall / sim s |",
-              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+              "crest / alone % | trough / alone % | paper crest | paper trough | wall (s) | wall / sim s |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for c in waves:
             r = results[c]
             p = PAPER_TABLE_III[c]
             rows = r.get("rows", {})
             if not rows:
-                L.append(f"| {c} | **failed**: {r.get('error_coupled') or r.get('analysis_error') or r.get('status_coupled')} "
-                         "| | | | | | | | | | |")
+                L.append(f"| {c} | **no result**: {r.get('error_coupled') or r.get('analysis_error') or '; '.join(r.get('notes', [])) or r.get('status_coupled')} "
+                         "| | | | | | | | | | | | |")
                 continue
             for key, lab in (("sph", "coupled, SPH η_SPH"), ("ff_coupled", "coupled, far-field gauge"),
                              ("ff_alone", "far field alone")):
@@ -986,7 +1029,8 @@ def render_markdown(preset: str, results: dict, meta: dict) -> str:
                     if key == "sph" else ("", "")
                 L.append(f"| {c} ({r.get('theory_reference')}) | {lab} | {r.get('dp', 0):g} | {row.get('n_waves')} | "
                          f"{_f(row.get('crest_acc'))} | {_f(row.get('crest_acc_h'), '.3f')} | "
-                         f"{_f(row.get('trough_acc'))} | {_f(row.get('trough_acc_h'), '.3f')} | {paper[0]} | {paper[1]} | "
+                         f"{_f(row.get('trough_acc'))} | {_f(row.get('trough_acc_h'), '.3f')} | "
+                         f"{_f(row.get('crest_vs_alone'))} | {_f(row.get('trough_vs_alone'))} | {paper[0]} | {paper[1]} | "
                          f"{_f(wall, '.0f')} | {_f(wall / r['duration'] if wall else None, '.2f')} |")
         L += ["", "Theory crest/trough (m): " + "; ".join(
             f"{c}: {results[c].get('crest_theory', float('nan')):+.5f} / {results[c].get('trough_theory', float('nan')):+.5f}"

@@ -17,10 +17,9 @@ State layout (structure of arrays, float64 master state):
   RX, RZ  reference coordinates: rest position (LAYER), body-frame offset (BODY)
   X0 .. RHO0  Symplectic start-of-step copies (not permuted by the sort)
 
-``Q`` (N, NQ) float32: the pair loop's copy of each particle's u, w,
-rho - rho0, 1/rho, p, c (one contiguous 32-byte record per neighbour;
-positions are read from F in float64 so that r_ij is exact before it is
-rounded to float32).  Written by the sort (start of a step) and by the
+``Q`` (NQ, N) float32 rows: the pair loop's copy of each particle's u, w,
+rho - rho0, 1/rho, p, c (positions are read from F in float64 so that r_ij
+is exact before it is rounded to float32).  Written by the sort (start of a step) and by the
 predictor (for the second pass).
 
 ``A`` (4, N): AX, AZ (m/s^2), DRHO (kg/m^3/s), VISC (max h-free viscous dt term, 1/s).
@@ -41,7 +40,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, parallel_chunksize, prange
+from numba import njit, prange
 
 # rows of F
 X, Z, U, W, RHO, P, C, IR, RX, RZ, X0, Z0, U0, W0, RHO0 = range(15)
@@ -52,14 +51,17 @@ KIND, GRP, PID, CELL = range(4)
 NI = 4
 # columns of Q (float32 pair-loop copy)
 QU, QW, QRD, QIR, QP, QC = range(6)
-NQ = 8  # padded to 32 bytes
+NQ = 6
 # rows of A
 AX, AZ, DRHO, VISC = range(4)
 # particle kinds
 FLUID, FIXED, LAYER, BODY, LOST = 0, 1, 2, 3, 4
 # fast-math flags without nnan/ninf (the corrector tests rho for nan)
 FM = {'nsz', 'arcp', 'contract', 'afn', 'reassoc'}
-CHUNK = 128  # dynamic prange chunk (load balance on a shared machine)
+# load balance: the interaction pass runs NLANE interleaved lanes of BLK-particle
+# blocks (static prange over lanes), so each thread gets fluid and boundary alike
+NLANE = 32
+BLK = 64
 
 
 # ---------------------------------------------------------------------------
@@ -237,12 +239,12 @@ def sort_by_cell(F, I, Q, gx0, gz0, inv_cs, ncx, ncz, rho0, cell_start, cursor, 
 
 @njit(cache=True, inline="always")
 def _write_q(F, Q, i, rho0):
-    Q[i, QU] = F[U, i]
-    Q[i, QW] = F[W, i]
-    Q[i, QRD] = F[RHO, i] - rho0
-    Q[i, QIR] = F[IR, i]
-    Q[i, QP] = F[P, i]
-    Q[i, QC] = F[C, i]
+    Q[QU, i] = F[U, i]
+    Q[QW, i] = F[W, i]
+    Q[QRD, i] = F[RHO, i] - rho0
+    Q[QIR, i] = F[IR, i]
+    Q[QP, i] = F[P, i]
+    Q[QC, i] = F[C, i]
 
 
 # ---------------------------------------------------------------------------
@@ -262,17 +264,25 @@ def interact(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, h, mass, alpha, ddt_co
     sum).  Writes A; allocates nothing.
 
     The equations are those of the small functions above, written out with
-    1/rho precomputed; r_ij is formed in float64 from F and rounded to
-    float32, all pair arithmetic is float32 (``Q``), each particle's sums are
-    float32 over its ~36 neighbours (relative rounding ~1e-6 of the summed
-    terms) and are stored in float64."""
+    1/rho precomputed.  The inner loops have no branch: the Wendland factor
+    t = max(1 - q/2, 0) vanishes outside the support and every pair term
+    carries it (the self pair has r_ij = 0, so its terms vanish too), so LLVM
+    vectorises them over the contiguous candidates of a row of cells (SIMD).
+    r_ij is formed in float64 from F and rounded to float32; all pair
+    arithmetic is float32 (``Q``, SoA), each particle's sums are float32
+    over its ~70 candidates and are stored in float64."""
     x = F[X]
     z = F[Z]
     kind = I[KIND]
     cell = I[CELL]
+    qu = Q[QU]
+    qw = Q[QW]
+    qrd = Q[QRD]
+    qir = Q[QIR]
+    qp = Q[QP]
+    qc = Q[QC]
     ncell = ncx * ncz
     f4 = np.float32
-    h2x4 = 4.0 * h * h
     eta2 = f4(0.01 * h * h)
     one = f4(1.0)
     zero = f4(0.0)
@@ -282,118 +292,107 @@ def interact(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, h, mass, alpha, ddt_co
     ddt_b = f4(0.5 * ddtgz * ddtgz * rho0 * inv_gamma * (inv_gamma - 1.0))
     alpha_h = f4(alpha * h)
     rho0x2 = f4(2.0 * rho0)
-    with parallel_chunksize(CHUNK):
-        for i in prange(nact):
-            ki = kind[i]
-            xi = x[i]
-            zi = z[i]
-            ui = Q[i, QU]
-            wi = Q[i, QW]
-            rdi = Q[i, QRD]
-            iri = Q[i, QIR]
-            pi = Q[i, QP]
-            ci = Q[i, QC]
-            axi = zero
-            azi = zero
-            dri = zero
-            ddi = zero
-            visc = zero
-            ci_cell = cell[i]
-            iz = ci_cell // ncx
-            ix = ci_cell - iz * ncx
-            jz0 = iz - 2 if iz > 1 else 0
-            jz1 = iz + 2 if iz < ncz - 2 else ncz - 1
-            jx0 = ix - 2 if ix > 1 else 0
-            jx1 = ix + 2 if ix < ncx - 2 else ncx - 1
-            if ki == FLUID:
-                # fluid neighbours: continuity, diffusion, momentum
-                for jz in range(jz0, jz1 + 1):
-                    row = jz * ncx
-                    for j in range(cell_start[row + jx0], cell_start[row + jx1 + 1]):
-                        dxd = xi - x[j]
-                        dzd = zi - z[j]
-                        r2d = dxd * dxd + dzd * dzd
-                        if r2d >= h2x4 or r2d < 1e-18:
-                            continue
-                        dx = f4(dxd)
-                        dz = f4(dzd)
-                        r2 = f4(r2d)
-                        t = one - half_inv_h * math.sqrt(r2)
-                        fac = kfac * t * t * t
-                        dot_vr = (ui - Q[j, QU]) * dx + (wi - Q[j, QW]) * dz
-                        dri += fac * dot_vr
-                        irj = Q[j, QIR]
-                        rdj = Q[j, QRD]
-                        inv_r2e = one / (r2 + eta2)
-                        drh = (ddt_a + ddt_b * dz) * dz
-                        ddi -= ((rdj - rdi) - drh) * fac * r2 * inv_r2e * irj
-                        dvr = dot_vr * inv_r2e
-                        if dvr > visc:
-                            visc = dvr
-                        pv = (pi + Q[j, QP]) * iri * irj
-                        if dot_vr < zero:
-                            pv -= alpha_h * (ci + Q[j, QC]) * dvr / (rho0x2 + rdi + rdj)
-                        pf = pv * fac
-                        axi -= pf * dx
-                        azi -= pf * dz
-                # boundary neighbours: continuity, momentum
-                for jz in range(jz0, jz1 + 1):
-                    row = ncell + jz * ncx
-                    for j in range(cell_start[row + jx0], cell_start[row + jx1 + 1]):
-                        dxd = xi - x[j]
-                        dzd = zi - z[j]
-                        r2d = dxd * dxd + dzd * dzd
-                        if r2d >= h2x4 or r2d < 1e-18:
-                            continue
-                        dx = f4(dxd)
-                        dz = f4(dzd)
-                        r2 = f4(r2d)
-                        t = one - half_inv_h * math.sqrt(r2)
-                        fac = kfac * t * t * t
-                        dot_vr = (ui - Q[j, QU]) * dx + (wi - Q[j, QW]) * dz
-                        dri += fac * dot_vr
-                        irj = Q[j, QIR]
-                        inv_r2e = one / (r2 + eta2)
-                        dvr = dot_vr * inv_r2e
-                        if dvr > visc:
-                            visc = dvr
-                        pv = (pi + Q[j, QP]) * iri * irj
-                        if dot_vr < zero:
-                            pv -= alpha_h * (ci + Q[j, QC]) * dvr / (rho0x2 + rdi + Q[j, QRD])
-                        pf = pv * fac
-                        axi -= pf * dx
-                        azi -= pf * dz
-            else:
-                body = ki == BODY
-                for jz in range(jz0, jz1 + 1):
-                    row = jz * ncx
-                    for j in range(cell_start[row + jx0], cell_start[row + jx1 + 1]):
-                        dxd = xi - x[j]
-                        dzd = zi - z[j]
-                        r2d = dxd * dxd + dzd * dzd
-                        if r2d >= h2x4 or r2d < 1e-18:
-                            continue
-                        dx = f4(dxd)
-                        dz = f4(dzd)
-                        r2 = f4(r2d)
-                        t = one - half_inv_h * math.sqrt(r2)
-                        fac = kfac * t * t * t
-                        dot_vr = (ui - Q[j, QU]) * dx + (wi - Q[j, QW]) * dz
-                        dri += fac * dot_vr
-                        if body:
-                            irj = Q[j, QIR]
-                            pv = (pi + Q[j, QP]) * iri * irj
-                            if dot_vr < zero:
-                                inv_r2e = one / (r2 + eta2)
-                                pv -= (alpha_h * (ci + Q[j, QC]) * dot_vr * inv_r2e
-                                       / (rho0x2 + rdi + Q[j, QRD]))
+    nblk = (nact + BLK - 1) // BLK
+    for lane in prange(NLANE):
+        for blk in range(lane, nblk, NLANE):
+            for i in range(blk * BLK, min(nact, (blk + 1) * BLK)):
+                ki = kind[i]
+                xi = x[i]
+                zi = z[i]
+                ui = qu[i]
+                wi = qw[i]
+                rdi = qrd[i]
+                iri = qir[i]
+                pi = qp[i]
+                ci = qc[i]
+                rhoi2 = rho0x2 + rdi
+                axi = zero
+                azi = zero
+                dri = zero
+                ddi = zero
+                visc = zero
+                ci_cell = cell[i]
+                iz = ci_cell // ncx
+                ix = ci_cell - iz * ncx
+                jz0 = iz - 2 if iz > 1 else 0
+                jz1 = iz + 2 if iz < ncz - 2 else ncz - 1
+                jx0 = ix - 2 if ix > 1 else 0
+                jx1 = ix + 2 if ix < ncx - 2 else ncx - 1
+                if ki == FLUID:
+                    # fluid neighbours: continuity, diffusion, momentum
+                    for jz in range(jz0, jz1 + 1):
+                        row = jz * ncx
+                        for j in range(cell_start[row + jx0], cell_start[row + jx1 + 1]):
+                            dx = f4(xi - x[j])
+                            dz = f4(zi - z[j])
+                            r2 = dx * dx + dz * dz
+                            t = max(one - half_inv_h * math.sqrt(r2), zero)
+                            fac = kfac * t * t * t
+                            dot_vr = (ui - qu[j]) * dx + (wi - qw[j]) * dz
+                            dri += fac * dot_vr
+                            irj = qir[j]
+                            rdj = qrd[j]
+                            inv_r2e = one / (r2 + eta2)
+                            drh = (ddt_a + ddt_b * dz) * dz
+                            ddi -= ((rdj - rdi) - drh) * fac * r2 * inv_r2e * irj
+                            dvr = dot_vr * inv_r2e
+                            visc = max(visc, dvr if t > zero else zero)
+                            pv = ((pi + qp[j]) * iri * irj
+                                  - alpha_h * (ci + qc[j]) * min(dvr, zero) / (rhoi2 + rdj))
                             pf = pv * fac
                             axi -= pf * dx
                             azi -= pf * dz
-            A[AX, i] = mass * axi
-            A[AZ, i] = mass * azi - (gravity if ki == FLUID else 0.0)
-            A[DRHO, i] = mass * (dri + ddt_coef * ddi)
-            A[VISC, i] = visc
+                    # boundary neighbours: continuity, momentum
+                    for jz in range(jz0, jz1 + 1):
+                        row = ncell + jz * ncx
+                        for j in range(cell_start[row + jx0], cell_start[row + jx1 + 1]):
+                            dx = f4(xi - x[j])
+                            dz = f4(zi - z[j])
+                            r2 = dx * dx + dz * dz
+                            t = max(one - half_inv_h * math.sqrt(r2), zero)
+                            fac = kfac * t * t * t
+                            dot_vr = (ui - qu[j]) * dx + (wi - qw[j]) * dz
+                            dri += fac * dot_vr
+                            irj = qir[j]
+                            inv_r2e = one / (r2 + eta2)
+                            dvr = dot_vr * inv_r2e
+                            visc = max(visc, dvr if t > zero else zero)
+                            pv = ((pi + qp[j]) * iri * irj
+                                  - alpha_h * (ci + qc[j]) * min(dvr, zero) / (rhoi2 + qrd[j]))
+                            pf = pv * fac
+                            axi -= pf * dx
+                            azi -= pf * dz
+                elif ki == BODY:
+                    for jz in range(jz0, jz1 + 1):
+                        row = jz * ncx
+                        for j in range(cell_start[row + jx0], cell_start[row + jx1 + 1]):
+                            dx = f4(xi - x[j])
+                            dz = f4(zi - z[j])
+                            r2 = dx * dx + dz * dz
+                            t = max(one - half_inv_h * math.sqrt(r2), zero)
+                            fac = kfac * t * t * t
+                            dot_vr = (ui - qu[j]) * dx + (wi - qw[j]) * dz
+                            dri += fac * dot_vr
+                            dvr = dot_vr / (r2 + eta2)
+                            pv = ((pi + qp[j]) * iri * qir[j]
+                                  - alpha_h * (ci + qc[j]) * min(dvr, zero) / (rhoi2 + qrd[j]))
+                            pf = pv * fac
+                            axi -= pf * dx
+                            azi -= pf * dz
+                else:
+                    for jz in range(jz0, jz1 + 1):
+                        row = jz * ncx
+                        for j in range(cell_start[row + jx0], cell_start[row + jx1 + 1]):
+                            dx = f4(xi - x[j])
+                            dz = f4(zi - z[j])
+                            r2 = dx * dx + dz * dz
+                            t = max(one - half_inv_h * math.sqrt(r2), zero)
+                            fac = kfac * t * t * t
+                            dri += fac * ((ui - qu[j]) * dx + (wi - qw[j]) * dz)
+                A[AX, i] = mass * axi
+                A[AZ, i] = mass * azi - (gravity if ki == FLUID else 0.0)
+                A[DRHO, i] = mass * (dri + ddt_coef * ddi)
+                A[VISC, i] = visc
 
 
 @njit(parallel=True, cache=True)
@@ -499,26 +498,25 @@ def predictor(F, I, A, Q, nact, dt, rho0, b, c0, gamma, layer_d, layer_v, bpos, 
     hdt = 0.5 * dt
     kind = I[KIND]
     grp = I[GRP]
-    with parallel_chunksize(CHUNK * 8):
-        for i in prange(nact):
-            k = kind[i]
-            F[RHO0, i] = F[RHO, i]
-            if k == FLUID:
-                F[X0, i] = F[X, i]
-                F[Z0, i] = F[Z, i]
-                F[U0, i] = F[U, i]
-                F[W0, i] = F[W, i]
-                F[X, i] += hdt * F[U, i]
-                F[Z, i] += hdt * F[W, i]
-                F[U, i] += hdt * A[AX, i]
-                F[W, i] += hdt * A[AZ, i]
-                F[RHO, i] += hdt * A[DRHO, i]
-            elif k != LOST:
-                r = F[RHO, i] + hdt * A[DRHO, i]
-                F[RHO, i] = r if r > rho0 else rho0
-                _boundary_kinematics(F, i, k, grp[i], layer_d, layer_v, bpos, bvel)
-            _eos_row(F, i, rho0, b, c0, gamma)
-            _write_q(F, Q, i, rho0)
+    for i in prange(nact):
+        k = kind[i]
+        F[RHO0, i] = F[RHO, i]
+        if k == FLUID:
+            F[X0, i] = F[X, i]
+            F[Z0, i] = F[Z, i]
+            F[U0, i] = F[U, i]
+            F[W0, i] = F[W, i]
+            F[X, i] += hdt * F[U, i]
+            F[Z, i] += hdt * F[W, i]
+            F[U, i] += hdt * A[AX, i]
+            F[W, i] += hdt * A[AZ, i]
+            F[RHO, i] += hdt * A[DRHO, i]
+        elif k != LOST:
+            r = F[RHO, i] + hdt * A[DRHO, i]
+            F[RHO, i] = r if r > rho0 else rho0
+            _boundary_kinematics(F, i, k, grp[i], layer_d, layer_v, bpos, bvel)
+        _eos_row(F, i, rho0, b, c0, gamma)
+        _write_q(F, Q, i, rho0)
 
 
 @njit(parallel=True, fastmath=FM, cache=True)
@@ -537,41 +535,40 @@ def corrector(F, I, A, nact, dt, rho0, b, c0, gamma, layer_d, layer_v, bpos, bve
     kind = I[KIND]
     grp = I[GRP]
     nd = damping.shape[0]
-    with parallel_chunksize(CHUNK * 8):
-        for i in prange(nact):
-            k = kind[i]
-            if k == FLUID:
-                eps = -A[DRHO, i] / F[RHO, i] * dt
-                rn = F[RHO0, i] * (2.0 - eps) / (2.0 + eps)
-                un = F[U0, i] + dt * A[AX, i]
-                wn = F[W0, i] + dt * A[AZ, i]
-                for d in range(nd):
-                    xa = damping[d, 0]
-                    xb = damping[d, 1]
-                    f = (F[X, i] - xa) / (xb - xa)
-                    if f > 0.0:
-                        if f > 1.0:
-                            f = 1.0
-                        red = 1.0 - dt * damping[d, 2] * f * f
-                        if red < 0.0:
-                            red = 0.0
-                        un *= red
-                        wn *= red
-                F[X, i] = F[X0, i] + hdt * (un + F[U0, i])
-                F[Z, i] = F[Z0, i] + hdt * (wn + F[W0, i])
-                F[U, i] = un
-                F[W, i] = wn
-                F[RHO, i] = rn
-                if rn < rho_min or rn > rho_max or rn != rn:
-                    kind[i] = LOST
-                    F[U, i] = 0.0
-                    F[W, i] = 0.0
-                    F[RHO, i] = rho0
-            elif k != LOST:
-                r = F[RHO0, i] + dt * A[DRHO, i]
-                F[RHO, i] = r if r > rho0 else rho0
-                _boundary_kinematics(F, i, k, grp[i], layer_d, layer_v, bpos, bvel)
-            _eos_row(F, i, rho0, b, c0, gamma)
+    for i in prange(nact):
+        k = kind[i]
+        if k == FLUID:
+            eps = -A[DRHO, i] / F[RHO, i] * dt
+            rn = F[RHO0, i] * (2.0 - eps) / (2.0 + eps)
+            un = F[U0, i] + dt * A[AX, i]
+            wn = F[W0, i] + dt * A[AZ, i]
+            for d in range(nd):
+                xa = damping[d, 0]
+                xb = damping[d, 1]
+                f = (F[X, i] - xa) / (xb - xa)
+                if f > 0.0:
+                    if f > 1.0:
+                        f = 1.0
+                    red = 1.0 - dt * damping[d, 2] * f * f
+                    if red < 0.0:
+                        red = 0.0
+                    un *= red
+                    wn *= red
+            F[X, i] = F[X0, i] + hdt * (un + F[U0, i])
+            F[Z, i] = F[Z0, i] + hdt * (wn + F[W0, i])
+            F[U, i] = un
+            F[W, i] = wn
+            F[RHO, i] = rn
+            if rn < rho_min or rn > rho_max or rn != rn:
+                kind[i] = LOST
+                F[U, i] = 0.0
+                F[W, i] = 0.0
+                F[RHO, i] = rho0
+        elif k != LOST:
+            r = F[RHO0, i] + dt * A[DRHO, i]
+            F[RHO, i] = r if r > rho0 else rho0
+            _boundary_kinematics(F, i, k, grp[i], layer_d, layer_v, bpos, bvel)
+        _eos_row(F, i, rho0, b, c0, gamma)
 
 
 @njit(parallel=True, cache=True)
@@ -779,3 +776,4 @@ def shepard_velocity(F, I, cell_start, gx0, gz0, inv_cs, ncx, ncz, h, xs, zs, ou
         else:
             out_u[k] = np.nan
             out_w[k] = np.nan
+

@@ -32,10 +32,12 @@ def test_trapezoidal_bar_closed_basin_volume_conserved():
 
 
 def test_sloping_bed_operator_is_exact_for_a_linear_potential():
-    """φ = x (uniform flow) does not satisfy the sloping-bed condition, but
-    φ = x + h_x-consistent fields do: check instead that the bed rows vanish for
-    φ = const and that the interior rows vanish for φ = x·z-free harmonic x² − z²
-    on the σ grid (mapped), to FD accuracy."""
+    """The assembled σ operator (sloping bed, surface η ≠ 0) applied to the
+    harmonic φ = (x − 10)² − z² on the mapped grid vanishes on the interior rows
+    to round-off (the FD stencils are exact for quadratics), away from the
+    kinks of the piecewise-linear bed (residual there 3e-4 of φ) and the end
+    walls (whose mirror closure assumes a wall-symmetric field); the bed rows
+    vanish for φ = const."""
     ff = FarField(length=20.0, dx=0.05, bathymetry=BAR, levels=12, dt=0.04, solver="gmres")
     op = ff.op
     eta = 0.02 * np.sin(0.8 * ff.x)
@@ -46,5 +48,8 @@ def test_sloping_bed_operator_is_exact_for_a_linear_potential():
     phi = (X - 10.0) ** 2 - Z ** 2                               # harmonic
     r = (A @ phi.ravel()).reshape(Z.shape)
     interior = op.m_int.reshape(Z.shape) > 0
+    interior[:4] = interior[-4:] = False
+    for xk in (8.0, 9.0, 11.0, 12.0):        # the bar's kinks: z(σ) not smooth there
+        interior[np.abs(ff.x - xk) < 3.5 * ff.dx] = False
     assert np.abs(r[interior]).max() < 1e-6
     assert np.abs(A @ np.ones(op.n) - op.m_surf).max() < 1e-9   # bed rows: constant φ

@@ -1,0 +1,69 @@
+"""Long-run stability of the far field (issue 3): N periods of a wave in the
+paper's 50 m flume (generation [0, 20] m, absorption [30, 50] m), wave height
+at x = 22.5 m per period; drift between period 20 and the last.
+
+    python bench/farfield_stability.py III --periods 200
+    python bench/farfield_stability.py steep90 --periods 200 --dt 0.025 --smoothing --breaking-filter
+
+"III": stream function H 0.15 m, T 2 s, d 0.7 m.  "steep90": stream function,
+T 2 s, d 0.7 m, H = 0.9 × the highest steady wave (Fenton's fit of Williams,
+services.waves.stream.max_height) for its own wavelength, H ≈ 0.419 m.
+Hot start (initial="wave").  Prints one line per 10 periods and a summary.
+"""
+
+import argparse
+import time
+
+import numpy as np
+
+from services.farfield.analysis import crest_trough, record_gauges
+from services.farfield.solver import FarField
+from services.waves import make_wave
+
+
+def steep90(T=2.0, d=0.7):
+    from services.waves.stream import max_height
+    H = 0.3
+    for _ in range(8):
+        w = make_wave(theory="stream", height=H, period=T, depth=d)
+        H = 0.9 * max_height(w.wavelength, d)
+    return make_wave(theory="stream", height=H, period=T, depth=d)
+
+
+def main():
+    p = argparse.ArgumentParser()
+    p.add_argument("case", choices=["III", "steep90"])
+    p.add_argument("--periods", type=int, default=200)
+    p.add_argument("--dx", type=float, default=0.1)
+    p.add_argument("--dt", type=float, default=0.05)
+    p.add_argument("--levels", type=int, default=10)
+    p.add_argument("--smoothing", action="store_true")
+    p.add_argument("--breaking-filter", action="store_true")
+    a = p.parse_args()
+    T = 2.0
+    w = make_wave(theory="stream", height=0.15, period=T, depth=0.7) if a.case == "III" else steep90()
+    ff = FarField(length=50.0, dx=a.dx, depth=0.7, levels=a.levels, dt=a.dt, wave=w,
+                  generation=(0.0, 20.0), absorption=(30.0, 50.0), initial="wave",
+                  smoothing=a.smoothing, breaking_filter=a.breaking_filter)
+    t0 = time.time()
+    heights = []
+    ts, es = [ff.t], [ff.surface(np.array([22.5]))[0]]
+    for n in range(1, a.periods + 1):
+        t, e = record_gauges(ff, n * T, [22.5])
+        ts.extend(t[1:]); es.extend(e[1:])
+        c, tr = crest_trough(np.array(ts[-200:]), np.array(es[-200:])[:, 0], T, n_periods=1)
+        heights.append(c - tr)
+        if n % 10 == 0:
+            print(f"period {n:4d}  H/H_theory - 1 = {(heights[-1] / w.height - 1) * 100:+.3f} %  "
+                  f"wall {time.time() - t0:.0f} s", flush=True)
+    H = np.array(heights)
+    ref = H[19] if H.size >= 20 else H[0]
+    print(f"case {a.case}: H = {w.height:.4f} m, dx {a.dx}, dt {a.dt}, levels {a.levels}, "
+          f"smoothing {a.smoothing}, breaking filter {a.breaking_filter}: {a.periods} periods, "
+          f"no blow-up; H(last)/H(period 20) - 1 = {(H[-1] / ref - 1) * 100:+.3f} %, "
+          f"max |H(n)/H(20) - 1| for n >= 20 = {np.max(np.abs(H[19:] / ref - 1)) * 100:.3f} %; "
+          f"stats {ff.stats}; wall {time.time() - t0:.0f} s")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,73 @@
+"""Convergence of the coupled model with dp (issue 6, Build 4): wave II at three dp,
+halving, in the quick preset's scene (scenes/wave2_stokes2_quick.toml + the
+validation gauges, coefsound 10, 12 s).  For each dp: crest and trough acc % and
+acc_h of η_SPH at the zone centre and their absolute errors (m), from
+``wavecouple validate``'s machinery (services.broker.validate.run_validation).
+
+    python bench/validation_convergence.py [--dps 0.1,0.05,0.025] [--out runs/validation_convergence]
+        [--reuse DIR]   # a quick campaign folder whose II run is the dp it was run at
+
+Result: bench/RESULTS_validation.md, section "convergence".
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent))
+
+
+def main(argv=None) -> int:
+    from services.broker import validate as V
+
+    p = argparse.ArgumentParser()
+    p.add_argument("--dps", default="0.1,0.05,0.025")
+    p.add_argument("--out", default="runs/validation_convergence")
+    p.add_argument("--reuse", help="a quick campaign folder: its II run is used for the quick dp")
+    a = p.parse_args(argv)
+    dps = [float(v) for v in a.dps.split(",")]
+    _, base = V.preset_scene("II", "quick")
+    dp_quick = float(base["zones"][0]["dp"])
+    log = lambda m: print(time.strftime("%H:%M:%S"), m, flush=True)  # noqa: E731
+    rows = []
+    for dp in dps:
+        if a.reuse and abs(dp - dp_quick) < 1e-12:
+            out = Path(a.reuse)
+            V.run_validation("quick", ["II"], out, reuse=True, log=log)
+        else:
+            out = Path(a.out) / f"dp{dp:g}"
+            V.run_validation("quick", ["II"], out, extra={"II": [f"zones.0.dp={dp}"]}, reuse=True, log=log)
+        r = json.loads((out / "validation.json").read_text())["results"]["II"]
+        s = (r.get("rows") or {}).get("sph") or {}
+        rows.append(dict(dp=dp, H_over_dp=0.08 / dp, crest_acc=s.get("crest_acc"), trough_acc=s.get("trough_acc"),
+                         crest_acc_h=s.get("crest_acc_h"), trough_acc_h=s.get("trough_acc_h"),
+                         crest_err=None if s.get("crest") is None else abs(s["crest"] - s["crest_theory"]),
+                         trough_err=None if s.get("trough") is None else abs(s["trough"] - s["trough_theory"]),
+                         n_waves=s.get("n_waves"), wall_s=r.get("wall_coupled_s"),
+                         Kr_zone=(r.get("upstream") or {}).get("Kr_zone"), status=r.get("status_coupled")))
+    Path(a.out).mkdir(parents=True, exist_ok=True)
+    (Path(a.out) / "convergence.json").write_text(json.dumps(V._json_clean(rows), indent=1))
+    f = V._f
+    lines = [f"Command: `python bench/validation_convergence.py --dps {a.dps}`; wave II (stokes2 H 0.08 T 2 d 1), "
+             "two-way, scenes/wave2_stokes2_quick.toml (coefsound 10, 12 s) with zones.0.dp set; η_SPH at the "
+             "zone centre over the steady window against Stokes 2nd order.", "",
+             "| dp (m) | H/dp | waves | crest acc % | crest abs err (mm) | crest acc_h | trough acc % | "
+             "trough abs err (mm) | trough acc_h | Kr zone | coupled wall (s) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['dp']:g} | {r['H_over_dp']:.1f} | {r['n_waves']} | {f(r['crest_acc'])} | "
+                     f"{f(None if r['crest_err'] is None else 1000 * r['crest_err'], '.2f')} | {f(r['crest_acc_h'], '.3f')} | "
+                     f"{f(r['trough_acc'])} | {f(None if r['trough_err'] is None else 1000 * r['trough_err'], '.2f')} | "
+                     f"{f(r['trough_acc_h'], '.3f')} | {f(r['Kr_zone'], '.3f')} | {f(r['wall_s'], '.0f')} |")
+    write_section = __import__("validation_results").write_section
+    write_section("convergence", "\n".join(lines))
+    print("\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

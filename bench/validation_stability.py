@@ -1,0 +1,95 @@
+"""Stability of a long coupled run (issue 6, Show): wave III, two-way, 50 periods.
+
+Runs scenes/wave3_stokes3_quick.toml (+ the validation gauges) for ``--periods``
+periods at ``--dp`` and checks, from results.h5 (services.broker.validate.
+stability_analysis): the run completes; η_SPH and the far-field gauges stay
+finite and |η_SPH| < 2H (no blow-up); no particle is lost (``lost_particles``
+of the zone) and the particle count is constant; the zone's fluid volume between
+its layers, ∫(d + η_SPH) dx plus the strips opened by the layers, averaged over
+each period, stays within 1 % of its still-water value (x1 − x0)·d.
+
+    python bench/validation_stability.py [--dp 0.05] [--periods 50] [--out runs/validation_stability]
+
+Result: bench/RESULTS_validation.md, section "stability" (+ the run folder).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent))
+
+
+def main(argv=None) -> int:
+    from services.broker import validate as V
+
+    p = argparse.ArgumentParser()
+    p.add_argument("--dp", type=float, default=0.05)
+    p.add_argument("--periods", type=float, default=50.0)
+    p.add_argument("--out", default="runs/validation_stability")
+    p.add_argument("--quick", action="store_true", help="10 periods")
+    a = p.parse_args(argv)
+    periods = 10.0 if a.quick else a.periods
+    extra = [f"zones.0.dp={a.dp}", f"run.duration={periods * 2.0:g}"]
+    scene, data = V.preset_scene("III", "quick", extra)
+    data.pop("_source")
+    out = Path(a.out)
+    log = lambda m: print(time.strftime("%H:%M:%S"), m, flush=True)  # noqa: E731
+    rc, wall, why = V._run_scene(scene, out / "coupled", log, reuse=True)
+    res = V.read_results(out / "coupled" / "results.h5")
+    st = V.stability_analysis(res, data)
+    # the same long run as a wave-III accuracy and reflection measurement (steady window:
+    # the last 5 periods), against a far-field-alone run of the same scene
+    from schemas.scene import validate_scene
+    ref_scene, _ = validate_scene({**json.loads(json.dumps(data)), "coupling": {**data["coupling"], "mode": "none"}})
+    rc_r, wall_r, _ = V._run_scene(ref_scene, out / "reference", log, reuse=True)
+    if rc_r != 0:
+        rc_r, wall_r, _ = V.run_farfield_inprocess(ref_scene, out / "reference", log, reuse=True)
+    try:
+        acc = V.analyse_wave_case("III", data, res, V.read_results(out / "reference" / "results.h5"))
+        st["accuracy"] = V._strip_series(acc)
+    except Exception as e:  # noqa: BLE001
+        st["accuracy_error"] = f"{type(e).__name__}: {e}"
+    st.update(rc=rc, wall_s=wall, error=why, dp=a.dp, overrides=V.QUICK_OVERRIDES["III"] + extra)
+    (out / "stability.json").write_text(json.dumps(V._json_clean(st), indent=1))
+    from validation_results import write_section
+    lines = [f"Command: `python bench/validation_stability.py --dp {a.dp:g} --periods {periods:g}` "
+             f"(wave III, two-way, scenes/wave3_stokes3_quick.toml with {' '.join(st['overrides'])}).", "",
+             "| check | result | criterion |", "|---|---|---|",
+             f"| status | {st.get('status')} | complete |",
+             f"| simulated | {st.get('t_end', 0):.1f} s = {st.get('periods') or 0:.1f} periods | 50 periods |",
+             f"| η_SPH finite, far field finite | {st.get('finite')}, {st.get('farfield_finite')} | True |",
+             f"| max abs(η_SPH) / H | {st.get('max_abs_eta_over_H', float('nan')):.2f} | < 2 |",
+             f"| lost particles at the end | {st.get('lost_particles_end')} | 0 |",
+             f"| particle count constant | {st.get('particles_constant')} | True |",
+             f"| zone volume, period-averaged, max abs(V − V0)/V0 | {100 * st.get('volume_rel_max', float('nan')):.3f} % "
+             f"(end {100 * st.get('volume_rel_end', float('nan')):+.3f} %) | < 1 % |",
+             f"| wall time | {wall:.0f} s ({wall / max(st.get('t_end') or 1, 1e-9):.1f} s per simulated s) | |",
+             f"| **verdict** | **{'stable' if st.get('ok') else 'NOT shown stable'}** | |"]
+    acc = st.get("accuracy") or {}
+    rows = acc.get("rows") or {}
+    if rows:
+        lines += ["", "The same run as a wave-III measurement over its last 5 periods (stream-function reference; "
+                  "far field alone run for the same 100 s):", "",
+                  "| series | crest acc % | crest acc_h | trough acc % | trough acc_h |", "|---|---|---|---|---|"]
+        for k, r in rows.items():
+            lines.append(f"| {r.get('series', k)} | {V._f(r.get('crest_acc'))} | {V._f(r.get('crest_acc_h'), '.3f')} | "
+                         f"{V._f(r.get('trough_acc'))} | {V._f(r.get('trough_acc_h'), '.3f')} |")
+        u, dn = acc.get("upstream") or {}, acc.get("downstream") or {}
+        lines += ["", f"Reflection (3-gauge separation): upstream Kr coupled {V._f(u.get('Kr'), '.3f')}, far field alone "
+                  f"{V._f(u.get('Kr_ref'), '.3f')}, the zone's own Kr_zone {V._f(u.get('Kr_zone'), '.3f')}; downstream Kr "
+                  f"coupled {V._f(dn.get('Kr'), '.3f')}, alone {V._f(dn.get('Kr_ref'), '.3f')}; transmission Kt "
+                  f"{V._f(acc.get('Kt'), '.3f')}."]
+    if st.get("why") or why:
+        lines.append(f"\nNote: {st.get('why') or why}")
+    write_section("stability", "\n".join(lines))
+    print(json.dumps(V._json_clean({k: v for k, v in st.items() if k != 'volume_rel_series_every_period'})))
+    return 0 if st.get("ok") else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
