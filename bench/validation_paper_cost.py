@@ -86,10 +86,15 @@ def main(argv=None) -> int:
         rows.append(r)
     (HERE / "validation_paper_cost.json").write_text(json.dumps(rows, indent=1))
     from validation_results import write_section
-    lines = ["Measured by `python bench/validation_paper_cost.py` on this machine (1 thread): the SPH zone of "
-             "each shipped paper scene (Table II dp, coefsound 20, zone 20–25 m) timed over a few sub-steps "
-             "after warm-up, times the sub-steps per simulated second the solver chose; the far field "
-             "timed over 2 simulated seconds alone.", "",
+    import os
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    lines = [f"Measured by `python bench/validation_paper_cost.py --steps {steps} --ff-seconds {a.ff_seconds:g}` "
+             f"on this machine ({os.cpu_count()} cores, {a.threads} thread; load average {load:.1f} at the end: the "
+             "cores were shared, so these are upper values): the SPH zone of each shipped paper scene (Table II dp, "
+             "coefsound 20, zone 20–25 m) timed over a few sub-steps after warm-up, times the sub-steps per "
+             "simulated second the solver chose (CFL 0.2, still water; the wave adds little); the far field "
+             f"timed over {a.ff_seconds:g} simulated s alone. Estimated coupled wall = 40 s × (SPH + far field) "
+             "per simulated s (messaging adds < 1 %).", "",
              "| case | dp (m) | particles | wall / sub-step (s) | dt (s) | SPH wall / sim s | far field wall / sim s "
              "| paper run (s simulated) | estimated coupled wall |",
              "|---|---|---|---|---|---|---|---|---|"]

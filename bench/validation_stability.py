@@ -32,6 +32,7 @@ def main(argv=None) -> int:
     p.add_argument("--periods", type=float, default=50.0)
     p.add_argument("--out", default="runs/validation_stability")
     p.add_argument("--quick", action="store_true", help="10 periods")
+    p.add_argument("--analyse-only", action="store_true", help="analyse the run already in --out (finished or not)")
     a = p.parse_args(argv)
     periods = 10.0 if a.quick else a.periods
     extra = [f"zones.0.dp={a.dp}", f"run.duration={periods * 2.0:g}"]
@@ -39,7 +40,11 @@ def main(argv=None) -> int:
     data.pop("_source")
     out = Path(a.out)
     log = lambda m: print(time.strftime("%H:%M:%S"), m, flush=True)  # noqa: E731
-    rc, wall, why = V._run_scene(scene, out / "coupled", log, reuse=True)
+    if a.analyse_only and (out / "coupled" / "results.h5").exists():
+        r0 = V.read_results(out / "coupled" / "results.h5")
+        rc, wall, why = (0 if r0.status.startswith("complete") else 1), float(r0.wall_time_s or 0.0), r0.status[:200]
+    else:
+        rc, wall, why = V._run_scene(scene, out / "coupled", log, reuse=True)
     res = V.read_results(out / "coupled" / "results.h5")
     st = V.stability_analysis(res, data)
     # the same long run as a wave-III accuracy and reflection measurement (steady window:
@@ -54,16 +59,18 @@ def main(argv=None) -> int:
         st["accuracy"] = V._strip_series(acc)
     except Exception as e:  # noqa: BLE001
         st["accuracy_error"] = f"{type(e).__name__}: {e}"
-    st.update(rc=rc, wall_s=wall, error=why, dp=a.dp, overrides=V.QUICK_OVERRIDES["III"] + extra)
+    st.update(rc=rc, wall_s=wall, error=str(why).splitlines()[0] if why else "", dp=a.dp,
+              overrides=[o for o in V.QUICK_OVERRIDES["III"] if o.split("=")[0] not in ("zones.0.dp", "run.duration")] + extra)
     (out / "stability.json").write_text(json.dumps(V._json_clean(st), indent=1))
     from validation_results import write_section
     lines = [f"Command: `python bench/validation_stability.py --dp {a.dp:g} --periods {periods:g}` "
              f"(wave III, two-way, scenes/wave3_stokes3_quick.toml with {' '.join(st['overrides'])}).", "",
              "| check | result | criterion |", "|---|---|---|",
-             f"| status | {st.get('status')} | complete |",
+             f"| status | {str(st.get('status')).splitlines()[0]} | complete |",
              f"| simulated | {st.get('t_end', 0):.1f} s = {st.get('periods') or 0:.1f} periods | 50 periods |",
              f"| η_SPH finite, far field finite | {st.get('finite')}, {st.get('farfield_finite')} | True |",
-             f"| max abs(η_SPH) / H | {st.get('max_abs_eta_over_H', float('nan')):.2f} | < 2 |",
+             f"| max abs(η_SPH) / H outside the relaxation lengths | {st.get('max_abs_eta_over_H', float('nan')):.2f} | < 2 |",
+             f"| max abs(far-field gauge η) / H | {st.get('farfield_max_abs_eta_over_H') or float('nan'):.2f} | |",
              f"| lost particles at the end | {st.get('lost_particles_end')} | 0 |",
              f"| particle count constant | {st.get('particles_constant')} | True |",
              f"| zone volume, period-averaged, max abs(V − V0)/V0 | {100 * st.get('volume_rel_max', float('nan')):.3f} % "
@@ -84,8 +91,8 @@ def main(argv=None) -> int:
                   f"{V._f(u.get('Kr_ref'), '.3f')}, the zone's own Kr_zone {V._f(u.get('Kr_zone'), '.3f')}; downstream Kr "
                   f"coupled {V._f(dn.get('Kr'), '.3f')}, alone {V._f(dn.get('Kr_ref'), '.3f')}; transmission Kt "
                   f"{V._f(acc.get('Kt'), '.3f')}."]
-    if st.get("why") or why:
-        lines.append(f"\nNote: {st.get('why') or why}")
+    if st.get("why"):
+        lines.append(f"\nNote: {st.get('why')}")
     write_section("stability", "\n".join(lines))
     print(json.dumps(V._json_clean({k: v for k, v in st.items() if k != 'volume_rel_series_every_period'})))
     return 0 if st.get("ok") else 1

@@ -78,7 +78,7 @@ def test_analyse_wave_case_on_theory_and_scaled_theory():
     assert alone["trough_acc"] == pytest.approx(100.0, abs=0.1)
     assert sph["crest_acc"] == pytest.approx(95.0, abs=0.1)
     assert sph["trough_acc"] == pytest.approx(104.0, abs=0.1)
-    h = 1.2 * math.sqrt(2) * 0.025
+    h = 1.2 * math.sqrt(2) * scene["zones"][0]["dp"]
     assert sph["crest_acc_h"] == pytest.approx(0.05 * out["crest_theory"] / h, rel=0.02)
     assert sph["n_waves"] >= 3   # 24 s record: the steady window is the last 5 periods
     # the added upstream reflection is found (the scaled crest/trough add only harmonics

@@ -32,7 +32,7 @@ from services.broker import validate as V
 
 pytestmark = pytest.mark.slow
 
-DEFAULT_CASES = "IV"
+DEFAULT_CASES = "III"   # the cheapest quick wave: dp 0.05 in 0.7 m, ≈ 2 min on one free core
 CASES = [c.strip() for c in os.environ.get("WAVECOUPLE_VALIDATION_CASES", DEFAULT_CASES).split(",") if c.strip()]
 
 

@@ -120,24 +120,27 @@ SHIPPED = {"I": "wave1_airy", "II": "wave2_stokes2", "III": "wave3_stokes3", "IV
 # zones.0.sph.threads=1: numba's parallel kernels slow down ~8x when the 2 cores are shared
 # (measured: dp 0.08 zone, 1.6 ms/step on 1 thread vs 13.9 ms on 2 under load 5)
 _ONE_THREAD = ["zones.0.sph.threads=1"]
-# I, IV and WEC: coarser than the shipped quick scenes (dp 0.02, 0.015, 0.03), whose cost on
-# 1 core (≈ 96, 68 and 20 s per simulated s, plus 2.3x that for the WEC's stand-alone flume)
-# does not fit the campaign's time on 2 shared cores; II and III keep the shipped dp 0.025.
+# dp: coarser than the shipped quick scenes (I 0.02, II/III 0.025, IV 0.015, WEC 0.03), whose
+# cost on 1 core (≈ 96, 49, 34, 68 and 20 s per simulated s, plus 2.3x that for the WEC's
+# stand-alone flume) does not fit the campaign's time on 2 shared cores.
+# run.duration: the shipped 12 s end before the wave train is steady at the zone centre
+# (effective_source + travel + start-up ≈ 10.7–11.9 s): 18 s leaves 3 whole periods.
 QUICK_OVERRIDES: dict[str, list[str]] = {
-    "I": ["zones.0.dp=0.04"] + _ONE_THREAD,
-    "II": list(_ONE_THREAD),
-    "III": list(_ONE_THREAD),
-    "IV": ["zones.0.dp=0.03"] + _ONE_THREAD,
+    "I": ["zones.0.dp=0.04", "run.duration=18"] + _ONE_THREAD,
+    "II": ["zones.0.dp=0.05", "run.duration=18"] + _ONE_THREAD,
+    "III": ["zones.0.dp=0.05", "run.duration=18"] + _ONE_THREAD,
+    "IV": ["zones.0.dp=0.03", "run.duration=18"] + _ONE_THREAD,
     "WEC": ["zones.0.dp=0.04", "run.duration=16"] + _ONE_THREAD,
 }
 PAPER_OVERRIDES: dict[str, list[str]] = {c: [] for c in ALL_CASES}
 QUICK_NOTES = ("quick preset: the shipped scenes/*_quick.toml — the paper's domain (50 m flume, "
                "generation 0–20 m, zone 20–25 m, absorption 30–50 m) and far field (dx 0.1 m, 10 σ levels, "
-               "6th order, dt 0.05 s), but coarse SPH dp (I 0.04, II 0.025, III 0.025, IV 0.03, WEC 0.04 m instead "
-               "of Table II's 0.002/0.01/0.01/0.005/0.01; I, IV and WEC coarser still than the shipped quick "
-               "scenes' 0.02/0.015/0.03, for time), coefsound 10 instead of 20, a 2 s ramp and 12 s "
-               "records (6 periods; WEC 12.8 s) instead of 40 s, so the steady window holds only the last "
-               "2–3 waves, and the absorber's reflection never comes back within the record.")
+               "6th order, dt 0.05 s), but coarse SPH dp (I 0.04, II 0.05, III 0.05, IV 0.03, WEC 0.04 m instead "
+               "of Table II's 0.002/0.01/0.01/0.005/0.01, and coarser than the shipped quick scenes' "
+               "0.02/0.025/0.025/0.015/0.03, for time on 2 shared cores), coefsound 10 instead of 20, a 2 s ramp "
+               "(WEC 3.2 s) and 18 s records (WEC 16 s) instead of 40 s (the shipped quick scenes' 12 s end "
+               "before the wave is steady at the zone centre), so the steady window holds the last 3 waves, "
+               "and the absorber's reflection does not come back to the zone within the record.")
 
 
 # --------------------------------------------------------------------------- small helpers
@@ -665,7 +668,8 @@ def _wec_standalone(scene: dict, decay_time: float, still_time: float, log) -> d
     td, zd = np.array(td), np.array(zd)
     fit = fit_decay(td, zd)
     res["decay"] = dict(t=td.tolist(), z=zd.tolist(), wall_s=decay_wall, release_offset=-delta, **fit)
-    # equilibrium draft: from the decay's fitted rest position (the still-water run is the check)
+    # equilibrium draft: from the decay's fitted rest position, 4 s long (the 1.5 s still-water
+    # run, released at the nominal draft, is the check: it may not have settled)
     res["draft_eq"] = draft0 - (fit["z_eq"] - z_nominal_eq)
     res["draft_eq_still"] = draft0 - (float(np.mean(zs[ts >= 0.5 * still_time])) - z_nom)
     log(f"  WEC decay: T_n {fit['T_n']:.3f} s, zeta {fit['zeta']:.3f}, draft {res['draft_eq']:.4f} m "
@@ -1016,8 +1020,9 @@ def render_markdown(preset: str, results: dict, meta: dict) -> str:
             p = PAPER_TABLE_III[c]
             rows = r.get("rows", {})
             if not rows:
-                L.append(f"| {c} | **no result**: {r.get('error_coupled') or r.get('analysis_error') or '; '.join(r.get('notes', [])) or r.get('status_coupled')} "
-                         "| | | | | | | | | | | | |")
+                why = r.get('error_coupled') or r.get('analysis_error') or next(iter(r.get('notes', [])), None) \
+                    or r.get('status_coupled')
+                L.append(f"| {c} | **no result**: {str(why)[:160]} (see Notes) | | | | | | | | | | | | |")
                 continue
             for key, lab in (("sph", "coupled, SPH η_SPH"), ("ff_coupled", "coupled, far-field gauge"),
                              ("ff_alone", "far field alone")):
@@ -1068,6 +1073,9 @@ def render_markdown(preset: str, results: dict, meta: dict) -> str:
               f"{_f(p.get('incident_amp'), '.5f')} | |",
               f"| heave amplitude in the regular wave (m) | {_f(c.get('heave_amp'), '.5f')} | "
               f"{_f(p.get('heave_amp'), '.5f')} | {_f(r.get('heave_diff_percent'), '+.1f')} % |",
+              f"| heave amplitude / incident amplitude | "
+              f"{_f(c['heave_amp'] / c['incident_amp'] if c.get('incident_amp') and c.get('heave_amp') else None, '.3f')} | "
+              f"{_f(p['heave_amp'] / p['incident_amp'] if p.get('incident_amp') and p.get('heave_amp') else None, '.3f')} | |",
               f"| wall time (s) / simulated (s) | {_f(r.get('wall_coupled_s'), '.0f')} / {r.get('duration')} | "
               f"{_f(p.get('wall_s'), '.0f')} / {_f(p.get('t_end'), '.1f')} | cost ratio "
               f"(coupled / stand-alone, per simulated s) {_f(r.get('cost_ratio'), '.2f')} |", ""]
@@ -1168,7 +1176,7 @@ def zone_volume(x_req, eta_sph, depth: float, x0: float, x1: float, layer_left=N
     e = np.asarray(eta_sph, float)
     xs = np.concatenate([[x0], xq, [x1]])
     es = np.concatenate([e[:, :1], e, e[:, -1:]], axis=1)
-    V = np.trapz(depth + es, xs, axis=1)
+    V = np.trapezoid(depth + es, xs, axis=1)
     if layer_left is not None:
         V -= np.mean(np.asarray(layer_left, float), axis=1) * (depth + es[:, 0])
     if layer_right is not None:
@@ -1194,19 +1202,34 @@ def stability_analysis(res: Results, scene: dict) -> dict:
     e = zd["eta_sph"]
     out["periods"] = float(t[-1] / T)
     out["t_end"] = float(t[-1])
-    out["finite"] = bool(np.all(np.isfinite(e)))
-    out["max_abs_eta_over_H"] = float(np.nanmax(np.abs(e)) / H)
+    x0, x1 = float(z["x"][0]), float(z["x"][1])
+    Lr = float(z.get("relaxation", 0.5) or 0.0)
+    inner = (zd["x"] >= x0 + Lr) & (zd["x"] <= x1 - Lr)   # outside the relaxation lengths (eq. 5)
+    out["finite"] = bool(np.all(np.isfinite(e[:, inner])))
+    out["max_abs_eta_over_H"] = float(np.nanmax(np.abs(e[:, inner])) / H)
+    out["max_abs_eta_edges_over_H"] = float(np.nanmax(np.abs(e)) / H)
     ff_ok = bool(res.geta.size == 0 or np.all(np.isfinite(res.geta)))
     out["farfield_finite"] = ff_ok
+    out["farfield_max_abs_eta_over_H"] = float(np.nanmax(np.abs(res.geta)) / H) if res.geta.size else None
     lost = zd.get("lost_particles")
     out["lost_particles_end"] = int(np.asarray(lost)[-1]) if lost is not None and np.asarray(lost).size else None
     parts = zd.get("particles")
     out["particles_constant"] = bool(np.all(np.asarray(parts) == np.asarray(parts)[0])) if parts is not None and np.asarray(parts).size else None
-    x0, x1 = float(z["x"][0]), float(z["x"][1])
-    V = zone_volume(zd["x"], np.nan_to_num(e, nan=-d), d, x0, x1, zd.get("layer_left"), zd.get("layer_right"))
-    V0 = (x1 - x0) * d
+    # columns where the gauge finds no surface (NaN, at the layer faces) take their
+    # neighbour's value; the gauge's bias next to the layers is the same at rest, so the
+    # volume is compared with its own mean over the first period (the zone at rest: the
+    # wave reaches it only after ramp + travel), not with the nominal (x1 − x0)·d
+    ef = np.array(e, float)
+    for j in range(ef.shape[1]):
+        bad = ~np.isfinite(ef[:, j])
+        if bad.any():
+            k = j + 1 if j + 1 < ef.shape[1] else j - 1
+            ef[bad, j] = ef[bad, k]
+    V = zone_volume(zd["x"], np.nan_to_num(ef, nan=0.0), d, x0, x1, zd.get("layer_left"), zd.get("layer_right"))
     dt = float(np.median(np.diff(t)))
     n = max(1, int(round(T / dt)))
+    V0 = float(np.mean(V[:n]))
+    out["volume_nominal_rel"] = V0 / ((x1 - x0) * d) - 1.0
     Vm = np.convolve(V, np.ones(n) / n, mode="valid")
     rel = (Vm - V0) / V0
     out["volume_rel_max"] = float(np.max(np.abs(rel)))

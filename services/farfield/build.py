@@ -4,7 +4,8 @@ Attribute names used (see ``schemas/scene.py``): ``scene.flume.length``,
 ``.depth`` (m or None), ``.bathymetry`` ([[x, depth], ...] or None);
 ``scene.wave.theory, .height, .period, .ramp, .seed, .gamma``;
 ``scene.farfield.dx, .levels, .order, .dt, .generation, .absorption,
-.smoothing, .breaking_filter``.
+.smoothing, .breaking_filter`` and, if the scene has it,
+``scene.farfield.generation_target`` ("theory" or "stream", see FarField).
 """
 
 from __future__ import annotations
@@ -46,7 +47,8 @@ def farfield_from_scene(scene, **overrides) -> FarField:
               levels=ff.levels, order=ff.order, dt=ff.dt, wave=wave, ramp=w.ramp,
               generation=None if ff.generation is None else tuple(ff.generation),
               absorption=None if ff.absorption is None else tuple(ff.absorption),
-              smoothing=bool(ff.smoothing), breaking_filter=bool(ff.breaking_filter))
+              smoothing=bool(ff.smoothing), breaking_filter=bool(ff.breaking_filter),
+              generation_target=str(getattr(ff, "generation_target", None) or "theory"))
     if f.bathymetry is not None:
         kw["depth"] = None
     kw.update(overrides)

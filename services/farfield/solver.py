@@ -31,13 +31,12 @@ Two paths:
 from __future__ import annotations
 
 import json
-import pickle
 from typing import Any
 
 import numpy as np
 import scipy.sparse.linalg as spla
 
-from .filters import breaking_mask, savgol_smooth
+from .filters import breaking_mask, highorder_smooth, savgol_smooth
 from .grid import depth_profile, fd_matrix_1d, lagrange_weights, sigma_levels
 from .operators import SigmaLaplace, gmres_solve
 from .relaxation import RelaxationZone, ramp_factor, ramp_square_integral
@@ -83,6 +82,62 @@ def bernoulli_constant(wave, g: float = 9.81, nx: int = 64, nt: int = 16) -> flo
     return float(np.mean(pt + g * e + 0.5 * (u * u + w * w)))
 
 
+_WAVE_ARRAYS = ("frequencies", "amplitudes", "phases")
+
+
+def wave_spec(wave) -> dict | None:
+    """The :func:`services.waves.make_wave` arguments that rebuild ``wave`` (plain
+    numbers and strings), or None for a wave that make_wave did not build."""
+    name = str(getattr(wave, "name", "")).lower()
+    from services.waves import THEORIES
+    if name not in THEORIES:
+        return None
+    spec: dict[str, Any] = dict(theory=name, height=float(wave.height), period=float(wave.period),
+                                depth=float(wave.depth), g=float(wave.g),
+                                current=float(wave.current), direction=int(wave.direction))
+    if name == "stream":
+        spec["n_fourier"] = int(wave.n_fourier)
+    if name == "jonswap":
+        f = np.asarray(wave.frequencies, float)
+        if f.size < 2:
+            return None
+        df = float(f[1] - f[0])
+        tp = float(wave.tp)
+        f_range = [float(f"{(f[0] - 0.5 * df) * tp:.10g}"), float(f"{(f[-1] + 0.5 * df) * tp:.10g}")]
+        spec.update(seed=int(wave.seed), gamma=float(wave.gamma), n_components=int(f.size),
+                    f_range=np.array(f_range))
+    return spec
+
+
+def _wave_from_group(group):
+    """The wave of a checkpoint group, rebuilt by make_wave from its parameters."""
+    from services.waves import THEORIES, make_wave
+    a = group.attrs
+    if "wave_theory" not in a:
+        # an older checkpoint (its ``wave_pickle`` is never read) or a custom wave
+        spec = json.loads(a["wave"])
+        if str(spec.get("name", "")).lower() not in THEORIES or str(spec["name"]).lower() == "jonswap":
+            raise ValueError("checkpoint has no wave parameters: pass wave= to load_checkpoint")
+        return make_wave(theory=spec["name"], height=spec["height"], period=spec["period"],
+                         depth=spec["depth"])
+    kw: dict[str, Any] = dict(theory=str(a["wave_theory"]), height=float(a["wave_height"]),
+                              period=float(a["wave_period"]), depth=float(a["wave_depth"]),
+                              g=float(a["wave_g"]), current=float(a["wave_current"]),
+                              direction=int(a["wave_direction"]))
+    if "wave_n_fourier" in a:
+        kw["n_fourier"] = int(a["wave_n_fourier"])
+    if "wave_seed" in a:
+        kw.update(seed=int(a["wave_seed"]), gamma=float(a["wave_gamma"]),
+                  n_components=int(a["wave_n_components"]),
+                  f_range=tuple(float(v) for v in a["wave_f_range"]))
+    wave = make_wave(**kw)
+    for k in _WAVE_ARRAYS:
+        if "wave_" + k in group:
+            if not np.array_equal(np.asarray(getattr(wave, k), float), group["wave_" + k][...]):
+                raise ValueError(f"rebuilt wave's {k} differ from the checkpoint's: pass wave=")
+    return wave
+
+
 class FarField:
     """The far-field flume: see the module docstring.
 
@@ -98,7 +153,10 @@ class FarField:
     wave : incident wave (an object of :mod:`services.waves`), the target of
         the generation zone; ``ramp`` its start-up ramp (s).
     generation, absorption : (x0, x1) relaxation zones (m), or None.
-    smoothing : Savitzky–Golay smoothing of η, Φ̃ every ``smoothing_every`` steps.
+    smoothing : smoothing of η, Φ̃ every ``smoothing_every`` steps, by
+        ``smoothing_filter`` "savgol" (Savitzky–Golay, ``smoothing_window``
+        points, degree ``smoothing_degree``) or "highorder" (the explicit
+        filter 1 − sin^(2p)(k dx/2), window 2p + 1, :func:`.filters.highorder_smooth`).
     breaking_filter : local smoothing of breaking crests (:mod:`.filters`).
     g : gravity (m/s²).
     solver : "auto", "direct", "gmres" or "linear".
@@ -113,6 +171,16 @@ class FarField:
         the bump of mean level it carries is partly reflected by the zones as a
         long wave (period ≈ 20 s in the 50 m flume) that modulates the mean
         level and the wave height at the gauges for many tens of seconds.
+    generation_target : "theory" (default: the zones relax toward ``wave``
+        itself) or "stream": for a truncated Stokes wave (stokes2/3/5), relax
+        toward Fenton's stream-function wave of the same H, T, d, g, current
+        and direction instead — the steady solution of the fully nonlinear
+        equations that the Stokes expansion approximates (``wave`` stays the
+        reference of ``self.wave``).  A Stokes-2 target is not a steady
+        solution (wave II: wavelength 0.27 % shorter than the stream
+        function's), and the zone then emits a wave 0.3 % too high
+        (RESULTS_farfield.md).  Other theories are used as they are.
+        ``self.target`` is the wave actually relaxed toward.
     """
 
     def __init__(self, *, length: float, dx: float, depth: float | None = None, bathymetry=None,
@@ -122,9 +190,12 @@ class FarField:
                  walls: bool = True, stretching: str = "sine", gmres_rtol: float = 1e-8,
                  relaxation_shape: str = "exp", smoothing_every: int = 1,
                  smoothing_window: int = 13, smoothing_degree: int = 6, precond_order: int = 2,
-                 wall_closure: str = "mirror", initial: str = "still"):
+                 wall_closure: str = "mirror", initial: str = "still",
+                 generation_target: str = "theory", smoothing_filter: str = "savgol"):
         if order not in (2, 4, 6):
             raise ValueError("order must be 2, 4 or 6")
+        if smoothing_filter not in ("savgol", "highorder"):
+            raise ValueError("smoothing_filter must be 'savgol' or 'highorder'")
         if solver not in _SOLVERS:
             raise ValueError(f"solver must be one of {_SOLVERS}")
         if dt <= 0 or dx <= 0 or length <= 0:
@@ -139,10 +210,12 @@ class FarField:
             solver=solver, walls=bool(walls), stretching=stretching, gmres_rtol=float(gmres_rtol),
             relaxation_shape=relaxation_shape, smoothing_every=int(smoothing_every),
             smoothing_window=int(smoothing_window), smoothing_degree=int(smoothing_degree),
-            precond_order=int(precond_order), wall_closure=wall_closure, initial=initial)
+            precond_order=int(precond_order), wall_closure=wall_closure, initial=initial,
+            generation_target=generation_target, smoothing_filter=smoothing_filter)
         self.length, self.dt, self.g = float(length), float(dt), float(g)
         self.order, self.walls, self.ramp = int(order), bool(walls), float(ramp)
         self.wave = wave
+        self.target = self._generation_target(wave, generation_target)
         if walls:
             nx = max(int(round(length / dx)) + 1, order + 2)
             self.x = np.linspace(0.0, length, nx)
@@ -174,7 +247,7 @@ class FarField:
         self.bernoulli = 0.0
         if wave is not None and not self.linear and hasattr(wave, "wavelength"):
             try:
-                self.bernoulli = bernoulli_constant(wave, self.g)
+                self.bernoulli = bernoulli_constant(self.target, self.g)
             except Exception:      # an irregular sea without a single wavelength: skip
                 self.bernoulli = 0.0
         self.zones: list[RelaxationZone] = []
@@ -197,11 +270,11 @@ class FarField:
             for z in self.zones:
                 if z.kind == "absorption":
                     fade[z.idx] = 1.0 - z.w
-            self.eta = fade * wave.eta(self.x, 0.0)
+            self.eta = fade * self.target.eta(self.x, 0.0)
             if self.linear:
-                self.phi = fade * wave.potential(self.x, np.zeros(nx), 0.0)
+                self.phi = fade * self.target.potential(self.x, np.zeros(nx), 0.0)
             else:
-                self.phi = fade * wave.phi_surface(self.x, 0.0)
+                self.phi = fade * self.target.phi_surface(self.x, 0.0)
         self.t = 0.0
         self.step_index = 0
         self._phi_prev = np.zeros(self.op.n)     # last Laplace solution (GMRES first guess)
@@ -219,6 +292,18 @@ class FarField:
         if name == "airy":
             return True
         return float(wave.height) * float(wave.k) < 0.05
+
+    @staticmethod
+    def _generation_target(wave, mode: str):
+        """The wave the generation zone (and a hot start) relaxes toward."""
+        if mode not in ("theory", "stream"):
+            raise ValueError("generation_target must be 'theory' or 'stream'")
+        name = str(getattr(wave, "name", "")).lower()
+        if mode == "theory" or wave is None or name not in ("stokes2", "stokes3", "stokes5"):
+            return wave
+        from services.waves import make_wave
+        return make_wave(theory="stream", height=wave.height, period=wave.period, depth=wave.depth,
+                         g=wave.g, current=wave.current, direction=wave.direction)
 
     # ------------------------------------------------------------------ state
     def set_state(self, eta, phi, t: float | None = None) -> None:
@@ -276,11 +361,11 @@ class FarField:
         for z in self.zones:
             if z.kind == "generation":
                 r = ramp_factor(t, self.ramp)
-                te = r * self.wave.eta(z.x, t)
+                te = r * self.target.eta(z.x, t)
                 if self.linear:
-                    tp = r * self.wave.potential(z.x, np.zeros_like(z.x), t)
+                    tp = r * self.target.potential(z.x, np.zeros_like(z.x), t)
                 else:
-                    tp = r * self.wave.phi_surface(z.x, t) + drift
+                    tp = r * self.target.phi_surface(z.x, t) + drift
                 z.apply(eta, te)
                 z.apply(phis, tp)
             else:
@@ -319,8 +404,12 @@ class FarField:
     def _filters(self) -> None:
         c = self.config
         if c["smoothing"] and self.step_index % c["smoothing_every"] == 0:
-            self.eta = savgol_smooth(self.eta, c["smoothing_window"], c["smoothing_degree"], not self.walls)
-            self.phi = savgol_smooth(self.phi, c["smoothing_window"], c["smoothing_degree"], not self.walls)
+            if c.get("smoothing_filter", "savgol") == "highorder":
+                self.eta = highorder_smooth(self.eta, c["smoothing_window"], not self.walls)
+                self.phi = highorder_smooth(self.phi, c["smoothing_window"], not self.walls)
+            else:
+                self.eta = savgol_smooth(self.eta, c["smoothing_window"], c["smoothing_degree"], not self.walls)
+                self.phi = savgol_smooth(self.phi, c["smoothing_window"], c["smoothing_degree"], not self.walls)
             self._cache = None
         if c["breaking_filter"] and not self.linear:
             sol = self._current_solution()
@@ -450,7 +539,13 @@ class FarField:
 
     # ------------------------------------------------------------------ checkpoint
     def save_checkpoint(self, group) -> None:
-        """Write the full state into an h5py group (datasets + attributes)."""
+        """Write the full state into an h5py group (datasets + attributes).
+
+        The wave is stored as the parameters of :func:`services.waves.make_wave`
+        (attributes ``wave_theory``, ``wave_height``, ``wave_period``,
+        ``wave_depth``, ``wave_g``, ``wave_current``, ``wave_direction``, and
+        ``wave_n_fourier`` / ``wave_seed``, ``wave_gamma``, ``wave_n_components``,
+        ``wave_f_range`` where they apply), never as a pickled object."""
         for name in ("eta", "phi", "phi_prev", "cache"):
             if name in group:
                 del group[name]
@@ -464,30 +559,37 @@ class FarField:
         group.attrs["config"] = json.dumps(self.config)
         group.attrs["stats"] = json.dumps(self.stats)
         group.attrs["units"] = "eta m, phi m2/s, t s"
-        if "wave_pickle" in group.attrs:
-            del group.attrs["wave_pickle"]
+        for k in [k for k in group.attrs if k.startswith("wave_")] + ["wave"]:
+            if k in group.attrs:
+                del group.attrs[k]
+        for name in [n for n in group if n.startswith("wave_")]:
+            del group[name]
         if self.wave is not None:
             group.attrs["wave"] = json.dumps({k: getattr(self.wave, k, None) for k in
                                               ("name", "height", "period", "depth")}, default=str)
-            try:
-                group.attrs["wave_pickle"] = np.void(pickle.dumps(self.wave))
-            except Exception:      # unpicklable theory: rebuilt from its parameters on load
-                pass
+            spec = wave_spec(self.wave)
+            if spec is not None:
+                for k, v in spec.items():
+                    group.attrs["wave_" + k] = v
+                # the random sea's components, to verify the rebuilt wave on load
+                for k in _WAVE_ARRAYS:
+                    if hasattr(self.wave, k):
+                        group.create_dataset("wave_" + k, data=np.asarray(getattr(self.wave, k), float))
 
     @classmethod
     def load_checkpoint(cls, group, wave=None) -> "FarField":
         """Rebuild a FarField from :meth:`save_checkpoint` output; stepping the
-        result continues bit-identically.  ``wave`` overrides the stored wave."""
+        result continues bit-identically.  ``wave`` overrides the stored wave.
+
+        The wave is rebuilt with :func:`services.waves.make_wave` from its stored
+        parameters (plain attributes ``wave_theory``, ``wave_height``, ...); no
+        code or pickled object is ever read from the file (a ``wave_pickle``
+        attribute of an old checkpoint is ignored).  A JONSWAP sea is checked
+        against its stored component frequencies, amplitudes and phases."""
         cfg = json.loads(group.attrs["config"])
         method = cfg.pop("method")
         if wave is None and "wave" in group.attrs:
-            if "wave_pickle" in group.attrs:
-                wave = pickle.loads(group.attrs["wave_pickle"].tobytes())
-            else:
-                from services.waves import make_wave
-                spec = json.loads(group.attrs["wave"])
-                wave = make_wave(theory=spec["name"], height=spec["height"], period=spec["period"],
-                                 depth=spec["depth"])
+            wave = _wave_from_group(group)
         solver = cfg.pop("solver")
         ff = cls(wave=wave, solver=solver if solver != "auto" else method, **cfg)
         ff.config["solver"] = solver

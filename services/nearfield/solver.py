@@ -274,7 +274,7 @@ class NearField:
         self._dest = np.zeros(N, dtype=np.int64)
         self._fscr = np.zeros((K.NF_SORT, N))
         self._iscr = np.zeros((K.NI, N), dtype=np.int64)
-        self.Q = np.zeros((K.NQ, N), dtype=np.float32)
+        self.Q = np.zeros((N, K.NQ), dtype=np.float32)
         self._red = np.zeros((64, 3))
         self._inv_cs = 1.0 / self.cs
         self._nact = 0

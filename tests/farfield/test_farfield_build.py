@@ -30,3 +30,18 @@ def test_bathymetry_scene_and_airy_linear():
     assert wave_depth(s) == 0.8
     ff = farfield_from_scene(s)
     assert ff.h[0] == 0.8 and ff.h[-1] == 0.4 and ff.linear and ff.method == "linear"
+
+
+def test_generation_target_stream_for_stokes():
+    """generation_target="stream": a Stokes scene's zone relaxes toward the stream
+    function of the same H, T, d; other theories are used as they are."""
+    import pytest
+
+    ff = farfield_from_scene(scene(), generation_target="stream")
+    assert ff.wave.name == "stokes2" and ff.target.name == "stream"
+    assert ff.target.height == ff.wave.height and ff.target.period == ff.wave.period
+    assert ff.target.depth == ff.wave.depth
+    assert farfield_from_scene(scene()).target is not None
+    assert farfield_from_scene(scene(theory="airy"), generation_target="stream").target.name == "airy"
+    with pytest.raises(ValueError):
+        farfield_from_scene(scene(), generation_target="bogus")

@@ -162,3 +162,56 @@ def test_checkpoint_restore_continue_bit_identical(tmp_path, solver):
     ua = a.velocity(np.array([6.0, 7.0]), np.array([-0.3, -0.1]))
     ub = b.velocity(np.array([6.0, 7.0]), np.array([-0.3, -0.1]))
     assert np.array_equal(ua[0], ub[0]) and np.array_equal(ua[1], ub[1])
+
+
+@pytest.mark.parametrize("theory", ["stream", "jonswap"])
+def test_checkpoint_rebuilds_wave_from_parameters(tmp_path, theory):
+    """The wave is stored as make_wave parameters (no pickle) and rebuilt on load;
+    JONSWAP's phases come back from the seed; restore-and-continue bit-identical."""
+    from services.waves import make_wave
+
+    w = make_wave(theory=theory, height=0.06, period=1.5, depth=0.6, seed=7, gamma=2.0,
+                  n_components=32)
+    kw = dict(length=12.0, dx=0.1, depth=0.6, levels=8, dt=0.04, wave=w, ramp=1.5,
+              generation=(0.0, 4.0), absorption=(8.0, 12.0), solver="gmres")
+    a = FarField(**kw)
+    for _ in range(10):
+        a.step()
+    with h5py.File(tmp_path / "ck.h5", "w") as f:
+        g = f.create_group("farfield")
+        a.save_checkpoint(g)
+        assert "wave_pickle" not in g.attrs and g.attrs["wave_theory"] == theory
+        assert all(not isinstance(v, np.void) for v in g.attrs.values())
+    for _ in range(10):
+        a.step()
+    with h5py.File(tmp_path / "ck.h5", "r") as f:
+        b = FarField.load_checkpoint(f["farfield"])
+    assert b.wave is not w and b.wave.name == theory
+    if theory == "jonswap":
+        assert b.wave.seed == 7 and np.array_equal(b.wave.phases, w.phases)
+        assert np.array_equal(b.wave.amplitudes, w.amplitudes)
+    for _ in range(10):
+        b.step()
+    assert np.array_equal(a.eta, b.eta) and np.array_equal(a.phi, b.phi)
+
+
+def test_checkpoint_never_unpickles(tmp_path):
+    """A ``wave_pickle`` attribute (old checkpoints, or a crafted file) is ignored."""
+    import pickle
+
+    class Boom:
+        def __reduce__(self):
+            return (exec, ("raise RuntimeError('unpickled')",))
+
+    from services.waves import make_wave
+
+    w = make_wave(theory="stokes2", height=0.06, period=1.5, depth=0.6)
+    a = FarField(length=12.0, dx=0.1, depth=0.6, levels=8, dt=0.04, wave=w,
+                 generation=(0.0, 4.0), absorption=(8.0, 12.0), solver="linear")
+    with h5py.File(tmp_path / "ck.h5", "w") as f:
+        g = f.create_group("farfield")
+        a.save_checkpoint(g)
+        g.attrs["wave_pickle"] = np.void(pickle.dumps(Boom()))
+    with h5py.File(tmp_path / "ck.h5", "r") as f:
+        b = FarField.load_checkpoint(f["farfield"])
+    assert b.wave.name == "stokes2" and b.wave.height == 0.06

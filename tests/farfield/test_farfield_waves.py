@@ -16,9 +16,9 @@ FLUME = dict(length=50.0, dx=0.1, levels=10, order=6, dt=0.05, generation=(0.0, 
 GAUGES = [22.5, 24.0, 24.52, 25.3]     # 22.5 m: the paper's; the others L/10, L/4 apart
 
 
-def run_flume(theory, H, T, d, initial, ramp=0.0, t_end=40.0):
+def run_flume(theory, H, T, d, initial, ramp=0.0, t_end=40.0, **kw):
     w = make_wave(theory=theory, height=H, period=T, depth=d)
-    ff = FarField(depth=d, wave=w, ramp=ramp, initial=initial, **FLUME)
+    ff = FarField(depth=d, wave=w, ramp=ramp, initial=initial, **FLUME, **kw)
     t, eta = record_gauges(ff, t_end, GAUGES)
     c, tr = crest_trough(t, eta[:, 0], T)
     return w, ff, t, eta, c, tr
@@ -27,17 +27,21 @@ def run_flume(theory, H, T, d, initial, ramp=0.0, t_end=40.0):
 @pytest.mark.slow
 def test_wave_II_stokes2_cold_start_and_reflection():
     """Wave II (Stokes 2nd, H 0.08 m, T 2 s, d 1 m) from still water with a 2T ramp,
-    the shipped-scene way: crest and trough within 1 %; height within 0.5 %,
-    NOT the issue's 0.2 % (measured +0.33 %): the Stokes-2 target is not a
-    solution of the fully nonlinear equations (its wavelength is 0.27 % short
-    of the stream function's), so the zone emits a slightly wrong wave;
-    absorbing-zone reflection < 2 % from gauges 24.0, 24.52, 25.3 m over
-    t ∈ [26, 40] s."""
-    w, ff, t, eta, c, tr = run_flume("stokes2", 0.08, 2.0, 1.0, "still", ramp=4.0)
+    generated with ``generation_target="stream"`` (the zone relaxes toward the
+    stream-function wave of the same H, T, d: the steady nonlinear wave that
+    the Stokes-2 expansion approximates; a Stokes-2 target is not a steady
+    solution and gave H +0.33 %): crest and trough within 1 % of Stokes 2nd
+    order, height within the issue's 0.2 %; absorbing-zone reflection < 2 %
+    from gauges 24.0, 24.52, 25.3 m over t ∈ [26, 40] s."""
+    w, ff, t, eta, c, tr = run_flume("stokes2", 0.08, 2.0, 1.0, "still", ramp=4.0,
+                                     generation_target="stream")
     assert not ff.linear and ff.method == "gmres"
+    print(f"wave II: crest {c / w.crest - 1:+.4%} trough {tr / w.trough - 1:+.4%} "
+          f"H {(c - tr) / w.height - 1:+.4%}")
     assert abs(c / w.crest - 1) < 0.01
     assert abs(tr / w.trough - 1) < 0.01
-    assert abs((c - tr) / w.height - 1) < 0.005
+    assert ff.target.name == "stream" and ff.wave is w
+    assert abs((c - tr) / w.height - 1) < 0.002
     m = t >= 40.0 - 7 * 2.0 - 1e-9
     Kr = reflection_coefficient(t[m][1:], eta[m][1:, 1:], GAUGES[1:], 1.0, 2.0)
     print(f"wave II: crest {c / w.crest - 1:+.4%} trough {tr / w.trough - 1:+.4%} "

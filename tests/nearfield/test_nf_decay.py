@@ -1,39 +1,82 @@
-"""Floating box: equilibrium draft (Archimedes) and free heave decay period."""
+"""Floating box: equilibrium draft (Archimedes) and free heave decay period.
+
+Linear estimate of the period: T_n = 2 pi sqrt((M + a33(omega_n)) / (rho g B)),
+M = rho B D, with a33 at the natural frequency itself, computed by matched
+eigenfunction expansions for the actual box and depth
+(services.nearfield.hydro; B = 0.2 m, D = 0.1 m, d = 0.4 m):
+a33 = 0.792 rho B D at omega_n = 7.40 rad/s (omega sqrt(B/2g) = 0.75), so
+T_n = 0.849 s.  For B/D = 2 in deep water the same code gives 0.81-0.89 rho B D
+over omega sqrt(B/2g) = 0.5-0.9, the range of Vugts (1968, Int. Shipbuilding
+Progress 15, "The hydrodynamic coefficients for swaying, heaving and rolling
+cylinders in a free surface") for this section; its high-frequency limit
+(half the B x 2D double body, 1.19 rho B D here) would give 0.944 s, 11 %
+long.  The damping at omega_n, b33 = 52 kg/(m s), is a damping ratio of 0.10:
+the damped period is 0.5 % longer than T_n (ignored).
+"""
 import math
 
 import h5py
 import numba
 import numpy as np
 import pytest
+from scipy.optimize import curve_fit
 
 from services.nearfield.cases import run_case
+from services.nearfield.hydro import box_heave_coefficients, heave_natural_period
 
 
-def heave_period_estimate(width, draft, rho=1000.0, g=9.81):
-    """Linear undamped heave period T = 2 pi sqrt((M + a33) / (rho g B)), M = rho B D,
-    a33 = the infinite-frequency (double-body) 2D added mass: half that of the B x 2D
-    rectangle in unbounded fluid, C_A = 1.19 rho pi (B/2)^2 for B = 2D (a square;
-    DNV-RP-C205 table A-1), i.e. a33 = 0.467 rho B^2 (0.93 rho B D, inside the
-    0.8-1.2 rho B D band of Vugts (1968) for B/D = 2 near this frequency)."""
-    assert abs(width / draft - 2.0) < 1e-9
-    m = rho * width * draft
-    a33 = 0.5 * 1.19 * rho * math.pi * (0.5 * width) ** 2
-    return 2 * math.pi * math.sqrt((m + a33) / (rho * g * width))
+def test_added_mass_limits():
+    """High frequency, deep water: half the square double body, 4.754 rho a^2
+    (Wendel 1956; DNV-RP-C205 C_A = 1.51 for a square); the decay case's
+    natural period and a33 (values quoted in the module doc)."""
+    a33, b33 = box_heave_coefficients(200.0, 0.2, 0.1, 2.0)
+    assert abs(2 * a33 / (1000 * 0.1 ** 2) - 4.754) < 0.01
+    assert abs(b33) < 1e-3 * a33 * 200.0
+    tn, a33, b33 = heave_natural_period(0.2, 0.1, 0.4)
+    assert abs(tn - 0.849) < 0.001 and abs(a33 / 20.0 - 0.792) < 0.002
+    for w in (5.0, 7.0, 9.0):  # deep water, omega sqrt(B/2g) = 0.5 .. 0.9
+        assert 0.78 < box_heave_coefficients(w, 0.2, 0.1, 3.0)[0] / 20.0 < 0.9
+
+
+def _damped(t, z0, a, sig, w, ph):
+    return z0 + a * np.exp(-sig * t) * np.cos(w * t + ph)
+
+
+def heave_period_from_crossings(t, dz, t_est):
+    """Period from the zero crossings, about the equilibrium, of the 0.1-s
+    moving average of the heave record after the first half period.  The
+    equilibrium z_eq is that of a least-squares damped-cosine fit to the same
+    smoothed record (its fitted period is returned as a cross-check).
+    Returns (period, crossing times, z_eq, fitted period)."""
+    k = max(1, int(round(0.1 / (t[1] - t[0]))))
+    s = np.convolve(dz, np.ones(k) / k, mode="valid")
+    ts = np.convolve(t, np.ones(k) / k, mode="valid")
+    m = ts > 0.5 * t_est
+    w0 = 2 * math.pi / t_est
+    p0 = (0.0, dz[0], 0.1 * w0, w0, 0.0)
+    popt, _ = curve_fit(_damped, ts[m], s[m], p0=p0, maxfev=20000)
+    z_eq = popt[0]
+    e = s[m] - z_eq
+    tt = ts[m]
+    i = np.where(np.sign(e[:-1]) != np.sign(e[1:]))[0]
+    tc = tt[i] - e[i] * (tt[i + 1] - tt[i]) / (e[i + 1] - e[i])
+    period = 2 * (tc[-1] - tc[0]) / (tc.size - 1)
+    return period, tc, z_eq, 2 * math.pi / abs(popt[3])
 
 
 @pytest.mark.slow
 def test_box_equilibrium_draft_and_heave_decay_period(tmp_path):
     """Box B = 0.2 m, D = 0.1 m (B/dp = 16), depth 0.4 m, released 0.02 m high
     (built there, the fluid filling around it), mass rho B D; damping zones
-    0.4 m at both ends.  Asserted: mean position over the run within 0.5 dp of
-    the Archimedes rest position; period (mean of zero crossings of the 0.1-s
-    moving average, which removes the acoustic ripple of DBC) within 5 % of
-    heave_period_estimate (0.882 s) -- xfail when it is not (known weakness)."""
+    0.4 m at both ends; 2.5 s (2.9 periods).  Asserted: the equilibrium
+    (z_eq of the decay fit) within 0.5 dp of the Archimedes rest position;
+    at least 4 zero crossings after the first half period; the period from
+    them within 5 % of the linear estimate T_n = 0.849 s (module doc)."""
     n = numba.get_num_threads()
     numba.set_num_threads(1)
     try:
         dp = 0.0125
-        p = run_case("decay", {"dp": dp, "duration": 2.0}, tmp_path)
+        p = run_case("decay", {"dp": dp, "duration": 2.5}, tmp_path)
     finally:
         numba.set_num_threads(n)
     with h5py.File(p) as f:
@@ -42,21 +85,9 @@ def test_box_equilibrium_draft_and_heave_decay_period(tmp_path):
         pos = f["case/bodies/0/position"][:]
         assert pos.shape == (t.size, 3) and f["case/bodies/0/position"].attrs["units"]
         zr = f["case/bodies/0"].attrs["z_rest"]
-    dz = pos[:, 1] - zr
-    k = int(round(0.1 / (t[1] - t[0])))
-    s = np.convolve(dz, np.ones(k) / k, mode="valid")
-    ts = np.convolve(t, np.ones(k) / k, mode="valid")
-    eq = s[ts > 0.3].mean()
-    assert abs(eq) < 0.5 * dp, eq / dp
-    sg = np.sign(s - eq)
-    i = np.where(np.diff(sg) != 0)[0]
-    tc = ts[i] - (s[i] - eq) * (ts[i + 1] - ts[i]) / (s[i + 1] - s[i])
-    assert tc.size >= 3
-    period = 2 * (tc[-1] - tc[0]) / (tc.size - 1)
-    est = heave_period_estimate(0.2, 0.1)
-    assert abs(est - 0.882) < 0.002
     assert np.all(pos[:, 0] == pos[0, 0]) and np.all(pos[:, 2] == 0.0)  # heave only
-    if abs(period / est - 1) >= 0.05:
-        # known weakness: the DBC decay is strongly damped and rippled; half-periods
-        # measured 0.79/1.00/0.60 s at B/dp = 16 (see bench/RESULTS_nearfield.md)
-        pytest.xfail(f"decay period {period:.3f} s vs linear estimate {est:.3f} s (> 5 %)")
+    est, _, _ = heave_natural_period(0.2, 0.1, 0.4)
+    period, tc, z_eq, fit_period = heave_period_from_crossings(t, pos[:, 1] - zr, est)
+    assert abs(z_eq) < 0.5 * dp, z_eq / dp
+    assert tc.size >= 4, tc
+    assert abs(period / est - 1) < 0.05, (period, est, tc, fit_period)
