@@ -1,6 +1,6 @@
 """Convergence of the coupled model with dp (issue 6, Build 4): wave II at three dp,
 halving, in the quick preset's scene (scenes/wave2_stokes2_quick.toml + the
-validation gauges, coefsound 10, 12 s).  For each dp: crest and trough acc % and
+validation gauges, coefsound 10, 18 s).  For each dp: crest and trough acc % and
 acc_h of η_SPH at the zone centre and their absolute errors (m), from
 ``wavecouple validate``'s machinery (services.broker.validate.run_validation).
 
@@ -53,7 +53,7 @@ def main(argv=None) -> int:
     (Path(a.out) / "convergence.json").write_text(json.dumps(V._json_clean(rows), indent=1))
     f = V._f
     lines = [f"Command: `python bench/validation_convergence.py --dps {a.dps}`; wave II (stokes2 H 0.08 T 2 d 1), "
-             "two-way, scenes/wave2_stokes2_quick.toml (coefsound 10, 12 s) with zones.0.dp set; η_SPH at the "
+             "two-way, scenes/wave2_stokes2_quick.toml with the quick preset's overrides (coefsound 10, 18 s, 1 thread) and zones.0.dp set; η_SPH at the "
              "zone centre over the steady window against Stokes 2nd order.", "",
              "| dp (m) | H/dp | waves | crest acc % | crest abs err (mm) | crest acc_h | trough acc % | "
              "trough abs err (mm) | trough acc_h | Kr zone | coupled wall (s) |",

@@ -118,6 +118,9 @@ class Farfield(_Strict):
     dt: float = Field(gt=0, description="time step = the coupling step, s")
     generation: Optional[tuple[float, float]] = Field(default=None, description="generation relaxation zone [x0, x1], m")
     absorption: Optional[tuple[float, float]] = Field(default=None, description="absorption relaxation zone [x0, x1], m")
+    generation_target: Literal["theory", "stream"] = Field(
+        default="theory", description="what the generation zone relaxes toward: the scene's wave theory, or the "
+        "stream-function wave of the same H, T, d (the exact steady wave that a Stokes expansion approximates)")
     smoothing: bool = Field(default=False, description="Savitzky–Golay smoothing of η, Φ̃")
     breaking_filter: bool = Field(default=False, description="breaking filter")
 

@@ -1000,7 +1000,9 @@ def _strip_series(v):
 def render_markdown(preset: str, results: dict, meta: dict) -> str:
     L = [f"# Validation campaign — preset `{preset}`", ""]
     L += ["Command: `" + meta.get("command", f"wavecouple validate --preset {preset}") + "`", "",
-          f"Total wall time: {meta.get('wall_s', 0):.0f} s. Machine:", "", "```", meta.get("machine", "?"), "```", ""]
+          f"Wall time: {meta.get('runs_wall_s', meta.get('wall_s', 0)):.0f} s, the sum over every run of the campaign "
+          f"(reused runs count at their original wall time; this invocation took {meta.get('wall_s', 0):.0f} s). "
+          "Machine:", "", "```", meta.get("machine", "?"), "```", ""]
     if preset == "quick":
         L += [QUICK_NOTES, ""]
     L += ["Method: crest and trough are the means over the steady window (services.broker.accuracy."
@@ -1140,7 +1142,14 @@ def run_validation(preset: str = "quick", cases: list[str] | None = None, out_di
         except Exception as e:  # noqa: BLE001
             results[c] = dict(ok=False, analysis_error=f"{type(e).__name__}: {e}", traceback=traceback.format_exc())
             log(f"case {c} failed: {e}")
-    meta = dict(wall_s=time.perf_counter() - t0, machine=machine_description(),
+    runs_wall = 0.0
+    for r in results.values():
+        for k in ("wall_reference_s", "wall_coupled_s"):
+            runs_wall += float(r.get(k) or 0.0)
+        sa = r.get("standalone") or {}
+        for k in ("still", "decay", "piston"):
+            runs_wall += float((sa.get(k) or {}).get("wall_s") or 0.0)
+    meta = dict(wall_s=time.perf_counter() - t0, runs_wall_s=runs_wall, machine=machine_description(),
                 command=command or f"wavecouple validate --preset {preset} --cases {','.join(cases)} --out {out_dir}")
     try:
         p = _fig8(results, out_dir / "fig8.png")
