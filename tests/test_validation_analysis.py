@@ -159,3 +159,10 @@ def test_effective_source_of_the_paper_generation_zone():
     # the exponential weight is 1 % there
     from services.farfield.relaxation import relaxation_weight
     assert relaxation_weight(np.array([xs / 20.0]))[0] == pytest.approx(0.01, rel=1e-6)
+
+
+def test_same_scene_tolerates_only_fields_added_at_default():
+    f = V._same_scene
+    assert f({"farfield": {"dx": 0.1, "generation_target": None}}, {"farfield": {"dx": 0.1, "generation_target": "theory"}})
+    assert not f({"farfield": {"dx": 0.1}}, {"farfield": {"dx": 0.05}})
+    assert not f({"zones": [{"dp": 0.05}]}, {"zones": [{"dp": 0.025}]})

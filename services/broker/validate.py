@@ -736,12 +736,23 @@ def _reusable(scene, out: Path) -> float | None:
     written beside its results.h5), else None."""
     try:
         stored = json.loads((out / "validation_scene.json").read_text())
-        if stored.get("scene") != scene.model_dump(mode="json"):
+        if not _same_scene(stored.get("scene"), scene.model_dump(mode="json")):
             return None
         r = read_results(out / "results.h5")
         return float(stored["wall_s"]) if r.status.startswith("complete") else None
     except (OSError, ValueError, KeyError):
         return None
+
+
+def _same_scene(old, new) -> bool:
+    """Equal, except that a key the stored scene lacks (or holds as None) may take any
+    value in the new one: a field the schema gained after the run, at its default."""
+    if isinstance(old, dict) and isinstance(new, dict):
+        return all(_same_scene(old.get(k), v) if old.get(k) is not None else True for k, v in new.items()) \
+            and all(k in new for k in old if old[k] is not None)
+    if isinstance(old, list) and isinstance(new, list):
+        return len(old) == len(new) and all(_same_scene(a, b) for a, b in zip(old, new))
+    return old == new
 
 
 def _mark(scene, out: Path, wall: float) -> None:

@@ -468,6 +468,10 @@ class NearField:
     def load_checkpoint(cls, group):
         """Rebuild a NearField from ``save_checkpoint``; continuing it is
         bit-identical to the uninterrupted run (same thread count)."""
+        ver = int(group.attrs.get("nearfield_version", 1))
+        if ver != _VERSION:
+            raise ValueError(f"near-field checkpoint version {ver}, this code reads {_VERSION} "
+                             "(version 2: neighbour cells of size h, fluid/boundary blocks)")
         kw = json.loads(group.attrs["kwargs"])
         meta = json.loads(group.attrs["meta"])
         self = cls.__new__(cls)
