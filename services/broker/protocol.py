@@ -267,6 +267,11 @@ class ServiceLink:
             except queue.Empty:
                 return None
             if item.kind == "dead":
+                # The liveliness drop and the broker's last data message travel on different keys, so
+                # their order is not guaranteed: a Shutdown already in flight still counts.
+                last = self._pending_shutdown(grace_s=1.0)
+                if last is not None:
+                    return last
                 raise RunFailed("the broker is gone (its liveliness token vanished)")
             if item.kind == "alive":
                 continue
@@ -289,6 +294,24 @@ class ServiceLink:
                 if not _registering:
                     continue  # a repeat of the Configure we already acted upon
             return msg
+
+    def _pending_shutdown(self, grace_s: float) -> Shutdown | None:
+        """After the broker's token vanished: a Shutdown for this run that arrives within ``grace_s``."""
+        deadline = time.monotonic() + grace_s
+        while (left := deadline - time.monotonic()) > 0:
+            try:
+                item = self.link.inbox.get(timeout=left)
+            except queue.Empty:
+                return None
+            if item.kind != "msg":
+                continue
+            try:
+                msg = decode_message(item.payload)
+            except ContractError:
+                continue
+            if isinstance(msg, Shutdown) and msg.run_id == self.run and msg.sender == "broker":
+                return msg
+        return None
 
     def send(self, msg: Message) -> None:
         self.link.publish(keys.key(self.run, self.role, self.zone, keys.KEY_KIND[msg.kind]), msg)
