@@ -19,7 +19,8 @@ Limits used here (documented for users in the README):
   deep-water wave of wavenumber π/dx, with ω_max = √(g π / dx); RK4 is stable
   on the imaginary axis for |ω Δt| ≤ 2√2 ≈ 2.83.  We require
   ``dt ≤ 0.5 · 2.83 · √(dx / (π g))`` (a safety factor of 2; at dx = 0.1 m
-  this is 0.081 s).
+  this is 0.081 s; the measured limit of the discrete operator is 1.13–1.27× the
+  unsafe-factor value for orders 6/4/2, bench/RESULTS_farfield.md).
 * **Far-field resolution** (warnings): fewer than ``MIN_POINTS_PER_WAVELENGTH``
   grid points per wavelength or fewer than ``MIN_LEVELS`` σ levels is where the
   far-field convergence tests show the 1 % accuracy target is no longer met.
@@ -40,8 +41,11 @@ G = 9.81  # m/s², gravitational acceleration used by every validator here
 BREAKING_COEFF = 0.142  # Miche's limit H/L ≤ 0.142 tanh(kd)
 RK4_IMAG_LIMIT = 2.0 * math.sqrt(2.0)  # |λ Δt| ≤ 2√2 on the imaginary axis
 COURANT_SAFETY = 0.5
-MIN_POINTS_PER_WAVELENGTH = 20  # far-field grid points per wavelength for 1 % accuracy
-MIN_LEVELS = 8  # σ levels for 1 % accuracy at the Table II wave numbers
+# Far-field resolution for 1 % crest/trough accuracy, from tests/farfield/test_farfield_waves.py and
+# bench/RESULTS_farfield.md: the paper's waves II–IV meet 1 % at dx = 0.1 m = 33–53 points per
+# wavelength with 10 σ levels (16 levels change III by < 0.01 %); coarser was not shown to.
+MIN_POINTS_PER_WAVELENGTH = 30
+MIN_LEVELS = 10
 DP_PER_HEIGHT = 8  # the paper's rule dp ≤ H/8
 
 THEORIES = ("airy", "stokes2", "stokes3", "stokes5", "stream", "jonswap")
