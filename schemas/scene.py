@@ -178,6 +178,9 @@ class Coupling(_Strict):
     mode: Literal["none", "one-way", "two-way"] = "two-way"
     filter: bool = Field(default=True, description="Savitzky–Golay filter of the returned SPH surface")
     layer_update: Literal["euler", "ab2"] = Field(default="ab2", description="layer position update: eq. 3 (euler) or 2nd-order Adams–Bashforth (ab2)")
+    layer_restoring_s: Optional[float] = Field(
+        default=None, gt=0, description="time scale τ of a weak pull of the layers back to rest, dx/dt = u − x/τ, "
+        "that bounds their Stokes drift, s; none by default")
     timeout_s: float = Field(default=120.0, gt=0, description="longest wait for any service, s")
 
 

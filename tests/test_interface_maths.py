@@ -259,3 +259,30 @@ def test_update_layers_first_step_and_errors():
         update_layers(x, x, 0.1, method="heun")
     with pytest.raises(ValueError):
         update_layers(x, np.zeros(3), 0.1)
+
+
+def test_layer_restoring_bounds_a_steady_drift_and_spares_the_wave():
+    """dx/dt = u − x/τ: a constant drift u_d saturates at u_d·τ (discrete fixed point
+    u_d·dt·e^{−dt/τ}/(1 − e^{−dt/τ}) = u_d(τ − dt/2) + O(dt²/τ)); an oscillation U cos ωt keeps
+    the analytic amplitude (U/ω)/√(1 + (ωτ)^−2) of the linear filter, to the scheme's O(dt) accuracy."""
+    from services.broker.interface import update_layers
+
+    dt, tau, ud = 0.05, 8.0, 0.03
+    x = np.zeros(1)
+    for _ in range(4000):  # 200 s = 25 τ
+        x = update_layers(x, np.full(1, ud), dt, method="euler", restoring_s=tau)
+    assert x[0] == pytest.approx(ud * (tau - dt / 2), rel=1e-3)
+    U, T = 0.2, 2.0
+    w = 2 * np.pi / T
+    x, up, xs = np.zeros(1), None, []
+    for n in range(int(40 * T / dt)):
+        u = np.full(1, U * np.cos(w * n * dt))
+        x = update_layers(x, u, dt, u_prev=up, method="ab2", restoring_s=tau)
+        up = u
+        xs.append(x[0])
+    tail = np.array(xs[-int(5 * T / dt):])
+    amp = 0.5 * (tail.max() - tail.min())
+    assert amp == pytest.approx(U / w / np.sqrt(1 + (w * tau) ** -2), rel=0.01)
+    assert abs(tail.mean()) < 0.01 * U / w  # no drift of the mean
+    with pytest.raises(ValueError, match="restoring_s"):
+        update_layers(np.zeros(2), np.zeros(2), dt, restoring_s=0.0)

@@ -200,7 +200,8 @@ def surface_potential(x_req, u_s, w_s, eta, phi_upstream: float) -> np.ndarray:
 # --------------------------------------------------------------------------- layer positions, eq. 3
 
 
-def update_layers(x_n, u_n, dt: float, *, u_prev=None, method: str = "ab2") -> np.ndarray:
+def update_layers(x_n, u_n, dt: float, *, u_prev=None, method: str = "ab2",
+                  restoring_s: float | None = None) -> np.ndarray:
     """Layer (piston-block) displacements at t_{n+1} = t_n + dt (m).
 
     ``x_n`` (m) the layers' displacements from rest at t_n, ``u_n`` (m/s) the far-field
@@ -220,6 +221,14 @@ def update_layers(x_n, u_n, dt: float, *, u_prev=None, method: str = "ab2") -> n
 
     The caller keeps u_n to pass as ``u_prev`` next step (restart: store it in the
     checkpoint; without it the first step after a resume is Euler).
+
+    ``restoring_s`` (s, optional) adds a weak pull back to rest, dx/dt = u − x/τ, applied
+    exactly over the step as x_{n+1} ← x_{n+1}·exp(−dt/τ).  Layers that follow u at
+    their current positions move on Lagrangian paths and so carry the waves' Stokes
+    drift, ≈ a²ωk·cosh 2k(z+d) / (2 sinh² kd) (Dean & Dalrymple §7.4): a few cm/s for
+    the paper's wave III, which walks the layers off their bed extension within a
+    minute.  For τ ≫ T the wave motion is barely touched (phase lead ≈ 1/(ωτ) rad,
+    amplitude factor 1/√(1 + (ωτ)⁻²)) while the mean drift is bounded to ≈ u_drift·τ.
     """
     x_n = np.asarray(x_n, dtype=float)
     u_n = np.asarray(u_n, dtype=float)
@@ -230,12 +239,18 @@ def update_layers(x_n, u_n, dt: float, *, u_prev=None, method: str = "ab2") -> n
         raise ValueError(f"update_layers: dt must be > 0 s, got {dt}")
     if u_n.shape != x_n.shape:
         raise ValueError(f"update_layers: u_n shape {u_n.shape} differs from x_n shape {x_n.shape}")
+    if restoring_s is not None and not restoring_s > 0:
+        raise ValueError(f"update_layers: restoring_s must be > 0 s (or None for none), got {restoring_s}")
     if method == "euler" or u_prev is None:
-        return x_n + dt * u_n
-    u_prev = np.asarray(u_prev, dtype=float)
-    if u_prev.shape != x_n.shape:
-        raise ValueError(f"update_layers: u_prev shape {u_prev.shape} differs from x_n shape {x_n.shape}")
-    return x_n + dt * (1.5 * u_n - 0.5 * u_prev)
+        x_next = x_n + dt * u_n
+    else:
+        u_prev = np.asarray(u_prev, dtype=float)
+        if u_prev.shape != x_n.shape:
+            raise ValueError(f"update_layers: u_prev shape {u_prev.shape} differs from x_n shape {x_n.shape}")
+        x_next = x_n + dt * (1.5 * u_n - 0.5 * u_prev)
+    if restoring_s is not None:
+        x_next = x_next * np.exp(-dt / restoring_s)
+    return x_next
 
 
 # --------------------------------------------------------------------------- the returned surface

@@ -221,7 +221,8 @@ def run_lockstep(bl: BrokerLink, plan: Plan, state: BrokerState, results=None, *
             v = ff.velocities[z.name]
             used_u[z.name] = {s: v[s].u_start for s in SIDES}
             new_disp[z.name] = {s: update_layers(state.disp(z.name, s), v[s].u_start, dt,
-                                                 u_prev=state.uprev(z.name, s), method=method) for s in SIDES}
+                                                 u_prev=state.uprev(z.name, s), method=method,
+                                                 restoring_s=scene.coupling.layer_restoring_s) for s in SIDES}
 
         # 3. every near field advances over [t_n, t_{n+1}], all zones in parallel
         drives = {}
