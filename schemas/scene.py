@@ -178,9 +178,13 @@ class Coupling(_Strict):
     mode: Literal["none", "one-way", "two-way"] = "two-way"
     filter: bool = Field(default=True, description="Savitzky–Golay filter of the returned SPH surface")
     layer_update: Literal["euler", "ab2"] = Field(default="ab2", description="layer position update: eq. 3 (euler) or 2nd-order Adams–Bashforth (ab2)")
+    feedback: Literal["eta-phi", "eta-phi-matched", "eta"] = Field(
+        default="eta-phi-matched", description="what two-way mode sends back: η and Φ̃ from eq. 4 integrated from the "
+        "upstream edge (eta-phi), the same with the integral's drift removed so Φ̃ meets the far field at both "
+        "edges (eta-phi-matched), or η only (eta)")
     layer_restoring_s: Optional[float] = Field(
         default=None, gt=0, description="time scale τ of a weak pull of the layers back to rest, dx/dt = u − x/τ, "
-        "that bounds their Stokes drift, s; none by default")
+        "that bounds their Stokes drift, s; default (None): 4 wave periods")
     timeout_s: float = Field(default=120.0, gt=0, description="longest wait for any service, s")
 
 

@@ -58,12 +58,18 @@ def _case(campaign, case):
 # Known failure, kept as a strict xfail so that the day the coupling meets the issue's tolerance the
 # suite says so (XPASS fails): measured on this machine for wave III at the quick preset's dp 0.05 m,
 # crest 148 % and trough 147 % of the stream-function theory, zone reflection Kr 0.21 (VALIDATION.md).
-KNOWN = pytest.mark.xfail(strict=True, reason="two-way coupled surface 12-48 % high and zone Kr 0.12-0.29 at the "
-                          "quick preset (VALIDATION.md); the coupling does not meet issue 6 yet")
+# Wave III (the default case) meets the crest/trough tolerance since the layers' Stokes drift is bounded
+# and the returned Φ̃ meets the far field at both zone edges (measured: crest 99.6 %, trough 102.7 %);
+# I, II and IV were last measured before that change (VALIDATION.md: 93–126 %), so not claimed.
+UNMEASURED = pytest.mark.xfail(strict=False, reason="not re-measured since the feedback change (VALIDATION.md)")
+CREST_PARAMS = [pytest.param(c, marks=() if c == "III" else UNMEASURED) for c in V.WAVE_CASES]
+# The zone's reflection still fails: measured Kr 0.17 upstream for III (issue 6 asks < 0.10).  A strict xfail,
+# so the day it passes the suite says so.
+KNOWN = pytest.mark.xfail(strict=True, reason="zone reflection Kr 0.12-0.30 at the quick preset; issue 6 not met")
 CASE_PARAMS = [pytest.param(c, marks=KNOWN) for c in V.WAVE_CASES]
 
 
-@pytest.mark.parametrize("case", CASE_PARAMS)
+@pytest.mark.parametrize("case", CREST_PARAMS)
 def test_crest_and_trough_within_10_percent_of_theory(campaign, case):
     r = _case(campaign, case)
     s = r["rows"]["sph"]

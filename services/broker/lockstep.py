@@ -165,7 +165,7 @@ def initial_state(plan: Plan) -> BrokerState:
 # --------------------------------------------------------------------------- the coupling step
 
 
-def returned_surface(zp: ZonePlan, eta_sph, u_s, w_s, eta_ff, phi_ff, *, filter: bool):
+def returned_surface(zp: ZonePlan, eta_sph, u_s, w_s, eta_ff, phi_ff, *, filter: bool, feedback: str = "eta-phi"):
     """η and Φ̃ sent back over x_req: SPH gaps filled by the far field, filtered and relaxed (eq. 5),
     Φ̃ integrated from the upstream edge (eq. 4) and relaxed with the same weights."""
     from services.broker.interface import (relax_surface, savgol_surface, smoothing_length, surface_potential)
@@ -182,7 +182,12 @@ def returned_surface(zp: ZonePlan, eta_sph, u_s, w_s, eta_ff, phi_ff, *, filter:
             return v
         return np.interp(x, x[ok], v[ok]) if ok.sum() >= 2 else np.zeros_like(x)
 
+    if feedback == "eta":
+        return eta, np.asarray(phi_ff, float)
     phi_sph = surface_potential(x, fill(u_s), fill(w_s), eta, float(phi_ff[0]))
+    if feedback == "eta-phi-matched":
+        # remove the integral's linear drift so that Φ̃ also meets the far field at the downstream edge
+        phi_sph = phi_sph - (phi_sph[-1] - float(phi_ff[-1])) * (x - x[0]) / (x[-1] - x[0])
     phi = relax_surface(x, zp.x0, zp.x1, zp.relaxation, phi_sph, phi_ff)
     return eta, phi
 
@@ -195,6 +200,8 @@ def run_lockstep(bl: BrokerLink, plan: Plan, state: BrokerState, results=None, *
 
     scene, dt, timeout = plan.scene, plan.dt, plan.scene.coupling.timeout_s
     method = LAYER_METHOD[scene.coupling.layer_update]
+    # layers follow u at their current positions and so carry the Stokes drift: bound it (interface.update_layers)
+    restoring_s = scene.coupling.layer_restoring_s or 4.0 * scene.wave.period
     nearfields = [f"nearfield/{z}" for z in plan.zones] if plan.coupled else []
     hdr = lambda n, t: dict(run_id=plan.run_id, step=n, t=t, sender="broker")  # noqa: E731
     wall0 = time.perf_counter()
@@ -222,7 +229,7 @@ def run_lockstep(bl: BrokerLink, plan: Plan, state: BrokerState, results=None, *
             used_u[z.name] = {s: v[s].u_start for s in SIDES}
             new_disp[z.name] = {s: update_layers(state.disp(z.name, s), v[s].u_start, dt,
                                                  u_prev=state.uprev(z.name, s), method=method,
-                                                 restoring_s=scene.coupling.layer_restoring_s) for s in SIDES}
+                                                 restoring_s=restoring_s) for s in SIDES}
 
         # 3. every near field advances over [t_n, t_{n+1}], all zones in parallel
         drives = {}
@@ -245,7 +252,8 @@ def run_lockstep(bl: BrokerLink, plan: Plan, state: BrokerState, results=None, *
             except ContractError as e:
                 raise RunFailed(f"nearfield/{z.name} sent a malformed state at step {n}: {e}") from None
             surf = ff.surface[z.name]
-            eta, phi = returned_surface(z, ns.eta_sph, ns.u_s, ns.w_s, surf.eta, surf.phi, filter=scene.coupling.filter)
+            eta, phi = returned_surface(z, ns.eta_sph, ns.u_s, ns.w_s, surf.eta, surf.phi, filter=scene.coupling.filter,
+                                        feedback=scene.coupling.feedback)
             overwrite[z.name] = Overwrite(x_lo=z.x0, x_hi=z.x1, x=z.x_req, eta=eta, phi=phi)
             zones_out[z.name] = dict(eta_sph=ns.eta_sph, eta=eta, eta_ff=surf.eta, phi=phi,
                                      layer_left=new_disp[z.name]["left"], layer_right=new_disp[z.name]["right"],
