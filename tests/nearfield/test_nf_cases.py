@@ -1,6 +1,5 @@
 """Near field stand-alone cases: settings, results.h5 layout, dam break vs Martin & Moyce."""
 import h5py
-import numba
 import numpy as np
 import pytest
 
@@ -17,12 +16,7 @@ MARTIN_MOYCE_N2_A225 = np.array([
 ])
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    n = numba.get_num_threads()
-    numba.set_num_threads(1)
-    yield
-    numba.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("one_thread")  # tests/nearfield/conftest.py
 
 
 def test_bad_setting_names_key_value_and_valid_keys():

@@ -1,18 +1,12 @@
 """Near field: still water, moving layers, probes, checkpoint (coarse dp, 1 thread)."""
 import h5py
-import numba
 import numpy as np
 import pytest
 
 from services.nearfield import NearField
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    n = numba.get_num_threads()
-    numba.set_num_threads(1)
-    yield
-    numba.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("one_thread")  # tests/nearfield/conftest.py
 
 
 def test_still_water_tank_2s():
