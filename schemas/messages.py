@@ -249,13 +249,17 @@ class Points(_Model):
         return self
 
 
+SampleSet = Literal["left", "right", "relax_left", "relax_right"]
+
+
 class Step(Message):
     """Broker → far field: advance from t_n = ``t`` by ``dt``; sample u, w at these layer points."""
 
     kind: Literal["step"] = "step"
     dt: float = Field(gt=0)
-    points: dict[str, dict[Literal["left", "right"], Points]] = Field(
-        default_factory=dict, description="per zone, per layer: the layers' current sample points (x, z), m")
+    points: dict[str, dict[SampleSet, Points]] = Field(
+        default_factory=dict, description="per zone: the layers' current sample points (x, z) per side, and the "
+                                          "nodes of the SPH velocity-relaxation grids (relax_left, relax_right), m")
 
 
 class Velocities(_Model):
@@ -288,10 +292,29 @@ class FarfieldState(Message):
     """Far field → broker, after its step n (``t`` = t_{n+1})."""
 
     kind: Literal["farfield_state"] = "farfield_state"
-    velocities: dict[str, dict[Literal["left", "right"], Velocities]] = Field(default_factory=dict)
+    velocities: dict[str, dict[SampleSet, Velocities]] = Field(default_factory=dict)
     surface: dict[str, Surface] = Field(default_factory=dict, description="per zone: η, Φ̃ at x_req at t_{n+1}")
     gauges: FArray = Field(description="η at the gauges at t_{n+1}, m")
     compute_s: float = Field(ge=0)
+
+
+class RelaxTarget(_Model):
+    """The far-field velocity on a uniform (z, x) grid over one SPH velocity-relaxation zone."""
+
+    x: FArray = Field(description="grid columns, uniform, increasing, m")
+    z: FArray = Field(description="grid levels, uniform, increasing, m")
+    u_start: FArray = Field(description="u at the nodes at t_n, z-major (len(z)·len(x)), m/s")
+    w_start: FArray = Field(description="w at the nodes at t_n, m/s")
+    u_end: FArray = Field(description="u at the nodes at t_{n+1}, m/s")
+    w_end: FArray = Field(description="w at the nodes at t_{n+1}, m/s")
+
+    @model_validator(mode="after")
+    def _len(self):
+        n = len(self.x) * len(self.z)
+        for f in ("u_start", "w_start", "u_end", "w_end"):
+            if len(getattr(self, f)) != n:
+                raise ValueError(f"{f} has {len(getattr(self, f))} values for a {len(self.z)} x {len(self.x)} grid")
+        return self
 
 
 class Drive(Message):
@@ -305,6 +328,8 @@ class Drive(Message):
     right_start: FArray
     right_end: FArray
     x_req: FArray = Field(description="points where η, u, w of the SPH surface are wanted, m")
+    relax: dict[Literal["left", "right"], RelaxTarget] = Field(
+        default_factory=dict, description="targets of the SPH velocity-relaxation zones at each end (none: off)")
 
     @model_validator(mode="after")
     def _len(self):

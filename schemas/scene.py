@@ -158,6 +158,19 @@ class Zone(_Strict):
     relaxation: float = Field(default=0.5, ge=0, description="relaxation length L of eq. 5 at head and tail, m")
     bodies: list[Body] = Field(default_factory=list)
     sph: dict[str, Any] = Field(default_factory=dict, description="extra NearField options (coefsound, cfl, alpha, delta, ...)")
+    velocity_relaxation: Optional[float] = Field(
+        default=None, ge=0,
+        description="length inside each end of the zone where the SPH velocity is relaxed toward the far field's "
+                    "(coupled modes), m; 0 = off (the moving layers alone generate and absorb, and reflect any "
+                    "mismatch); default 1/5 of the zone length")
+    velocity_relaxation_rate: float = Field(
+        default=50.0, gt=0, description="relaxation rate at the layers, 1/s, ramped as f² from 0 at the inner edge")
+
+    def sph_relaxation_length(self) -> float:
+        """The SPH velocity-relaxation length in use (m): the field, or 1/5 of the zone."""
+        if self.velocity_relaxation is not None:
+            return float(self.velocity_relaxation)
+        return 0.2 * (self.x[1] - self.x[0])
 
     @field_validator("name")
     @classmethod
@@ -308,6 +321,18 @@ def scene_problems(s: Scene) -> tuple[list[str], list[str]]:
                 errors.append(f"{key}.x = {list(z.x)} m overlaps zones.{j}.x = {list(o.x)} m: zones must not overlap")
         if z.relaxation > 0.5 * (x1 - x0):
             errors.append(f"{key}.relaxation = {z.relaxation} m is longer than half the zone ({0.5 * (x1 - x0):.4g} m): shorten it")
+        if z.velocity_relaxation is not None and z.velocity_relaxation > 0.5 * (x1 - x0):
+            errors.append(f"{key}.velocity_relaxation = {z.velocity_relaxation} m is longer than half the zone "
+                          f"({0.5 * (x1 - x0):.4g} m): shorten it")
+        if s.coupling.mode == "two-way" and z.relaxation + 1e-12 < z.sph_relaxation_length():
+            warnings.append(f"{key}.relaxation = {z.relaxation} m is shorter than the SPH velocity relaxation "
+                            f"{z.sph_relaxation_length():.4g} m ({key}.velocity_relaxation): the far field then takes "
+                            "the SPH surface where it should force the SPH, and the zone reflects more "
+                            "(measured on wave III quick: Kr 0.12 at 0.5 m against 0.06 at 1.0 m); set them equal")
+        for k in ("relax_length", "relax_rate"):
+            if k in z.sph:
+                errors.append(f"{key}.sph.{k} is set by the scene: use {key}.velocity_relaxation"
+                              f"{'_rate' if k == 'relax_rate' else ''} instead")
         if (x1 - x0) < 10 * z.dp:
             errors.append(f"{key}.dp = {z.dp} m is too coarse for a zone {x1 - x0:.4g} m long: need at least 10 particles across")
         zdmin, _ = s.flume.depth_range(x0, x1)
@@ -321,9 +346,11 @@ def scene_problems(s: Scene) -> tuple[list[str], list[str]]:
         for b, body in enumerate(z.bodies):
             bkey = f"{key}.bodies.{b}"
             half = 0.5 * body.width
-            if body.x - half < x0 + z.relaxation or body.x + half > x1 - z.relaxation:
+            clear = max(z.relaxation, z.sph_relaxation_length() if s.coupling.mode != "none" else 0.0)
+            if body.x - half < x0 + clear or body.x + half > x1 - clear:
                 errors.append(f"{bkey}.x = {body.x} m with width {body.width} m is not inside zone {z.name!r} "
-                              f"clear of its relaxation lengths [{x0 + z.relaxation}, {x1 - z.relaxation}] m")
+                              f"clear of its relaxation lengths [{x0 + clear:.4g}, {x1 - clear:.4g}] m "
+                              f"(zones.{i}.relaxation, zones.{i}.velocity_relaxation): move the body or shorten them")
             depth_here = s.flume.depth_at(body.x)
             if body.draft >= depth_here:
                 errors.append(f"{bkey}.draft = {body.draft} m is not less than the depth {depth_here} m at x = {body.x} m")

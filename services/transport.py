@@ -136,7 +136,7 @@ class Link:
         if pub is None:
             pub = self.session.declare_publisher(
                 key, reliability=zenoh.Reliability.RELIABLE,
-                congestion_control=zenoh.CongestionControl.BLOCK)
+                congestion_control=zenoh.CongestionControl.BLOCK, express=True)
             self._pubs[key] = pub
         return pub
 

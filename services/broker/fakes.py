@@ -88,7 +88,7 @@ class FakeNearField:
     def layer_displacement(self):
         return {s: d.copy() for s, d in self._d.items()}
 
-    def advance(self, t_end, left=None, right=None):
+    def advance(self, t_end, left=None, right=None, relax=None):
         self._steps += 1
         die = os.environ.get("WAVECOUPLE_FAKE_DIE_AT")
         if die is not None and self._steps > int(die):

@@ -19,6 +19,8 @@ Equation numbers refer to the method paper in ``shared/seed/000_8a3762302ab6ac5c
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 from scipy.interpolate import CubicSpline
 from scipy.signal import savgol_filter
@@ -191,10 +193,28 @@ def surface_potential(x_req, u_s, w_s, eta, phi_upstream: float) -> np.ndarray:
         f = u + w * eta_x
         inc = np.concatenate(([0.0], np.cumsum(0.5 * (f[1:] + f[:-1]) * np.diff(x))))
         return float(phi_upstream) + inc
-    eta_x = CubicSpline(x, e, bc_type="not-a-knot").derivative()(x)
-    f = u + w * eta_x
-    F = CubicSpline(x, f, bc_type="not-a-knot").antiderivative()
-    return float(phi_upstream) + (F(x) - F(x[0]))
+    D, Q = _spline_operators(x.tobytes())
+    f = u + w * (D @ e)
+    return float(phi_upstream) + Q @ f
+
+
+@lru_cache(maxsize=64)
+def _spline_operators(x_bytes: bytes) -> tuple[np.ndarray, np.ndarray]:
+    """The two linear maps of :func:`surface_potential` on the nodes ``x`` (cached per grid).
+
+    A not-a-knot cubic spline is linear in its data, so its derivative at the nodes is
+    η_x = D·η and the integral of the spline interpolant of f from x[0] to each node is Q·f.
+    Both are built once per x_req by splining the identity's columns; a coupling step then
+    costs two small mat-vecs instead of two spline constructions (≈1 ms → ≈10 µs for 51 points).
+    """
+    x = np.frombuffer(x_bytes, dtype=float)
+    eye = np.eye(x.size)
+    D = CubicSpline(x, eye, axis=0, bc_type="not-a-knot").derivative()(x)
+    F = CubicSpline(x, eye, axis=0, bc_type="not-a-knot").antiderivative()
+    Q = F(x) - F(x[0])[None, :]
+    D.setflags(write=False)
+    Q.setflags(write=False)
+    return D, Q
 
 
 # --------------------------------------------------------------------------- layer positions, eq. 3

@@ -14,7 +14,7 @@ from typing import Callable
 import numpy as np
 
 from schemas.messages import (Announce, Checkpoint, CheckpointDone, Configure, Drive, FarfieldReady, FarfieldState,
-                              Feedback, NearfieldReady, NearfieldState, Overwrite, Points, Register, Step, ZoneInfo,
+                              Feedback, NearfieldReady, NearfieldState, Overwrite, Points, Register, RelaxTarget, Step, ZoneInfo,
                               check_farfield_state, check_nearfield_state, scene_hash)
 from schemas.codec import ContractError
 from services import __version__
@@ -37,6 +37,16 @@ class ZonePlan:
     layer_x_rest: dict[str, float]
     nbodies: int
     particles: int
+    # SPH velocity-relaxation grids per side: (columns x, levels z), m; empty when off
+    relax_grid: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
+
+    def relax_points(self) -> dict[str, Points]:
+        """The grid nodes, z-major, as far-field sample sets relax_left / relax_right."""
+        out = {}
+        for side, (xs, zs) in self.relax_grid.items():
+            X, Z = np.meshgrid(xs, zs)
+            out[f"relax_{side}"] = Points(x=X.ravel(), z=Z.ravel())
+        return out
 
 
 @dataclass
@@ -148,11 +158,27 @@ def form_run(bl: BrokerLink, scene, run_id: str, *, timeout: float | None = None
             layer_z={"left": nr.layer_z_left, "right": nr.layer_z_right},
             layer_x_rest={"left": nr.layer_x_rest_left, "right": nr.layer_x_rest_right},
             nbodies=len(nr.bodies), particles=nr.particles)
+        plan.zones[z.name].relax_grid = relax_grids(z, scene.farfield.dx, plan.zones[z.name].layer_z)
         if len(plan.zones[z.name].x_req) < 2:
             raise RunFailed(f"zone {z.name}: the far field has only {len(plan.zones[z.name].x_req)} grid points "
                             f"inside {list(z.x)} m; refine farfield.dx")
     log(f"run {run_id} formed: {', '.join(needs)}; {plan.nsteps} steps of {plan.dt:g} s, mode {mode}")
     return plan
+
+
+def relax_grids(zone, dx_ff: float, layer_z: dict[str, np.ndarray]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Uniform (x, z) grids over the zone's SPH velocity-relaxation zones, one per end: columns at most
+    one far-field dx apart (at least 3), levels spanning that end's layers (bed to above the crest)."""
+    length = zone.sph_relaxation_length()
+    if length <= 0:
+        return {}
+    nx = max(3, int(np.ceil(length / dx_ff - 1e-9)) + 1)
+    x0, x1 = float(zone.x[0]), float(zone.x[1])
+    out = {}
+    for side, (a, b) in (("left", (x0, x0 + length)), ("right", (x1 - length, x1))):
+        lz = np.asarray(layer_z[side], float)
+        out[side] = (np.linspace(a, b, nx), np.linspace(lz.min(), lz.max(), max(2, lz.size)))
+    return out
 
 
 def initial_state(plan: Plan) -> BrokerState:
@@ -192,6 +218,15 @@ def returned_surface(zp: ZonePlan, eta_sph, u_s, w_s, eta_ff, phi_ff, *, filter:
     return eta, phi
 
 
+def relax_targets(zp: ZonePlan, vel: dict) -> dict[str, RelaxTarget]:
+    """The far-field velocities at t_n and t_{n+1} on the zone's relaxation grids, for the Drive."""
+    out = {}
+    for side, (xs, zs) in zp.relax_grid.items():
+        v = vel[f"relax_{side}"]
+        out[side] = RelaxTarget(x=xs, z=zs, u_start=v.u_start, w_start=v.w_start, u_end=v.u, w_end=v.w)
+    return out
+
+
 def run_lockstep(bl: BrokerLink, plan: Plan, state: BrokerState, results=None, *,
                  progress: Callable[[BrokerState, Plan], None] | None = None,
                  checkpoint_at: dict[int, Path] | None = None, stop_after: int | None = None) -> BrokerState:
@@ -211,7 +246,8 @@ def run_lockstep(bl: BrokerLink, plan: Plan, state: BrokerState, results=None, *
         tw = time.perf_counter()
 
         # 1. far field: step n → n+1, sampling u at the layers' current positions
-        points = {z.name: {s: Points(x=z.layer_x_rest[s] + state.disp(z.name, s), z=z.layer_z[s]) for s in SIDES}
+        points = {z.name: {**{s: Points(x=z.layer_x_rest[s] + state.disp(z.name, s), z=z.layer_z[s]) for s in SIDES},
+                           **z.relax_points()}
                   for z in plan.zones.values()} if plan.coupled else {}
         step = Step(**hdr(n, t_n), dt=dt, points=points)
         bl.send("farfield", None, step)
@@ -237,7 +273,7 @@ def run_lockstep(bl: BrokerLink, plan: Plan, state: BrokerState, results=None, *
             drives[z.name] = Drive(**hdr(n, t_n), zone=z.name, t_end=t_n1,
                                    left_start=state.disp(z.name, "left"), left_end=new_disp[z.name]["left"],
                                    right_start=state.disp(z.name, "right"), right_end=new_disp[z.name]["right"],
-                                   x_req=z.x_req)
+                                   x_req=z.x_req, relax=relax_targets(z, ff.velocities[z.name]))
             bl.send("nearfield", z.name, drives[z.name])
         tb_nf = time.perf_counter()
         nfs = bl.wait_for(NearfieldState, nearfields, n, "NearfieldState", timeout) if nearfields else {}

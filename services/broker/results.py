@@ -40,7 +40,7 @@ Robustness: every dataset is chunked and resizable along time; each step is appe
 them and the file flushed, so a broker killed between two steps leaves every finished step
 readable (``tests/test_broker_results.py`` kills a broker with SIGKILL mid-run and reads the file).
 With ``background=True`` (the broker's default) the appends happen, in order, on a writer thread
-so that the HDF5 calls (~0.3 ms each, ~20 per step) overlap the next step's solver time instead of
+so that the HDF5 calls (~0.05 ms each, ~20 per step) overlap the next step's solver time instead of
 adding to it; a bounded queue (64 steps) keeps a slow disk from eating memory, and
 :meth:`ResultsWriter.finish` drains it before the final status is written.
 """
@@ -54,6 +54,7 @@ from pathlib import Path
 
 import h5py
 import numpy as np
+from h5py import h5s
 
 CHUNK_T = 256
 
@@ -154,8 +155,16 @@ class ResultsWriter:
         return ds
 
     def _put(self, ds, value):
-        ds.resize(self.n + 1, axis=0)
-        ds[self.n] = value
+        # h5py's high-level ``resize`` + ``ds[n] = v`` costs ~0.2 ms per dataset (selection parsing);
+        # the low-level calls below do the same in ~0.05 ms: ~1 ms per step instead of ~5 for one zone
+        tail = ds.shape[1:]
+        ds.id.set_extent((self.n + 1,) + tail)
+        a = np.ascontiguousarray(np.asarray(value, dtype=ds.dtype).reshape((1,) + tail))
+        if a.size == 0:
+            return
+        fs = ds.id.get_space()
+        fs.select_hyperslab((self.n,) + (0,) * len(tail), a.shape)
+        ds.id.write(h5s.create_simple(a.shape), fs, a)
 
     # ---- one step
     def append(self, **item) -> None:

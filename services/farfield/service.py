@@ -82,14 +82,18 @@ def _body(link: ServiceLink, cfg: Configure, factory) -> int:
             raise RunFailed(f"Step {msg.step}: t = {msg.t}, dt = {msg.dt} do not match the far field "
                             f"(t = {ff.t}, dt = {scene.farfield.dt})")
         tc = time.perf_counter()
-        start = {z: {s: ff.velocity(p.x, p.z) for s, p in sides.items()} for z, sides in msg.points.items()}
+        # every sample set in one call (the velocity field on the grid is built once per call)
+        sets = [(z, s, p) for z, sides in msg.points.items() for s, p in sides.items()]
+        cuts = np.cumsum([0] + [len(p.x) for _, _, p in sets])
+        px = np.concatenate([np.asarray(p.x, float) for _, _, p in sets]) if sets else np.zeros(0)
+        pz = np.concatenate([np.asarray(p.z, float) for _, _, p in sets]) if sets else np.zeros(0)
+        u0, w0 = ff.velocity(px, pz) if sets else (px, pz)
         ff.step()
+        u1, w1 = ff.velocity(px, pz) if sets else (px, pz)
         vel = {}
-        for z, sides in msg.points.items():
-            vel[z] = {}
-            for s, p in sides.items():
-                u, w = ff.velocity(p.x, p.z)
-                vel[z][s] = Velocities(u_start=start[z][s][0], w_start=start[z][s][1], u=u, w=w)
+        for k, (z, s, _) in enumerate(sets):
+            a, b = cuts[k], cuts[k + 1]
+            vel.setdefault(z, {})[s] = Velocities(u_start=u0[a:b], w_start=w0[a:b], u=u1[a:b], w=w1[a:b])
         surf = {}
         for z, xs in x_req.items():
             eta, phi = ff.surface(xs)

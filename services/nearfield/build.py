@@ -10,7 +10,8 @@ def nearfield_kwargs_from_zone(scene, zone_name):
     """The NearField keyword arguments for ``scene.zones[name == zone_name]``:
     x0, x1 = zone.x; dp = zone.dp; depth/bathymetry from scene.flume;
     wave_height = scene.wave.height (sets z_top = 2 H + 4 dp); bodies from
-    zone.bodies; then everything in ``zone.sph`` (NearField kwargs) on top."""
+    zone.bodies; then everything in ``zone.sph`` (NearField kwargs) on top; in coupled
+    modes relax_length/relax_rate from zone.velocity_relaxation(_rate)."""
     zones = list(getattr(scene, "zones", None) or [])
     zone = next((z for z in zones if z.name == zone_name), None)
     if zone is None:
@@ -28,6 +29,10 @@ def nearfield_kwargs_from_zone(scene, zone_name):
     if kw["bathymetry"] is not None:
         kw["depth"] = None
     kw.update(dict(getattr(zone, "sph", None) or {}))
+    coupling = getattr(scene, "coupling", None)
+    if hasattr(zone, "sph_relaxation_length") and getattr(coupling, "mode", "none") != "none":
+        kw["relax_length"] = zone.sph_relaxation_length()
+        kw["relax_rate"] = float(zone.velocity_relaxation_rate)
     return kw
 
 

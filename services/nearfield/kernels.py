@@ -527,9 +527,50 @@ def predictor(F, I, A, Q, nact, dt, rho0, b, c0, gamma, layer_d, layer_v, bpos, 
         _write_q(F, Q, i, rho0)
 
 
+# relaxation toward a target velocity field: rows of ``rlx`` (one per zone end)
+R_ON, R_XIN, R_XEDGE, R_RATE, R_GX0, R_GDX, R_GZ0, R_GDZ = range(8)
+NRLX = 8
+
+
+@njit(fastmath=FM, cache=True)
+def _grid_bilinear(G, r, c, s, gx0, gdx, gz0, gdz, px, pz):
+    """Bilinear value at (px, pz) of component c of target grid r, linear in time between
+    G[r, c] (start) and G[r, c + 2] (end) at fraction s; clamped to the grid."""
+    nz = G.shape[2]
+    nx = G.shape[3]
+    fx = (px - gx0) / gdx
+    fz = (pz - gz0) / gdz
+    if fx < 0.0:
+        fx = 0.0
+    if fx > nx - 1.0:
+        fx = nx - 1.0
+    if fz < 0.0:
+        fz = 0.0
+    if fz > nz - 1.0:
+        fz = nz - 1.0
+    ix = int(fx)
+    iz = int(fz)
+    if ix > nx - 2:
+        ix = nx - 2
+    if iz > nz - 2:
+        iz = nz - 2
+    ax = fx - ix
+    az = fz - iz
+    v = 0.0
+    for k in range(2):
+        ck = c + 2 * k
+        wk = (1.0 - s) if k == 0 else s
+        v00 = G[r, ck, iz, ix]
+        v01 = G[r, ck, iz, ix + 1]
+        v10 = G[r, ck, iz + 1, ix]
+        v11 = G[r, ck, iz + 1, ix + 1]
+        v += wk * ((1.0 - az) * ((1.0 - ax) * v00 + ax * v01) + az * ((1.0 - ax) * v10 + ax * v11))
+    return v
+
+
 @njit(parallel=True, fastmath=FM, cache=True)
 def corrector(F, I, A, nact, dt, rho0, b, c0, gamma, layer_d, layer_v, bpos, bvel,
-              damping, rho_min, rho_max):
+              damping, rho_min, rho_max, rlx, rgrid, s_rel):
     """Symplectic corrector (DualSPHysics eqs. 25-26):
     v^{n+1} = v^n + dt a^{n+1/2},  r^{n+1} = r^n + dt (v^n + v^{n+1})/2,
     rho^{n+1} = rho^n (2 - eps)/(2 + eps),  eps = -(drho/dt / rho)^{n+1/2} dt.
@@ -538,11 +579,18 @@ def corrector(F, I, A, nact, dt, rho0, b, c0, gamma, layer_d, layer_v, bpos, bve
     DualSPHysics' damping: inside a zone the new velocity is multiplied by
     1 - dt redumax f^2, f = (x - x_start)/(x_end - x_start) in [0, 1] (x_end may
     be smaller than x_start: the damping then grows towards smaller x).
-    Fluid with rho outside [rho_min, rho_max] becomes LOST (DualSPHysics RhopOut)."""
+    Fluid with rho outside [rho_min, rho_max] becomes LOST (DualSPHysics RhopOut).
+
+    Relaxation zones (rows of ``rlx``, targets in ``rgrid``; :meth:`NearField.advance`):
+    between x_in and x_edge the new velocity is pulled toward the target field,
+    v <- v + min(1, dt rate f^2) (v_target - v), f = (x - x_in)/(x_edge - x_in) in [0, 1],
+    v_target bilinear in (x, z) on the grid and linear in time (``s_rel`` = the fraction of
+    the coupling interval at the end of this sub-step)."""
     hdt = 0.5 * dt
     kind = I[KIND]
     grp = I[GRP]
     nd = damping.shape[0]
+    nr = rlx.shape[0]
     for i in prange(nact):
         k = kind[i]
         if k == FLUID:
@@ -562,6 +610,24 @@ def corrector(F, I, A, nact, dt, rho0, b, c0, gamma, layer_d, layer_v, bpos, bve
                         red = 0.0
                     un *= red
                     wn *= red
+            for r in range(nr):
+                if rlx[r, R_ON] == 0.0:
+                    continue
+                f = (F[X, i] - rlx[r, R_XIN]) / (rlx[r, R_XEDGE] - rlx[r, R_XIN])
+                if f > 0.0:
+                    if f > 1.0:
+                        f = 1.0
+                    cr = dt * rlx[r, R_RATE] * f * f
+                    if cr > 1.0:
+                        cr = 1.0
+                    px = F[X, i]
+                    pz = F[Z, i]
+                    ut = _grid_bilinear(rgrid, r, 0, s_rel, rlx[r, R_GX0], rlx[r, R_GDX], rlx[r, R_GZ0],
+                                        rlx[r, R_GDZ], px, pz)
+                    wt = _grid_bilinear(rgrid, r, 1, s_rel, rlx[r, R_GX0], rlx[r, R_GDX], rlx[r, R_GZ0],
+                                        rlx[r, R_GDZ], px, pz)
+                    un += cr * (ut - un)
+                    wn += cr * (wt - wn)
             F[X, i] = F[X0, i] + hdt * (un + F[U0, i])
             F[Z, i] = F[Z0, i] + hdt * (wn + F[W0, i])
             F[U, i] = un
@@ -628,7 +694,7 @@ def _body_acc(bforce, bmass, binertia, bdof, g, acc):
 @njit(cache=True)
 def run_steps(F, I, A, Q, cell_start, cursor, dest, fscr, iscr, red, ncx, ncz, par, tt,
               d0, d1, lv, ld, ldh, bpos, bvel, bforce, bpos0, bvel0, bacc, bmass, binertia,
-              bdof, damping):
+              bdof, damping, rlx, rgrid):
     """Symplectic sub-steps (DualSPHysics ComputeStep_Sym) from tt[T_NOW] to
     exactly tt[T_END], with variable dt: a step never exceeds the remaining
     time, one longer than half of it is halved, the last one lands on t_end.
@@ -688,8 +754,10 @@ def run_steps(F, I, A, Q, cell_start, cursor, dest, fscr, iscr, red, ncx, ncz, p
                     bvel[b, k] = vnew
         for l in range(nl):
             ld[l] = d1[l] if last else d0[l] + lv[l] * (t + dt - t0)
+        span = t_end - t0
+        s_rel = (t + dt - t0) / span if span > 0.0 else 1.0
         corrector(F, I, A, nact, dt, rho0, bb, c0, gamma, ld, lv, bpos, bvel, damping,
-                  par[P_RHOMIN], par[P_RHOMAX])
+                  par[P_RHOMIN], par[P_RHOMAX], rlx, rgrid, 1.0 if last else s_rel)
         dt_next = min(dtp, dtc)
         dt_last = dt
         t = t_end if last else t + dt

@@ -68,7 +68,10 @@ def _body(link: ServiceLink, cfg: Configure, factory) -> int:
         if abs(msg.t - nf.t) > 1e-6 * max(1.0, msg.t_end - msg.t):
             raise RunFailed(f"Drive {msg.step}: starts at t = {msg.t} but the zone is at t = {nf.t}")
         tc = time.perf_counter()
-        nf.advance(msg.t_end, left=(msg.left_start, msg.left_end), right=(msg.right_start, msg.right_end))
+        relax = {side: dict(x=r.x, z=r.z, u0=r.u_start, w0=r.w_start, u1=r.u_end, w1=r.w_end)
+                 for side, r in msg.relax.items()}
+        nf.advance(msg.t_end, left=(msg.left_start, msg.left_end), right=(msg.right_start, msg.right_end),
+                   relax=relax or None)
         eta = np.asarray(nf.surface_elevation(msg.x_req), float)
         u, w = nf.surface_velocity(msg.x_req)
         d = nf.diagnostics()

@@ -83,13 +83,23 @@ class NearField:
     0.25 dp high (decay case, B/dp = 16).  A calibration of the DBC gap, not
     physics: mDBC would remove the need.
     ``damping``: None or a list of dicts {x_start, x_end, redumax (1/s, default 10)}.
+    ``relax_length`` (m, default 0 = off), ``relax_rate`` (1/s, default 10): velocity
+    relaxation zones inside each end, [x0, x0 + relax_length] and [x1 - relax_length, x1],
+    where the fluid velocity is pulled toward a target field that :meth:`advance` receives
+    (the coupled run: the far field's u, w there), with a rate ramped as f^2 from 0 at the
+    inner edge to ``relax_rate`` at the layers (kernels.corrector).  The moving layers alone
+    generate and absorb like pistons, and any mismatch between the SPH wave and the far-field
+    motion at the downstream layers reflects; the zones make both ends follow the far field
+    smoothly (relaxation zones for SPH wave generation/absorption: Altomare et al. 2017,
+    Coast. Eng. 127).
     """
 
     def __init__(self, *, x0, x1, dp, depth=None, bathymetry=None, z_top=None, wave_height=0.0,
                  bodies=(), coefsound=20.0, cfl=0.2, alpha=0.01, delta=0.1,
                  h_factor=1.2 * math.sqrt(2.0), gamma=7, rho0=1000.0, g=9.81, damping=None,
                  threads=None, fill_x=None, surface=None, bed_extension=None,
-                 gauge_mass_limit=0.4, rho_out=(700.0, 1300.0), grid_top=None, body_inset=1.0):
+                 gauge_mass_limit=0.4, rho_out=(700.0, 1300.0), grid_top=None, body_inset=1.0,
+                 relax_length=0.0, relax_rate=10.0):
         if not x1 > x0:
             raise ValueError(f"x1 = {x1} must exceed x0 = {x0}")
         if not dp > 0:
@@ -109,7 +119,13 @@ class NearField:
                   gauge_mass_limit=float(gauge_mass_limit),
                   rho_out=[float(rho_out[0]), float(rho_out[1])],
                   grid_top=None if grid_top is None else float(grid_top),
-                  body_inset=float(body_inset))
+                  body_inset=float(body_inset), relax_length=float(relax_length),
+                  relax_rate=float(relax_rate))
+        if not (0.0 <= kw["relax_length"] <= 0.5 * (kw["x1"] - kw["x0"])):
+            raise ValueError(f"relax_length = {relax_length} m must lie in [0, (x1 - x0)/2 = "
+                             f"{0.5 * (kw['x1'] - kw['x0']):g}] m")
+        if not kw["relax_rate"] >= 0.0:
+            raise ValueError(f"relax_rate = {relax_rate} 1/s must be >= 0")
         self._params(kw)
         self.threads = threads
         self._build(bodies)
@@ -150,6 +166,14 @@ class NearField:
         self.z_top = kw["z_top"] if kw["z_top"] is not None else 2.0 * kw["wave_height"] + 4.0 * self.dp
         self._damp = np.array([[d["x_start"], d["x_end"], d["redumax"]] for d in kw["damping"]],
                               dtype=np.float64).reshape(-1, 3)
+        # velocity relaxation rows (left, right) for kernels.corrector; switched on per advance
+        self.relax_length = kw.get("relax_length", 0.0)
+        self._rlx = np.zeros((2, K.NRLX))
+        for r, (xin, xedge) in enumerate(((self.x0 + self.relax_length, self.x0),
+                                          (self.x1 - self.relax_length, self.x1))):
+            self._rlx[r, K.R_XIN], self._rlx[r, K.R_XEDGE] = xin, xedge
+            self._rlx[r, K.R_RATE] = kw.get("relax_rate", 10.0)
+        self._rgrid = np.zeros((2, 4, 2, 2))
         self._gauge_limit = kw["gauge_mass_limit"] / (self.dp * self.dp)
         self._gauge_offset = _surface_offset(self.h, self.dp, kw["gauge_mass_limit"])
         self.cs = self.h  # neighbour cells of size h, 5 x 5 gather
@@ -307,13 +331,50 @@ class NearField:
         d1 = np.broadcast_to(np.asarray(pair[1], dtype=float), (n,))
         return a, b, d0, d1
 
-    def advance(self, t_end, left=None, right=None):
+    def _set_relax(self, relax):
+        """Targets of the relaxation zones for one advance (see :meth:`advance`)."""
+        self._rlx[:, K.R_ON] = 0.0
+        if not relax or self.relax_length <= 0.0:
+            return
+        grids = {}
+        for side, tgt in relax.items():
+            if side not in ("left", "right"):
+                raise ValueError(f"relax: side {side!r} is not 'left' or 'right'")
+            xs = np.asarray(tgt["x"], float)
+            zs = np.asarray(tgt["z"], float)
+            comps = [np.asarray(tgt[k], float).reshape(zs.size, xs.size) for k in ("u0", "w0", "u1", "w1")]
+            for name, v in (("x", xs), ("z", zs)):
+                d = np.diff(v)
+                if v.size < 2 or not np.all(d > 0) or np.ptp(d) > 1e-6 * abs(d[0]):
+                    raise ValueError(f"relax[{side!r}].{name}: need >= 2 uniformly increasing values")
+            grids[side] = (xs, zs, comps)
+        nz = max(g[1].size for g in grids.values())
+        nx = max(g[0].size for g in grids.values())
+        if self._rgrid.shape[2:] != (nz, nx):
+            self._rgrid = np.zeros((2, 4, nz, nx))
+        for side, (xs, zs, comps) in grids.items():
+            r = 0 if side == "left" else 1
+            self._rgrid[r] = 0.0
+            for c, v in enumerate(comps):
+                self._rgrid[r, c, :zs.size, :xs.size] = v
+                # pad by repeating the last row/column so that clamped reads stay on the grid
+                self._rgrid[r, c, zs.size:, :xs.size] = v[-1:, :]
+                self._rgrid[r, c, :, xs.size:] = self._rgrid[r, c, :, xs.size - 1:xs.size]
+            self._rlx[r, K.R_GX0], self._rlx[r, K.R_GDX] = xs[0], xs[1] - xs[0]
+            self._rlx[r, K.R_GZ0], self._rlx[r, K.R_GDZ] = zs[0], zs[1] - zs[0]
+            self._rlx[r, K.R_ON] = 1.0
+
+    def advance(self, t_end, left=None, right=None, relax=None):
         """Advance to exactly ``t_end`` with variable-dt Symplectic sub-steps.
 
         ``left``/``right``: (d_start, d_end), each a scalar or an array with one
         displacement (m, from rest) per layer of that side; each layer moves
         at the constant velocity (d_end - d_start)/(t_end - t) between them.
-        A side left out keeps its displacement (at rest velocity 0).  The
+        A side left out keeps its displacement (at rest velocity 0).
+        ``relax``: targets of the velocity relaxation zones (``relax_length`` > 0), a dict
+        side -> {x (nx,), z (nz,) uniform grid (m); u0, w0 at t, u1, w1 at t_end, each (nz, nx),
+        m/s}, interpolated bilinearly in space and linearly in time; a side left out is not
+        relaxed during this advance.  The
         last sub-steps are shortened (a step never exceeds the remaining time;
         one longer than half of it is halved) so that the run lands on t_end.
         Returns the number of sub-steps."""
@@ -334,6 +395,7 @@ class NearField:
             a, b, s0, s1 = self._side_pair(side, pair)
             d0[a:b] = s0
             d1[a:b] = s1
+        self._set_relax(relax)
         self._lv[:] = (d1 - d0) / T
         self._ld[:] = d0
         K.set_boundaries(self.F, self.I, self.N, self._ld, self._lv, self._bpos, self._bvel)
@@ -345,7 +407,8 @@ class NearField:
                                    self._dest, self._fscr, self._iscr, self._red, self.ncx, self.ncz,
                                    self._par, tt, d0, d1, self._lv, self._ld, ldh, self._bpos,
                                    self._bvel, self._bforce, self._bpos0, self._bvel0, self._bacc,
-                                   self._bmass, self._binertia, self._bdof, self._damp)
+                                   self._bmass, self._binertia, self._bdof, self._damp, self._rlx,
+                                   self._rgrid)
         if n:
             self._nfl, self._nact = int(nfl), int(nact)
             self._dt_next, self._dt_last = float(tt[K.T_DTNEXT]), float(tt[K.T_DTLAST])
