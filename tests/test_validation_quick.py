@@ -55,18 +55,15 @@ def _case(campaign, case):
     return r
 
 
-# Known failure, kept as a strict xfail so that the day the coupling meets the issue's tolerance the
-# suite says so (XPASS fails): measured on this machine for wave III at the quick preset's dp 0.05 m,
-# crest 148 % and trough 147 % of the stream-function theory, zone reflection Kr 0.21 (VALIDATION.md).
-# Wave III (the default case) meets the crest/trough tolerance since the layers' Stokes drift is bounded
-# and the returned Φ̃ meets the far field at both zone edges (measured: crest 99.6 %, trough 102.7 %);
-# I, II and IV were last measured before that change (VALIDATION.md: 93–126 %), so not claimed.
-UNMEASURED = pytest.mark.xfail(strict=False, reason="not re-measured since the feedback change (VALIDATION.md)")
+# Wave III (the default case), measured on this machine with the shipped defaults (SPH velocity
+# relaxation over 1/5 of the zone at each end, returned-surface relaxation 1 m, layers' Stokes drift
+# bounded, Φ̃ matched at both edges; 2026-12-13): crest 97.6 %, trough 90.5 % of the stream-function
+# theory, upstream Kr 0.057, Kr_zone 0.041 (before the velocity relaxation: 99.6 / 102.7 %, Kr 0.17).
+# I, II and IV are not claimed: II measured 87.5 / 87.5 %, Kr 0.12 at its quick dp 0.05 m (H/dp = 1.6:
+# the SPH damps the wave along the zone); I and IV not re-measured (VALIDATION.md).
+UNMEASURED = pytest.mark.xfail(strict=False, reason="not met or not re-measured at the quick preset (VALIDATION.md)")
 CREST_PARAMS = [pytest.param(c, marks=() if c == "III" else UNMEASURED) for c in V.WAVE_CASES]
-# The zone's reflection still fails: measured Kr 0.17 upstream for III (issue 6 asks < 0.10).  A strict xfail,
-# so the day it passes the suite says so.
-KNOWN = pytest.mark.xfail(strict=True, reason="zone reflection Kr 0.12-0.30 at the quick preset; issue 6 not met")
-CASE_PARAMS = [pytest.param(c, marks=KNOWN) for c in V.WAVE_CASES]
+CASE_PARAMS = [pytest.param(c, marks=() if c == "III" else UNMEASURED) for c in V.WAVE_CASES]
 
 
 @pytest.mark.parametrize("case", CREST_PARAMS)
