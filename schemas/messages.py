@@ -174,7 +174,7 @@ class Configure(Message):
     zone: Optional[str] = None
     zones: list[ZoneInfo] = Field(default_factory=list, description="zones the far field must serve")
     gauges: list[float] = Field(default_factory=list, description="far-field gauge positions, m")
-    checkpoint: Optional[str] = Field(default=None, description="reserved for resume: restore from this checkpoint before Ready (services refuse it for now)")
+    checkpoint: Optional[str] = Field(default=None, description="resume: restore from this checkpoint file (written by the service on a Checkpoint command) before Ready")
 
 
 class FarfieldReady(Message):

@@ -65,7 +65,12 @@ def cmd_run(a) -> int:
     scene, _ = _load(a.scene, a.set)
     out = Path(a.out) if a.out else Path("runs") / scene.name
     run_scene = _need("services.broker.run", "run_scene", "the coupled run (issue 5)")
-    return int(run_scene(scene, out, progress=not a.quiet, report=not a.no_report))
+    if a.checkpoint_every is not None and a.checkpoint_every < 1:
+        print(f"error: --checkpoint-every = {a.checkpoint_every}: give a number of coupling steps >= 1",
+              file=sys.stderr)
+        return EXIT_BAD_INPUT
+    return int(run_scene(scene, out, progress=not a.quiet, report=not a.no_report,
+                         checkpoint_every=a.checkpoint_every, resume=Path(a.resume) if a.resume else None))
 
 
 def cmd_serve(a) -> int:
@@ -131,6 +136,10 @@ def build_parser() -> argparse.ArgumentParser:
     sets(sp)
     sp.add_argument("--quiet", action="store_true", help="no progress bar")
     sp.add_argument("--no-report", action="store_true", help="skip report.md and plots")
+    sp.add_argument("--checkpoint-every", type=int, metavar="N",
+                    help="every N coupling steps, every service saves its state into OUT/checkpoint-<step>")
+    sp.add_argument("--resume", metavar="DIR",
+                    help="continue an interrupted run (same scene, same --out) from its OUT/checkpoint-<step>")
     sp.set_defaults(func=cmd_run)
 
     sp = sub.add_parser("serve", help="run one service (on any host)")

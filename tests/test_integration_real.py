@@ -46,3 +46,41 @@ def test_real_solvers_complete(tmp_path, mode, zones):
             assert np.abs(eta).max() < 0.01 and np.abs(g["eta_sph"][:][:, 2:-2]).max() < 0.02
             np.testing.assert_allclose(eta[:, 0], eta_ff[:, 0], atol=1e-12)   # relaxation: far field at the edges
             assert g.attrs["particles"] > 100 and g.attrs["substeps"] > 3
+
+
+def test_resume_from_checkpoint_continues_bit_identically(tmp_path):
+    """A run checkpointed after step 3 and resumed from there (results.h5 cut back to 3 steps, every
+    service restored from its own file) ends with the same results.h5 series as the uninterrupted run."""
+    import shutil
+
+    scene = tiny_scene("two-way", 1, duration=0.3, timeout_s=300)
+    p = tmp_path / "scene.json"
+    p.write_text(json.dumps(scene))
+    out = tmp_path / "full"
+    cmd = [sys.executable, "-m", "services.broker.run", str(p), "--no-report", "--no-progress"]
+    r = subprocess.run(cmd + ["--out", str(out), "--checkpoint-at", "3"], capture_output=True, text=True, timeout=400)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert sorted(q.name for q in (out / "checkpoint-3").iterdir()) == ["broker.json", "farfield.h5",
+                                                                       "nearfield-z1.h5"]
+    again = tmp_path / "again"
+    shutil.copytree(out, again)
+    r = subprocess.run(cmd + ["--out", str(again), "--resume", str(again / "checkpoint-3")],
+                       capture_output=True, text=True, timeout=400)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert "resumed from" in r.stderr
+    keys = ["gauges/time", "gauges/eta", "zones/z1/eta_sph", "zones/z1/eta", "zones/z1/phi",
+            "zones/z1/layer_left", "zones/z1/layer_right", "zones/z1/substeps"]
+    with h5py.File(out / "results.h5", "r") as a, h5py.File(again / "results.h5", "r") as b:
+        assert b.attrs["status"] == "complete" and int(b.attrs["steps"]) == 6
+        assert json.loads(b.attrs["resumed"])[0]["steps"] == 6
+        for k in keys:
+            assert a[k].shape == b[k].shape, k
+            assert np.array_equal(a[k][:], b[k][:], equal_nan=True), k
+    # a checkpoint of another scene is refused with the reason, and results.h5 is left alone
+    other = dict(scene, run=dict(scene["run"], duration=0.35))
+    p.write_text(json.dumps(other))
+    r = subprocess.run(cmd + ["--out", str(again), "--resume", str(again / "checkpoint-3")],
+                       capture_output=True, text=True, timeout=400)
+    assert r.returncode != 0 and "checkpoint of scene" in r.stderr, r.stderr[-2000:]
+    with h5py.File(again / "results.h5", "r") as b:
+        assert int(b.attrs["steps"]) == 6 and b.attrs["status"] == "complete"

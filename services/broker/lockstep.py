@@ -80,8 +80,11 @@ def number_of_steps(scene) -> int:
 # --------------------------------------------------------------------------- forming the run
 
 
-def form_run(bl: BrokerLink, scene, run_id: str, *, timeout: float | None = None, version: str = __version__) -> Plan:
-    """Announce, accept the registrations the scene needs, configure, and wait for every Ready."""
+def form_run(bl: BrokerLink, scene, run_id: str, *, timeout: float | None = None, version: str = __version__,
+             checkpoints: dict[str, str] | None = None) -> Plan:
+    """Announce, accept the registrations the scene needs, configure, and wait for every Ready.
+    ``checkpoints``: sender → checkpoint file each service restores before its Ready (resume)."""
+    checkpoints = checkpoints or {}
     timeout = scene.coupling.timeout_s if timeout is None else timeout
     sj = scene.model_dump(mode="json")
     sh = scene_hash(sj)
@@ -96,6 +99,7 @@ def form_run(bl: BrokerLink, scene, run_id: str, *, timeout: float | None = None
         bl.send(reg.role, reg.zone, Configure(
             run_id=run_id, step=-1, t=0.0, sender="broker", instance=reg.instance, scene=sj, scene_hash=sh,
             mode=mode, zone=reg.zone, zones=zones if reg.role == "farfield" else [],
+            checkpoint=checkpoints.get(reg.role if reg.zone is None else f"{reg.role}/{reg.zone}"),
             gauges=list(map(float, gauges)) if reg.role == "farfield" else []))
 
     # 1. registration: announce until every needed service has registered
@@ -179,6 +183,28 @@ def relax_grids(zone, dx_ff: float, layer_z: dict[str, np.ndarray]) -> dict[str,
         lz = np.asarray(layer_z[side], float)
         out[side] = (np.linspace(a, b, nx), np.linspace(lz.min(), lz.max(), max(2, lz.size)))
     return out
+
+
+def resume_files(scene, path: Path) -> tuple[BrokerState, dict[str, str]]:
+    """The broker state and every service's checkpoint file in a checkpoint folder (see :func:`checkpoint`),
+    checked against the scene.  Raises RunFailed naming what is missing or does not match."""
+    path = Path(path)
+    try:
+        state = BrokerState.load(path / "broker.json")
+    except (OSError, ValueError, TypeError) as e:
+        raise RunFailed(f"cannot resume from {path}: broker.json unreadable ({type(e).__name__}: {e}); "
+                        "pass a folder written by --checkpoint-every / --checkpoint-at") from None
+    sh = scene_hash(scene.model_dump(mode="json"))
+    if state.scene_hash != sh:
+        raise RunFailed(f"cannot resume from {path}: it is a checkpoint of scene {state.scene_hash}, this scene is "
+                        f"{sh} (resume with the scene and --set options of the interrupted run)")
+    files = {"farfield": path / "farfield.h5"}
+    if scene.coupling.mode != "none":
+        files.update({f"nearfield/{z.name}": path / f"nearfield-{z.name}.h5" for z in scene.zones})
+    missing = [f"{k} ({v.name})" for k, v in files.items() if not v.exists()]
+    if missing:
+        raise RunFailed(f"cannot resume from {path}: no checkpoint for {', '.join(missing)}")
+    return state, {k: str(v) for k, v in files.items()}
 
 
 def initial_state(plan: Plan) -> BrokerState:

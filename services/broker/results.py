@@ -61,10 +61,28 @@ CHUNK_T = 256
 
 class ResultsWriter:
     def __init__(self, path: Path, *, scene_json: dict, version: str, run_id: str, mode: str,
-                 gauges_x, zones: dict[str, dict], background: bool = False):
-        """``zones``: name → {"x": x_req, "nbodies": int, "nlayers": (nl_left, nl_right)}."""
+                 gauges_x, zones: dict[str, dict], background: bool = False, resume_step: int | None = None):
+        """``zones``: name → {"x": x_req, "nbodies": int, "nlayers": (nl_left, nl_right)}.
+
+        ``resume_step``: continue the existing file of an interrupted run from that step (a checkpoint's):
+        every series is cut back to its first ``resume_step`` rows (later rows were computed after the
+        checkpoint and will be computed again) and appended from there; the run ids so far are kept in
+        the ``resumed`` attribute."""
         self.path = Path(path)
-        self.f = h5py.File(self.path, "w")
+        self._resume = resume_step is not None
+        if self._resume:
+            if not self.path.exists():
+                raise FileNotFoundError(f"cannot resume: {self.path} does not exist")
+            self.f = h5py.File(self.path, "r+")
+            have = int(self.f.attrs.get("steps", 0))
+            if have < resume_step:
+                self.f.close()
+                raise ValueError(f"cannot resume from step {resume_step}: {self.path} holds only {have} steps")
+            self.f.attrs["resumed"] = json.dumps(json.loads(self.f.attrs.get("resumed", "[]"))
+                                                 + [dict(run_id=str(self.f.attrs.get("run_id")), steps=have,
+                                                         status=str(self.f.attrs.get("status")))])
+        else:
+            self.f = h5py.File(self.path, "w")
         f = self.f
         f.attrs["status"] = "running"
         f.attrs["scene"] = json.dumps(scene_json)
@@ -72,17 +90,17 @@ class ResultsWriter:
         f.attrs["run_id"] = run_id
         f.attrs["mode"] = mode
         f.attrs["wall_time_s"] = 0.0
-        f.attrs["steps"] = 0
-        self.n = 0
+        self.n = int(resume_step or 0)
+        f.attrs["steps"] = self.n
         self._series: list[h5py.Dataset] = []
-        g = f.create_group("gauges")
+        g = self._group(f, "gauges")
         self._fixed(g, "x", np.asarray(gauges_x, float), "m")
         self.g_time = self._grow(g, "time", (), "s")
         self.g_eta = self._grow(g, "eta", (len(gauges_x),), "m")
         self.zones = {}
-        zg = f.create_group("zones")
+        zg = self._group(f, "zones")
         for name, info in zones.items():
-            z = zg.create_group(name)
+            z = self._group(zg, name)
             nq = len(info["x"])
             self._fixed(z, "x", np.asarray(info["x"], float), "m")
             nl, nr = info.get("nlayers", (0, 0))
@@ -103,14 +121,14 @@ class ResultsWriter:
             z.attrs["particles"] = 0
             z.attrs["substeps"] = 0
             z.attrs["compute_s"] = 0.0
-            bg = z.create_group("bodies")
+            bg = self._group(z, "bodies")
             for i in range(info.get("nbodies", 0)):
-                b = bg.create_group(str(i))
+                b = self._group(bg, str(i))
                 d["bodies"].append(dict(position=self._grow(b, "position", (3,), "m, m, rad"),
                                         velocity=self._grow(b, "velocity", (3,), "m/s, m/s, rad/s"),
                                         force=self._grow(b, "force", (3,), "N/m, N/m, N")))
             self.zones[name] = d
-        tg = f.create_group("timing")
+        tg = self._group(f, "timing")
         tg.attrs["zones"] = json.dumps(list(zones))
         self.t_step = self._grow(tg, "step", (), "1", dtype="i8")
         self.t_wall = self._grow(tg, "wall_s", (), "s")
@@ -140,12 +158,27 @@ class ResultsWriter:
                     self._error = e
 
     # ---- helpers
+    def _group(self, parent, name):
+        return parent.require_group(name) if self._resume else parent.create_group(name)
+
     def _fixed(self, g, name, data, units):
+        if self._resume:
+            ds = g[name]
+            if ds.shape != np.shape(data) or not np.allclose(ds[()], data):
+                raise ValueError(f"cannot resume: {ds.name} of {self.path} differs from this run's")
+            return ds
         ds = g.create_dataset(name, data=data)
         ds.attrs["units"] = units
         return ds
 
     def _grow(self, g, name, tail: tuple, units: str, dtype="f8"):
+        if self._resume:
+            ds = g[name]
+            if ds.shape[1:] != tail:
+                raise ValueError(f"cannot resume: {ds.name} has shape {ds.shape}, this run writes (n,) + {tail}")
+            ds.resize(self.n, axis=0)
+            self._series.append(ds)
+            return ds
         # a zero-length tail (no gauges, no zones) gets an unlimited max so that its chunk is legal
         ds = g.create_dataset(name, shape=(0,) + tail, maxshape=(None,) + tuple(s or None for s in tail), dtype=dtype,
                               chunks=(CHUNK_T,) + tuple(max(1, s) for s in tail),

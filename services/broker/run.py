@@ -19,7 +19,7 @@ from typing import Callable
 
 from schemas.messages import Shutdown
 from services import __version__
-from services.broker.lockstep import checkpoint, form_run, initial_state, run_lockstep
+from services.broker.lockstep import checkpoint, form_run, initial_state, resume_files, run_lockstep
 from services.broker.protocol import BrokerLink, RunFailed, log
 from services.broker.results import ResultsWriter
 from services.transport import Link, open_router
@@ -71,8 +71,10 @@ class Progress:
 
 def broker_main(link: Link, scene, run_id: str, out_dir: Path, *, progress: bool = True,
                 poll: Callable[[], None] | None = None, checkpoint_at: dict | None = None,
-                quiet: bool = False) -> tuple[bool, str]:
-    """Form the run, drive it, write ``out_dir/results.h5``.  Returns (ok, reason)."""
+                quiet: bool = False, resume: Path | None = None) -> tuple[bool, str]:
+    """Form the run, drive it, write ``out_dir/results.h5``.  Returns (ok, reason).
+    ``resume``: a checkpoint folder of an interrupted run of this scene in ``out_dir``: every service
+    restores its state from it, results.h5 is continued from that step."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -81,13 +83,23 @@ def broker_main(link: Link, scene, run_id: str, out_dir: Path, *, progress: bool
     bar = Progress(progress)
     status, ok = "failed: unknown", False
     try:
-        plan = form_run(bl, scene, run_id)
+        resumed, files = resume_files(scene, resume) if resume is not None else (None, None)
+        plan = form_run(bl, scene, run_id, checkpoints=files)
         zones = {z.name: dict(x=z.x_req, nbodies=z.nbodies, nlayers=(len(z.layer_z["left"]), len(z.layer_z["right"])))
                  for z in plan.zones.values()}
-        results = ResultsWriter(out_dir / "results.h5", scene_json=plan.scene_json, version=__version__,
-                                run_id=run_id, mode=plan.mode, gauges_x=plan.gauges, zones=zones,
-                                background=os.environ.get("WAVECOUPLE_RESULTS_SYNC") != "1")
-        state = initial_state(plan)
+        try:
+            results = ResultsWriter(out_dir / "results.h5", scene_json=plan.scene_json, version=__version__,
+                                    run_id=run_id, mode=plan.mode, gauges_x=plan.gauges, zones=zones,
+                                    background=os.environ.get("WAVECOUPLE_RESULTS_SYNC") != "1",
+                                    resume_step=None if resumed is None else resumed.step)
+        except (OSError, ValueError) as e:
+            raise RunFailed(str(e)) from None
+        if resumed is not None:
+            state = resumed
+            state.run_id = run_id
+            log(f"resumed from {resume} at step {state.step} (t = {state.t:g} s)")
+        else:
+            state = initial_state(plan)
         import services.broker.interface  # noqa: F401 - its scipy import is not the first step's wall time
         bar.t0 = time.perf_counter()
         run_lockstep(bl, plan, state, results, progress=bar, checkpoint_at=checkpoint_at)
@@ -209,11 +221,14 @@ def _on_sigterm_interrupt():
 
 def run_scene(scene, out_dir: Path, *, progress: bool = True, listen: str | None = None, report: bool = True,
               factories: dict[str, str] | None = None, checkpoint_at: dict | None = None,
-              child_env: dict[str, dict] | None = None) -> int:
+              child_env: dict[str, dict] | None = None, resume: Path | None = None,
+              checkpoint_every: int | None = None) -> int:
     """``wavecouple run``: the whole coupled run on this machine.  Returns 0 on success, 1 on failure
     (the reason is printed).  ``listen``: router endpoint (default ``tcp/127.0.0.1:0``, a free port).
     ``factories``: {'farfield'|'nearfield': 'module:function'} solver factories (tests: fakes).
-    ``child_env``: extra environment per service name (tests)."""
+    ``child_env``: extra environment per service name (tests).  ``checkpoint_every``: every that many
+    steps every service saves its state into ``out_dir/checkpoint-<step>``; ``resume``: such a folder
+    of an interrupted run of this scene into this ``out_dir`` (results.h5 is continued from it)."""
     from services.broker.lockstep import needed_services
 
     out_dir = Path(out_dir)
@@ -221,6 +236,11 @@ def run_scene(scene, out_dir: Path, *, progress: bool = True, listen: str | None
     factories = factories or {}
     child_env = child_env or {}
     run_id = new_run_id()
+    if checkpoint_every:
+        from services.broker.lockstep import number_of_steps
+        checkpoint_at = dict(checkpoint_at or {})
+        checkpoint_at.update({n: out_dir / f"checkpoint-{n}"
+                              for n in range(checkpoint_every, number_of_steps(scene), checkpoint_every)})
     session, eps = open_router(listen or "tcp/127.0.0.1:0")
     link = Link(session)
     kids = Children(out_dir / "logs")
@@ -234,7 +254,7 @@ def run_scene(scene, out_dir: Path, *, progress: bool = True, listen: str | None
             kids.start(name, service_argv(role, zone or None, eps[0], run_id, factories.get(role)),
                        env=child_env.get(name))
         ok, reason = broker_main(link, scene, run_id, out_dir, progress=progress, poll=kids.check,
-                                 checkpoint_at=checkpoint_at)
+                                 checkpoint_at=checkpoint_at, resume=resume)
     except KeyboardInterrupt:
         reason = "interrupted (Ctrl-C)"
     finally:
@@ -333,6 +353,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--no-report", action="store_true")
     p.add_argument("--checkpoint-at", type=int, action="append", default=[],
                    help="after this many steps, checkpoint every service into OUT/checkpoint-<n>")
+    p.add_argument("--resume", default=None, help="continue an interrupted run from OUT/checkpoint-<n>")
     a = p.parse_args(argv)
     scene = load_any_scene(a.scene, a.set)
     fac = {"farfield": "services.broker.fakes:farfield", "nearfield": "services.broker.fakes:nearfield"} if a.fake else None
@@ -341,7 +362,7 @@ def main(argv: list[str] | None = None) -> int:
                      progress=not a.no_progress, report=not a.no_report)
     cps = {n: Path(a.out) / f"checkpoint-{n}" for n in a.checkpoint_at}
     return run_scene(scene, Path(a.out), progress=not a.no_progress, listen=a.listen, report=not a.no_report,
-                     factories=fac, checkpoint_at=cps or None)
+                     factories=fac, checkpoint_at=cps or None, resume=Path(a.resume) if a.resume else None)
 
 
 if __name__ == "__main__":

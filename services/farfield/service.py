@@ -23,21 +23,35 @@ from services.broker.protocol import RunFailed, ServiceLink, load_factory, run_s
 DEFAULT_FACTORY = "services.farfield.build:farfield_from_scene"
 
 
+def restore_farfield(path: str):
+    """(FarField, next step) from a checkpoint file this service wrote (``farfield.h5``)."""
+    import h5py
+
+    from services.farfield.solver import FarField
+
+    try:
+        with h5py.File(path, "r") as f:
+            return FarField.load_checkpoint(f["farfield"]), int(f.attrs["step"])
+    except (OSError, KeyError) as e:
+        raise RunFailed(f"cannot resume the far field from {path}: {type(e).__name__}: {e}") from None
+
+
 def _body(link: ServiceLink, cfg: Configure, factory) -> int:
     from schemas.scene import validate_scene
 
     scene, _ = validate_scene(cfg.scene, "scene from the broker")
-    if cfg.checkpoint is not None:
-        raise RunFailed("resuming from a checkpoint is not implemented yet (Configure.checkpoint is reserved)")
     t0 = time.perf_counter()
-    ff = factory(scene)
+    expect = 0                 # next step to take
+    if cfg.checkpoint is not None:  # resume: the state this service saved on a Checkpoint command
+        ff, expect = restore_farfield(cfg.checkpoint)
+    else:
+        ff = factory(scene)
     x_req = {z.name: np.asarray(ff.grid_points_in(z.x[0], z.x[1]), float) for z in cfg.zones}
     gauges = np.asarray(cfg.gauges, float)
     nx = len(getattr(ff, "x", [])) or int(round(scene.flume.length / scene.farfield.dx)) + 1
     link.send(FarfieldReady(**link.header(-1, ff.t), nx=nx, dx=scene.farfield.dx, levels=scene.farfield.levels,
                             x_req=x_req, gauges=gauges, build_s=time.perf_counter() - t0))
     two_way = cfg.mode == "two-way" and bool(cfg.zones)
-    expect = 0                 # next step to take
     awaiting_feedback = None   # step whose Feedback must come before the next Step
     held: Step | None = None   # a Step that arrived before that Feedback
     idle_s = max(3600.0, 10 * scene.coupling.timeout_s)

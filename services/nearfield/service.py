@@ -20,15 +20,33 @@ from services.broker.protocol import RunFailed, ServiceLink, load_factory, run_s
 DEFAULT_FACTORY = "services.nearfield.build:nearfield_from_zone"
 
 
+def restore_nearfield(path: str, zone: str):
+    """(NearField, next step) from a checkpoint file this service wrote (``nearfield-<zone>.h5``)."""
+    import h5py
+
+    from services.nearfield.solver import NearField
+
+    try:
+        with h5py.File(path, "r") as f:
+            if f.attrs.get("zone") != zone:
+                raise RunFailed(f"{path} holds zone {f.attrs.get('zone')!r}, not {zone!r}")
+            return NearField.load_checkpoint(f["nearfield"]), int(f.attrs["step"])
+    except (OSError, KeyError) as e:
+        raise RunFailed(f"cannot resume zone {zone} from {path}: {type(e).__name__}: {e}") from None
+
+
 def _body(link: ServiceLink, cfg: Configure, factory) -> int:
     from schemas.scene import validate_scene
 
     scene, _ = validate_scene(cfg.scene, "scene from the broker")
-    if cfg.checkpoint is not None:
-        raise RunFailed("resuming from a checkpoint is not implemented yet (Configure.checkpoint is reserved)")
     zone = scene.zone(link.zone)
     t0 = time.perf_counter()
-    nf = factory(scene, link.zone)
+    expect = 0
+    if cfg.checkpoint is not None:  # resume: the state this service saved on a Checkpoint command
+        nf, expect = restore_nearfield(cfg.checkpoint, link.zone)
+        nf.threads = (zone.sph or {}).get("threads")
+    else:
+        nf = factory(scene, link.zone)
     diag = nf.diagnostics()
     bodies = [BodyInfo(shape=b.shape, mass=float(s.get("mass", b.mass or 0.0)), dof=list(b.dof))
               for b, s in zip(zone.bodies, nf.bodies_state())]
@@ -38,7 +56,6 @@ def _body(link: ServiceLink, cfg: Configure, factory) -> int:
                              layer_x_rest_left=float(nf.layer_x_rest["left"]),
                              layer_x_rest_right=float(nf.layer_x_rest["right"]),
                              bodies=bodies, build_s=time.perf_counter() - t0))
-    expect = 0
     idle_s = max(3600.0, 10 * scene.coupling.timeout_s)
     while True:
         msg = link.recv(timeout=idle_s)
