@@ -90,7 +90,7 @@ def _body(link: ServiceLink, cfg: Configure, factory) -> int:
         nf.advance(msg.t_end, left=(msg.left_start, msg.left_end), right=(msg.right_start, msg.right_end),
                    relax=relax or None)
         eta = np.asarray(nf.surface_elevation(msg.x_req), float)
-        u, w = nf.surface_velocity(msg.x_req)
+        u, w = nf.surface_velocity(msg.x_req, extrapolate=True)
         d = nf.diagnostics()
         link.send(NearfieldState(
             **link.header(msg.step, nf.t), zone=link.zone, eta_sph=eta, u_s=np.asarray(u, float),

@@ -477,12 +477,21 @@ class NearField:
         K.shepard_velocity(*self._probe_args(), xs, zs, u, w)
         return u, w
 
-    def surface_velocity(self, xs, below=None):
-        """(u, w) a distance ``below`` (default dp) under the gauged surface."""
+    def surface_velocity(self, xs, below=None, extrapolate=False):
+        """(u, w) a distance ``below`` (default dp) under the gauged surface; with ``extrapolate``
+        the linear extrapolation to the surface itself from ``below`` and twice ``below``,
+        u(η) ≈ 2 u(η − b) − u(η − 2b).  The Shepard sum one dp down reads the orbital velocity
+        ~3 % low (measured on wave III at dp 0.05 m: 0.97 of the stream-function u(η); two dp
+        down 0.93), and the coupled run integrates it into the surface potential it returns;
+        the extrapolation reads 1.00 (0.94–1.04 point to point)."""
         xs = np.atleast_1d(np.asarray(xs, dtype=float))
         eta = self.surface_elevation(xs)
         b = self.dp if below is None else float(below)
-        return self.velocity_at(xs, eta - b)
+        u1, w1 = self.velocity_at(xs, eta - b)
+        if not extrapolate:
+            return u1, w1
+        u2, w2 = self.velocity_at(xs, eta - 2.0 * b)
+        return 2.0 * u1 - u2, 2.0 * w1 - w2
 
     def bodies_state(self):
         """Per body: position (x, z, rot) of the centre of mass (m, m, rad; rot
