@@ -191,10 +191,13 @@ class Coupling(_Strict):
     mode: Literal["none", "one-way", "two-way"] = "two-way"
     filter: bool = Field(default=True, description="Savitzky–Golay filter of the returned SPH surface")
     layer_update: Literal["euler", "ab2"] = Field(default="ab2", description="layer position update: eq. 3 (euler) or 2nd-order Adams–Bashforth (ab2)")
-    feedback: Literal["eta-phi", "eta-phi-matched", "eta"] = Field(
-        default="eta-phi-matched", description="what two-way mode sends back: η and Φ̃ from eq. 4 integrated from the "
-        "upstream edge (eta-phi), the same with the integral's drift removed so Φ̃ meets the far field at both "
-        "edges (eta-phi-matched), or η only (eta)")
+    feedback: Literal["eta-phi", "eta-phi-matched", "eta-phi-fit", "eta"] = Field(
+        default="eta", description="what two-way mode sends back: η only, the far field evolving its own Φ̃ under "
+        "it (eta, the default: measured on wave III quick it transmits 92–96 % of the wave past the zone against "
+        "72–84 % for the Φ̃ options, VALIDATION.md), or η and Φ̃ from eq. 4 integrated from the upstream edge "
+        "(eta-phi), the same with the integral's drift removed so Φ̃ meets the far field at both edges "
+        "(eta-phi-matched), or with the constant of integration fitted to the far field over both relaxation "
+        "lengths (eta-phi-fit)")
     layer_restoring_s: Optional[float] = Field(
         default=None, gt=0, description="time scale τ of a weak pull of the layers back to rest, dx/dt = u − x/τ, "
         "that bounds their Stokes drift, s; default (None): 4 wave periods")

@@ -11,12 +11,12 @@ def _zone(x):
                     layer_z={}, layer_x_rest={}, nbodies=0, particles=0)
 
 
-@pytest.mark.parametrize("feedback", ["eta-phi", "eta-phi-matched", "eta"])
+@pytest.mark.parametrize("feedback", ["eta-phi", "eta-phi-matched", "eta-phi-fit", "eta"])
 def test_returned_surface_options(feedback):
     """A linear wave seen exactly by both models: every option returns the wave's own η and Φ̃ (to the
     integration error of eq. 4, 1e-4 of the potential's amplitude at dx = 0.1 m); with a constant
     velocity bias b in the SPH surface velocity the plain integral misses the downstream edge by b·(x1−x0),
-    the matched one by nothing, and η-only feedback returns the far field's Φ̃ untouched."""
+    the matched one by nothing, the fitted one by half of it at each edge, and η-only feedback returns the far field's Φ̃ untouched."""
     w = make_wave(theory="airy", height=0.02, period=2.0, depth=1.0)
     x = np.arange(20.0, 25.0 + 1e-9, 0.1)
     t = 3.3
@@ -33,6 +33,9 @@ def test_returned_surface_options(feedback):
     miss = pb[-1] - phi[-1]
     if feedback == "eta-phi":
         assert miss == pytest.approx(bias * (x[-1] - x[0]), rel=0.02)
+    elif feedback == "eta-phi-fit":  # the constant splits the miss between the two edges
+        assert miss == pytest.approx(0.5 * bias * (x[-1] - x[0]), rel=0.02)
+        assert pb[0] - phi[0] == pytest.approx(-miss, rel=0.02)
     else:
         assert abs(miss) < 1e-4 * scale
     if feedback == "eta":

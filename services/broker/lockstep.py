@@ -220,7 +220,8 @@ def initial_state(plan: Plan) -> BrokerState:
 def returned_surface(zp: ZonePlan, eta_sph, u_s, w_s, eta_ff, phi_ff, *, filter: bool, feedback: str = "eta-phi"):
     """η and Φ̃ sent back over x_req: SPH gaps filled by the far field, filtered and relaxed (eq. 5),
     Φ̃ integrated from the upstream edge (eq. 4) and relaxed with the same weights."""
-    from services.broker.interface import (relax_surface, savgol_surface, smoothing_length, surface_potential)
+    from services.broker.interface import (relax_surface, relax_weights, savgol_surface, smoothing_length,
+                                           surface_potential)
 
     x = zp.x_req
     gap = ~np.isfinite(eta_sph)
@@ -237,6 +238,14 @@ def returned_surface(zp: ZonePlan, eta_sph, u_s, w_s, eta_ff, phi_ff, *, filter:
     if feedback == "eta":
         return eta, np.asarray(phi_ff, float)
     phi_sph = surface_potential(x, fill(u_s), fill(w_s), eta, float(phi_ff[0]))
+    if feedback == "eta-phi-fit":
+        # eq. 4 fixes Φ̃ only up to a constant: take the one that best meets the far field's own Φ̃ where
+        # the far field keeps its solution (weight 1 − w of eq. 5, both ends), not its value at one point
+        wgt = 1.0 - relax_weights(x, zp.x0, zp.x1, zp.relaxation)
+        if not wgt.sum() > 0:  # no relaxation length: the two edge points
+            wgt = np.zeros_like(x)
+            wgt[[0, -1]] = 1.0
+        phi_sph = phi_sph + float(np.sum(wgt * (np.asarray(phi_ff, float) - phi_sph)) / np.sum(wgt))
     if feedback == "eta-phi-matched":
         # remove the integral's linear drift so that Φ̃ also meets the far field at the downstream edge
         phi_sph = phi_sph - (phi_sph[-1] - float(phi_ff[-1])) * (x - x[0]) / (x[-1] - x[0])

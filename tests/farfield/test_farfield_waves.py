@@ -67,3 +67,22 @@ def test_waves_III_IV_stream_function(H, d):
     c10, t10 = crest_trough(t, eta[:, 0], 2.0, n_periods=1, t_end=20.0)
     c20, t20 = crest_trough(t, eta[:, 0], 2.0, n_periods=1, t_end=40.0)
     assert abs((c20 - t20) / (c10 - t10) - 1) < 0.01
+
+
+@pytest.mark.parametrize("name, theory", [("wave2_stokes2", "stokes2"), ("wave3_stokes3", "stokes3"),
+                                          ("wave4_stream", "stream")])
+def test_shipped_scenes_use_the_far_field_measured_here(name, theory):
+    """The accuracy asserted above is at the shipped scenes' far-field resolution and settings."""
+    from pathlib import Path
+
+    from schemas.scene import load_scene
+
+    root = Path(__file__).resolve().parents[2]
+    for suffix in ("", "_quick"):
+        s, _ = load_scene(root / "scenes" / f"{name}{suffix}.toml")
+        ff = s.farfield
+        assert (s.flume.length, ff.dx, ff.levels, ff.order, ff.dt) == (50.0, 0.1, 10, 6, 0.05)
+        assert tuple(ff.generation) == (0.0, 20.0) and tuple(ff.absorption) == (30.0, 50.0)
+        assert s.wave.theory == theory
+        if theory == "stokes2":
+            assert ff.generation_target == "stream"
