@@ -32,14 +32,19 @@ from services.broker import validate as V
 
 pytestmark = pytest.mark.slow
 
-DEFAULT_CASES = "III"   # the cheapest quick wave: dp 0.05 in 0.7 m, ≈ 2 min on one free core
+DEFAULT_CASES = "II,III"   # dp 0.05 m in 1.0 and 0.7 m: ≈ 2.5 and 2 min on one free core
 CASES = [c.strip() for c in os.environ.get("WAVECOUPLE_VALIDATION_CASES", DEFAULT_CASES).split(",") if c.strip()]
 
 
 @pytest.fixture(scope="module")
-def campaign(tmp_path_factory):
+def campaign_dir(tmp_path_factory):
+    return Path(os.environ.get("WAVECOUPLE_VALIDATION_DIR") or tmp_path_factory.mktemp("validation"))
+
+
+@pytest.fixture(scope="module")
+def campaign(campaign_dir):
     pytest.importorskip("zenoh")
-    out = Path(os.environ.get("WAVECOUPLE_VALIDATION_DIR") or tmp_path_factory.mktemp("validation"))
+    out = campaign_dir
     waves = [c for c in CASES if c in V.WAVE_CASES]
     if not waves:
         pytest.skip("no wave case selected")
@@ -55,15 +60,16 @@ def _case(campaign, case):
     return r
 
 
-# Wave III (the default case), measured on this machine with the shipped defaults (SPH velocity
-# relaxation over 1/5 of the zone at each end, returned-surface relaxation 1 m, layers' Stokes drift
-# bounded, Φ̃ matched at both edges; 2026-12-13): crest 97.6 %, trough 90.5 % of the stream-function
-# theory, upstream Kr 0.057, Kr_zone 0.041 (before the velocity relaxation: 99.6 / 102.7 %, Kr 0.17).
-# I, II and IV are not claimed: II measured 87.5 / 87.5 %, Kr 0.12 at its quick dp 0.05 m (H/dp = 1.6:
-# the SPH damps the wave along the zone); I and IV not re-measured (VALIDATION.md).
-UNMEASURED = pytest.mark.xfail(strict=False, reason="not met or not re-measured at the quick preset (VALIDATION.md)")
-CREST_PARAMS = [pytest.param(c, marks=() if c == "III" else UNMEASURED) for c in V.WAVE_CASES]
-CASE_PARAMS = [pytest.param(c, marks=() if c == "III" else UNMEASURED) for c in V.WAVE_CASES]
+# Measured on this machine with the shipped defaults (SPH velocity relaxation over 1/5 of the zone at each
+# end, returned-surface relaxation 1 m, η-only feedback, layers' Stokes drift bounded; 2026-12-13):
+#   II  (dp 0.05 m): SPH crest 95.5 %, trough 95.6 % of Stokes-2; upstream Kr 0.025, Kr_zone 0.026
+#   III (dp 0.05 m): SPH crest 93.7 %, trough 96.4 % of the stream function; Kr 0.049, Kr_zone 0.053
+# (before the velocity relaxation and the η-only feedback: III 99.6 / 102.7 % but Kr 0.17; II 112 / 126 %).
+# I and IV are not claimed: not re-measured with these defaults (VALIDATION.md).
+MEASURED = ("II", "III")
+UNMEASURED = pytest.mark.xfail(strict=False, reason="not re-measured at the quick preset with these defaults")
+CREST_PARAMS = [pytest.param(c, marks=() if c in MEASURED else UNMEASURED) for c in V.WAVE_CASES]
+CASE_PARAMS = [pytest.param(c, marks=() if c in MEASURED else UNMEASURED) for c in V.WAVE_CASES]
 
 
 @pytest.mark.parametrize("case", CREST_PARAMS)
@@ -82,3 +88,31 @@ def test_zone_reflection_below_10_percent(campaign, case):
     assert up["n_periods"] >= 1
     assert up["Kr"] < 0.10, up
     assert up["Kr_zone"] < 0.10, up
+
+
+# Issue 5: "two-way coupling must not spoil the far field": the far-field surface 5 m downstream of the zone
+# within 3 % of the far-field-alone run.  Measured for II: crest −5.9 %, trough −5.6 % (−5.4 / −5.6 % at
+# dp 0.025 m, so not the SPH resolution): the far field downstream carries the wave the SPH zone transmits,
+# and the zone's wave is 3–5 % low (VALIDATION.md, addendum 2).  A strict xfail: the day it passes, the
+# suite says so.
+@pytest.mark.xfail(strict=True, reason="measured −6 % against the far field alone 5 m downstream (issue 5 asks 3 %)")
+def test_far_field_5m_downstream_of_the_zone_within_3_percent_of_far_field_alone(campaign, campaign_dir):
+    """Crest and trough of the far-field gauge at x = 30 m (5 m downstream of the zone [20, 25] m), averaged
+    over the steady window, coupled two-way against the far-field-alone run of the same scene."""
+    import numpy as np
+
+    from services.broker.accuracy import crest_trough, steady_window
+
+    _case(campaign, "II")
+    coupled = V.read_results(campaign_dir / "II" / "coupled" / "results.h5")
+    alone = V.read_results(campaign_dir / "II" / "reference" / "results.h5")
+    x_down, T, ramp = 30.0, 2.0, 2.0
+    window = steady_window(coupled.gt, T, ramp, distance=x_down - 20.0, depth=1.0)
+    got = {}
+    for name, res in (("coupled", coupled), ("alone", alone)):
+        j = int(np.argmin(np.abs(res.gx - x_down)))
+        assert abs(res.gx[j] - x_down) < 1e-9
+        m = (res.gt >= window[0]) & (res.gt <= window[1])
+        got[name] = crest_trough(res.gt[m], res.geta[m, j], T)[:2]
+    for k in (0, 1):
+        assert abs(got["coupled"][k] / got["alone"][k] - 1) < 0.03, got
