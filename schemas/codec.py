@@ -50,13 +50,15 @@ class ContractError(ValueError):
 # --------------------------------------------------------------------------- arrays
 
 
+_ALLOWED_DT = {np.dtype(k): v for k, v in _ALLOWED.items()}  # native dtypes: no dtype.name string per call
+
+
 def _pack_array(a: np.ndarray) -> msgpack.ExtType:
-    name = a.dtype.name
-    if name not in _ALLOWED:
+    wire = _ALLOWED_DT.get(a.dtype) or _ALLOWED.get(a.dtype.name)  # the name only for other byte orders
+    if wire is None:
         raise ContractError("", f"array dtype {a.dtype} is not allowed on the wire (allowed: {', '.join(_ALLOWED)})")
     if a.ndim > MAX_NDIM:
         raise ContractError("", f"array with {a.ndim} dimensions (at most {MAX_NDIM})")
-    wire = _ALLOWED[name]
     le = np.asarray(a, dtype=np.dtype(wire))  # (ascontiguousarray would turn 0-d into 1-d)
     payload = msgpack.packb([wire, list(le.shape), le.tobytes(order="C")], use_bin_type=True)
     return msgpack.ExtType(NDARRAY_EXT, payload)

@@ -41,11 +41,12 @@ Role = Literal["broker", "farfield", "nearfield"]
 
 def _array_validator(kind: str, ndim: int, finite: bool):
     allowed = {"float": ("float64", "float32"), "int": ("int64", "int32"), "bool": ("bool",)}[kind]
+    allowed_dt = frozenset(np.dtype(a) for a in allowed)  # dtype.name builds a string each call: slow
     target = {"float": np.float64, "int": np.int64, "bool": np.bool_}[kind]
 
     def validate(v: Any) -> np.ndarray:
         if isinstance(v, np.ndarray):
-            if v.dtype.name not in allowed:
+            if v.dtype not in allowed_dt and v.dtype.name not in allowed:  # (the name: other byte orders)
                 raise ValueError(f"array dtype {v.dtype} where {kind} ({'/'.join(allowed)}) is required")
             a = v
         elif isinstance(v, (list, tuple)):

@@ -108,7 +108,7 @@ class FakeNearField:
         slope = (float(np.mean(self._d["left"])) - float(np.mean(self._d["right"]))) / max(self.x1 - self.x0, 1e-9)
         return slope * (xs - self.x0) * 0.01
 
-    def surface_velocity(self, xs):
+    def surface_velocity(self, xs, extrapolate=False):
         xs = np.asarray(xs, float)
         return np.zeros_like(xs), np.zeros_like(xs)
 
