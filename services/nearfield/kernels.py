@@ -533,9 +533,9 @@ NRLX = 8
 
 
 @njit(fastmath=FM, cache=True)
-def _grid_bilinear(G, r, c, s, gx0, gdx, gz0, gdz, px, pz):
-    """Bilinear value at (px, pz) of component c of target grid r, linear in time between
-    G[r, c] (start) and G[r, c + 2] (end) at fraction s; clamped to the grid."""
+def _grid_bilinear(G, r, s, gx0, gdx, gz0, gdz, px, pz):
+    """Bilinear (u, w) at (px, pz) of target grid r, linear in time between G[r, 0:2] (start)
+    and G[r, 2:4] (end) at fraction s; clamped to the grid."""
     nz = G.shape[2]
     nx = G.shape[3]
     fx = (px - gx0) / gdx
@@ -556,16 +556,17 @@ def _grid_bilinear(G, r, c, s, gx0, gdx, gz0, gdz, px, pz):
         iz = nz - 2
     ax = fx - ix
     az = fz - iz
-    v = 0.0
-    for k in range(2):
-        ck = c + 2 * k
-        wk = (1.0 - s) if k == 0 else s
-        v00 = G[r, ck, iz, ix]
-        v01 = G[r, ck, iz, ix + 1]
-        v10 = G[r, ck, iz + 1, ix]
-        v11 = G[r, ck, iz + 1, ix + 1]
-        v += wk * ((1.0 - az) * ((1.0 - ax) * v00 + ax * v01) + az * ((1.0 - ax) * v10 + ax * v11))
-    return v
+    out_u = 0.0
+    out_w = 0.0
+    for c in range(4):  # u start, w start, u end, w end
+        wk = (1.0 - s) if c < 2 else s
+        v = wk * ((1.0 - az) * ((1.0 - ax) * G[r, c, iz, ix] + ax * G[r, c, iz, ix + 1])
+                  + az * ((1.0 - ax) * G[r, c, iz + 1, ix] + ax * G[r, c, iz + 1, ix + 1]))
+        if c % 2 == 0:
+            out_u += v
+        else:
+            out_w += v
+    return out_u, out_w
 
 
 @njit(parallel=True, fastmath=FM, cache=True)
@@ -620,12 +621,8 @@ def corrector(F, I, A, nact, dt, rho0, b, c0, gamma, layer_d, layer_v, bpos, bve
                     cr = dt * rlx[r, R_RATE] * f * f
                     if cr > 1.0:
                         cr = 1.0
-                    px = F[X, i]
-                    pz = F[Z, i]
-                    ut = _grid_bilinear(rgrid, r, 0, s_rel, rlx[r, R_GX0], rlx[r, R_GDX], rlx[r, R_GZ0],
-                                        rlx[r, R_GDZ], px, pz)
-                    wt = _grid_bilinear(rgrid, r, 1, s_rel, rlx[r, R_GX0], rlx[r, R_GDX], rlx[r, R_GZ0],
-                                        rlx[r, R_GDZ], px, pz)
+                    ut, wt = _grid_bilinear(rgrid, r, s_rel, rlx[r, R_GX0], rlx[r, R_GDX], rlx[r, R_GZ0],
+                                            rlx[r, R_GDZ], F[X, i], F[Z, i])
                     un += cr * (ut - un)
                     wn += cr * (wt - wn)
             F[X, i] = F[X0, i] + hdt * (un + F[U0, i])
