@@ -5,8 +5,10 @@ periods at ``--dp`` and checks, from results.h5 (services.broker.validate.
 stability_analysis): the run completes; η_SPH and the far-field gauges stay
 finite and |η_SPH| < 2H (no blow-up); no particle is lost (``lost_particles``
 of the zone) and the particle count is constant; the zone's fluid volume between
-its layers, ∫(d + η_SPH) dx plus the strips opened by the layers, averaged over
-each period, stays within 1 % of its still-water value (x1 − x0)·d.
+its layer stacks (the SPH's own Σ m/ρ, ``/zones/<z>/fluid_volume``), averaged over
+each period, stays within 1 % of its first period's (the zone at rest). The
+surface-based estimate ∫(d + η_SPH) dx plus the strips opened by the layers is
+reported beside it as a cross-check.
 
     python bench/validation_stability.py [--dp 0.05] [--periods 50] [--out runs/validation_stability]
 
@@ -73,8 +75,11 @@ def main(argv=None) -> int:
              f"| max abs(far-field gauge η) / H | {st.get('farfield_max_abs_eta_over_H') or float('nan'):.2f} | |",
              f"| lost particles at the end | {st.get('lost_particles_end')} | 0 |",
              f"| particle count constant | {st.get('particles_constant')} | True |",
-             f"| zone volume, period-averaged, max abs(V − V0)/V0 | {100 * st.get('volume_rel_max', float('nan')):.3f} % "
+             f"| zone fluid volume ({'Σ m/ρ between the layer stacks' if st.get('volume_measure') == 'particles' else 'from the SPH surface'}), "
+             f"period-averaged, max abs(V − V0)/V0 | {100 * st.get('volume_rel_max', float('nan')):.3f} % "
              f"(end {100 * st.get('volume_rel_end', float('nan')):+.3f} %) | < 1 % |",
+             f"| cross-check: volume from the SPH surface, ∫(d + η_SPH) dx + layer strips | "
+             f"{100 * st.get('surface_volume_rel_max', float('nan')):.3f} % (end {100 * st.get('surface_volume_rel_end', float('nan')):+.3f} %) | |",
              f"| wall time | {wall:.0f} s ({wall / max(st.get('t_end') or 1, 1e-9):.1f} s per simulated s) | |",
              f"| **verdict** | **{'stable' if st.get('ok') else 'NOT shown stable'}** | |"]
     acc = st.get("accuracy") or {}

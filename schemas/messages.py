@@ -354,7 +354,7 @@ class Diagnostics(_Model):
     substeps: int = Field(ge=0, description="SPH sub-steps so far")
     compute_s: float = Field(ge=0, description="seconds spent stepping so far")
     dt_last: float = Field(ge=0)
-    fluid_volume: float = Field(ge=0, description="m² (2D)")
+    fluid_volume: float = Field(ge=0, description="m² per unit width: the SPH fluid between the zone's layer stacks")
     lost_particles: int = Field(ge=0)
 
 

@@ -21,6 +21,7 @@ path                                   shape        meaning
 ``/zones/<z>/layer_left``, ``_right``  (nt, nl)     m, layer displacements at t_{n+1}
 ``/zones/<z>/particles``, ``substeps``, (nt,)       per-step copies of the diagnostics
 ``compute_s``, ``lost_particles``
+``/zones/<z>/fluid_volume``            (nt,)        m², SPH fluid between the zone's layer stacks
 ``/zones/<z>/bodies/<i>/position``     (nt, 3)      m, m, rad: x, z, rotation
 ``/zones/<z>/bodies/<i>/velocity``     (nt, 3)      m/s, m/s, rad/s
 ``/zones/<z>/bodies/<i>/force``        (nt, 3)      N/m, N/m, N: Fx, Fz, My per unit width
@@ -116,6 +117,7 @@ class ResultsWriter:
                 substeps=self._grow(z, "substeps", (), "1", dtype="i8"),
                 compute_s=self._grow(z, "compute_s", (), "s"),
                 lost_particles=self._grow(z, "lost_particles", (), "1", dtype="i8"),
+                fluid_volume=self._grow(z, "fluid_volume", (), "m2"),
                 bodies=[],
             )
             z.attrs["particles"] = 0
@@ -228,7 +230,7 @@ class ResultsWriter:
             for k in ("eta_sph", "eta", "eta_ff", "phi", "layer_left", "layer_right"):
                 self._put(d[k], np.asarray(zd[k], float))
             diag = zd["diagnostics"]
-            for k in ("particles", "substeps", "compute_s", "lost_particles"):
+            for k in ("particles", "substeps", "compute_s", "lost_particles", "fluid_volume"):
                 self._put(d[k], diag[k])
             grp = self.f["zones"][name]
             grp.attrs["particles"] = int(diag["particles"])

@@ -1205,9 +1205,17 @@ def zone_volume(x_req, eta_sph, depth: float, x0: float, x1: float, layer_left=N
 
 
 def stability_analysis(res: Results, scene: dict) -> dict:
-    """Blow-up, particle loss and fluid volume of a long coupled run (issue 6, Show):
-    the zone volume from :func:`zone_volume`, averaged over each period (running mean
-    over one period), relative to its still-water value (x1 − x0)·d."""
+    """Blow-up, particle loss and fluid volume of a long coupled run (issue 6, Show).
+
+    The fluid volume criterion (< 1 %) is on the SPH's own count, ``/zones/<z>/fluid_volume``
+    (Σ m/ρ of the fluid particles between the layer stacks, written every step), averaged over
+    each period (running mean over one period) and compared with its first period's mean:
+    it drops if a particle is lost or gets past a layer, and moves with the mean density.
+    The surface-based estimate :func:`zone_volume` (∫ (d + η_SPH) dx plus the layers' strips)
+    is reported beside it (``surface_volume_rel_max``): it over-counts the strips (the mean
+    displacement of the whole stack, layers above the water included) and carries the gauge's
+    ±0.1 dp, so it is a cross-check, not the criterion.  Runs written before the particle
+    volume was recorded fall back to the surface estimate."""
     z = scene["zones"][0]
     zd = res.zones.get(z["name"])
     T = float(scene["wave"]["period"])
@@ -1252,12 +1260,18 @@ def stability_analysis(res: Results, scene: dict) -> dict:
     out["volume_nominal_rel"] = V0 / ((x1 - x0) * d) - 1.0
     Vm = np.convolve(V, np.ones(n) / n, mode="valid")
     rel = (Vm - V0) / V0
+    out["surface_volume_rel_max"] = float(np.max(np.abs(rel)))
+    out["surface_volume_rel_end"] = float(rel[-1])
+    out["volume_measure"] = "surface"
+    fv = np.asarray(zd.get("fluid_volume", []), float)[: t.size]
+    if fv.size >= n and np.all(np.isfinite(fv)) and fv[0] > 0:
+        P0 = float(np.mean(fv[:n]))
+        out["particle_volume_nominal_rel"] = P0 / ((x1 - x0) * d) - 1.0
+        rel = (np.convolve(fv, np.ones(n) / n, mode="valid") - P0) / P0
+        out["volume_measure"] = "particles"
     out["volume_rel_max"] = float(np.max(np.abs(rel)))
     out["volume_rel_end"] = float(rel[-1])
     out["volume_rel_series_every_period"] = rel[::n].tolist()
-    if "fluid_volume" in zd:
-        fv = np.asarray(zd["fluid_volume"], float)
-        out["particle_volume_rel_max"] = float(np.max(np.abs(fv / fv[0] - 1)))
     ok = (res.status.startswith("complete") and out["finite"] and ff_ok and out["max_abs_eta_over_H"] < 2.0
           and (out["lost_particles_end"] in (0, None)) and out["volume_rel_max"] < 0.01)
     out["ok"] = bool(ok)

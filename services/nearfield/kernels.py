@@ -253,7 +253,7 @@ def _write_q(F, Q, i, rho0):
 # ---------------------------------------------------------------------------
 @njit(parallel=True, fastmath=True, cache=True, boundscheck=False, error_model="numpy")
 def interact(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, h, mass, alpha, ddt_coef, ddtgz,
-             rho0, inv_gamma, gravity):
+             rho0, inv_gamma, gravity, alpha_bound):
     """One gather pass over the 5x5 neighbouring cells (size h) for every
     particle: continuity (DualSPHysics eq. 6, drho_i/dt = sum_j m_j v_ij .
     grad_i W_ij), density diffusion (Fourtakas 2019, fluid-fluid pairs),
@@ -262,7 +262,8 @@ def interact(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, h, mass, alpha, ddt_co
     interact with fluid and boundary particles; boundary particles (DBC,
     Crespo et al. 2007) only with fluid: their density evolves by continuity,
     and BODY particles also collect the fluid's force (for the rigid-body
-    sum).  Writes A; allocates nothing.
+    sum).  Fluid-boundary pairs use ``alpha_bound`` = alpha x DualSPHysics'
+    ViscoBoundFactor in place of alpha.  Writes A; allocates nothing.
 
     The equations are those of the small functions above, written out with
     1/rho precomputed; r_ij is formed in float64 from F and rounded to
@@ -286,6 +287,7 @@ def interact(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, h, mass, alpha, ddt_co
     ddt_a = f4(ddtgz * rho0 * inv_gamma)                   # rho^H Taylor coefficients
     ddt_b = f4(0.5 * ddtgz * ddtgz * rho0 * inv_gamma * (inv_gamma - 1.0))
     alpha_h = f4(alpha * h)
+    alpha_bh = f4(alpha_bound * h)
     rho0x2 = f4(2.0 * rho0)
     nblk = (nact + BLK - 1) // BLK
     for lane in prange(NLANE):
@@ -366,7 +368,7 @@ def interact(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, h, mass, alpha, ddt_co
                                 visc = dvr
                             pv = (pi + Q[j, QP]) * iri * irj
                             if dot_vr < zero:
-                                pv -= alpha_h * (ci + Q[j, QC]) * dvr / (rho0x2 + rdi + Q[j, QRD])
+                                pv -= alpha_bh * (ci + Q[j, QC]) * dvr / (rho0x2 + rdi + Q[j, QRD])
                             pf = pv * fac
                             axi -= pf * dx
                             azi -= pf * dz
@@ -392,7 +394,7 @@ def interact(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, h, mass, alpha, ddt_co
                                 pv = (pi + Q[j, QP]) * iri * irj
                                 if dot_vr < zero:
                                     inv_r2e = one / (r2 + eta2)
-                                    pv -= (alpha_h * (ci + Q[j, QC]) * dot_vr * inv_r2e
+                                    pv -= (alpha_bh * (ci + Q[j, QC]) * dot_vr * inv_r2e
                                            / (rho0x2 + rdi + Q[j, QRD]))
                                 pf = pv * fac
                                 axi -= pf * dx
@@ -658,8 +660,8 @@ def set_boundaries(F, I, n, layer_d, layer_v, bpos, bvel):
 # ---------------------------------------------------------------------------
 # par: the physical constants, in this order
 (P_H, P_MASS, P_ALPHA, P_DDT, P_DDTGZ, P_RHO0, P_INVG, P_G, P_B, P_C0, P_GAMMA, P_CFL,
- P_RHOMIN, P_RHOMAX, P_GX0, P_GZ0, P_INVCS) = range(17)
-NPAR = 17
+ P_RHOMIN, P_RHOMAX, P_GX0, P_GZ0, P_INVCS, P_ALPHAB) = range(18)
+NPAR = 18
 # tt: times, in and out
 T_START, T_NOW, T_END, T_DTNEXT, T_DTLAST = range(5)
 
@@ -670,7 +672,7 @@ def _interact_dt(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, par, bpos, bforce,
     CFL min(dt_f, dt_cv), dt_f = sqrt(h/|a|max), dt_cv = h/(c_max + h visc_max)."""
     h = par[P_H]
     interact(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, h, par[P_MASS], par[P_ALPHA],
-             par[P_DDT], par[P_DDTGZ], par[P_RHO0], par[P_INVG], par[P_G])
+             par[P_DDT], par[P_DDTGZ], par[P_RHO0], par[P_INVG], par[P_G], par[P_ALPHAB])
     amax, vmax, cmax = reduce_step(F, I, A, nfl, nact, par[P_MASS], bpos, bforce, red)
     dtf = math.sqrt(h / amax) if amax > 0 else math.inf
     cmax = max(cmax, par[P_C0])

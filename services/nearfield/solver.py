@@ -83,6 +83,11 @@ class NearField:
     0.25 dp high (decay case, B/dp = 16).  A calibration of the DBC gap, not
     physics: mDBC would remove the need.
     ``damping``: None or a list of dicts {x_start, x_end, redumax (1/s, default 10)}.
+    ``visco_bound_factor`` (default 1, DualSPHysics' ViscoBoundFactor): the artificial
+    viscosity between fluid and boundary particles (bed, layers, bodies) is alpha times it;
+    0 lets the fluid slip along walls.  Measured on wave II at dp 0.05 m (a 12 m flume driven
+    by the theory): the wave loses 1.6 %/m with 1 and 1.4 %/m with 0; alpha itself, 0.01 to
+    0, takes 1.6 to 1.3 %/m: at that resolution most of the loss is neither.
     ``relax_length`` (m, default 0 = off), ``relax_rate`` (1/s, default 10): velocity
     relaxation zones inside each end, [x0, x0 + relax_length] and [x1 - relax_length, x1],
     where the fluid velocity is pulled toward a target field that :meth:`advance` receives
@@ -99,7 +104,7 @@ class NearField:
                  h_factor=1.2 * math.sqrt(2.0), gamma=7, rho0=1000.0, g=9.81, damping=None,
                  threads=None, fill_x=None, surface=None, bed_extension=None,
                  gauge_mass_limit=0.4, rho_out=(700.0, 1300.0), grid_top=None, body_inset=1.0,
-                 relax_length=0.0, relax_rate=10.0):
+                 relax_length=0.0, relax_rate=10.0, visco_bound_factor=1.0):
         if not x1 > x0:
             raise ValueError(f"x1 = {x1} must exceed x0 = {x0}")
         if not dp > 0:
@@ -120,10 +125,13 @@ class NearField:
                   rho_out=[float(rho_out[0]), float(rho_out[1])],
                   grid_top=None if grid_top is None else float(grid_top),
                   body_inset=float(body_inset), relax_length=float(relax_length),
-                  relax_rate=float(relax_rate))
+                  relax_rate=float(relax_rate), visco_bound_factor=float(visco_bound_factor))
         if not (0.0 <= kw["relax_length"] <= 0.5 * (kw["x1"] - kw["x0"])):
             raise ValueError(f"relax_length = {relax_length} m must lie in [0, (x1 - x0)/2 = "
                              f"{0.5 * (kw['x1'] - kw['x0']):g}] m")
+        if not kw["visco_bound_factor"] >= 0.0:
+            raise ValueError(f"visco_bound_factor = {visco_bound_factor} must be >= 0 (1 = the fluid's "
+                             f"artificial viscosity against walls, layers and bodies; 0 = free slip)")
         if not kw["relax_rate"] >= 0.0:
             raise ValueError(f"relax_rate = {relax_rate} 1/s must be >= 0")
         self._params(kw)
@@ -310,6 +318,7 @@ class NearField:
         par[K.P_C0], par[K.P_GAMMA], par[K.P_CFL] = self.c0, self.gamma, self.cfl
         par[K.P_RHOMIN], par[K.P_RHOMAX] = self._kw["rho_out"]
         par[K.P_GX0], par[K.P_GZ0], par[K.P_INVCS] = self.gx0, self.gz0, self._inv_cs
+        par[K.P_ALPHAB] = self.alpha * self._kw.get("visco_bound_factor", 1.0)
         self._par = par
         self._tt = np.zeros(5)
         nb = self._bpos.shape[0]
@@ -505,13 +514,31 @@ class NearField:
                      mass=float(self._bmass[i]), inertia=float(self._binertia[i]))
                 for i in range(len(self.bodies))]
 
+    def fluid_volume(self):
+        """Fluid volume per unit width (m²) between the two layer stacks: sum of m/rho over the
+        fluid particles whose x lies between the left and right stacks at their height (each stack's
+        position interpolated in z between its layers, held beyond the end layers).  A particle lost,
+        or one that got past a layer, leaves it; compression changes it by the mean density change."""
+        F = self.F
+        fl = self.I[K.KIND] == K.FLUID
+        x, z = F[K.X, fl], F[K.Z, fl]
+        inside = np.ones(x.size, dtype=bool)
+        ld = self.layer_displacement
+        for side in ("left", "right"):
+            if side not in ld or self.layer_z[side].size == 0:
+                continue
+            xs = self.layer_x_rest[side] + ld[side]
+            xl = np.interp(z, self.layer_z[side], xs)
+            inside &= (x > xl) if side == "left" else (x < xl)
+        return float(np.sum(self.mass / F[K.RHO, fl][inside]))
+
     def diagnostics(self):
         kind = self.I[K.KIND]
         fl = kind == K.FLUID
         return dict(particles=int(self.N), fluid_particles=int(fl.sum()),
                     substeps=int(self._substeps), compute_s=float(self._compute_s),
                     dt_last=float(self._dt_last),
-                    fluid_volume=float(np.sum(self.mass / self.F[K.RHO, fl])),
+                    fluid_volume=self.fluid_volume(),
                     lost_particles=int(np.count_nonzero(kind == K.LOST)))
 
     # ------------------------------------------------------------ checkpoint

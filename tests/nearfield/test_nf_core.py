@@ -39,6 +39,26 @@ def test_still_water_tank_2s():
     assert np.hypot(u, w).max() < 0.05
 
 
+def test_fluid_volume_counts_the_fluid_between_the_layer_stacks():
+    """diagnostics()['fluid_volume'] = sum m/rho over the fluid between the stacks: the lattice's
+    (x1 - x0) d at rest (rho = rho0 (1 + rho0 g z / B)^(1/7) makes it 0.5 rho0 g d / (7 B) ~ 0.1 %
+    smaller with coefsound 20: well inside 0.5 %), the same after the layers move (mass is kept), and
+    exactly one particle's m/rho less for a particle put beyond a stack."""
+    dp, d = 0.02, 0.2
+    nf = NearField(x0=0.0, x1=0.5, dp=dp, depth=d, wave_height=0.02)
+    v0 = nf.diagnostics()["fluid_volume"]
+    assert abs(v0 / (0.5 * d) - 1) < 5e-3, v0
+    nl = nf.layer_z["left"].size
+    nf.advance(0.05, left=(0.0, np.full(nl, 0.01)))
+    v1 = nf.diagnostics()["fluid_volume"]
+    assert abs(v1 / v0 - 1) < 5e-3, (v0, v1)
+    from services.nearfield import kernels as K
+    i = int(np.flatnonzero(nf.I[K.KIND] == K.FLUID)[0])
+    rho_i = nf.F[K.RHO, i]
+    nf.F[K.X, i] = -0.5 * dp            # behind the left stack (now at x = +0.01 m)
+    assert nf.diagnostics()["fluid_volume"] == pytest.approx(v1 - nf.mass / rho_i, rel=1e-12)
+
+
 def test_layers_land_on_t_end_and_displacement():
     dp = 0.02
     nf = NearField(x0=0.0, x1=0.5, dp=dp, depth=0.2, wave_height=0.02)
@@ -121,3 +141,29 @@ def test_checkpoint_restore_continue_is_bit_identical():
     assert a.t == b.t and a.bodies_state() == b.bodies_state()
     np.testing.assert_array_equal(a.surface_elevation([0.1, 0.4]), b.surface_elevation([0.1, 0.4]))
     assert a.diagnostics()["substeps"] == b.diagnostics()["substeps"]
+
+
+def test_visco_bound_factor_scales_the_wall_drag_only():
+    """DualSPHysics' ViscoBoundFactor: the artificial viscosity between fluid and boundary
+    particles is alpha x visco_bound_factor.  Fluid sliding at 0.1 m/s over the bed for
+    2e-4 s: the bottom row feels the bed's viscous drag with the factor 1 (measured
+    -0.11 m/s², opposing the motion) and none with 0 (< 1 % of it: only the pressure terms
+    remain, which cancel over a uniform lattice); mid-depth rows, beyond the bed's kernel
+    reach, feel neither."""
+    from services.nearfield import kernels as K
+    acc = {}
+    for vbf in (1.0, 0.0):
+        nf = NearField(x0=0.0, x1=0.6, dp=0.02, depth=0.2, z_top=0.1, visco_bound_factor=vbf)
+        fl = nf.I[K.KIND] == K.FLUID
+        nf.F[K.U, fl] = 0.1
+        x, z = nf.F[K.X, fl], nf.F[K.Z, fl]
+        bottom = (z < -0.2 + 0.02) & (x > 0.15) & (x < 0.45)
+        mid = (z > -0.12) & (z < -0.08) & (x > 0.15) & (x < 0.45)
+        nf.advance(2e-4)
+        du = nf.F[K.U, fl] - 0.1
+        acc[vbf] = (du[bottom].mean() / 2e-4, du[mid].mean() / 2e-4)
+    assert acc[1.0][0] < -0.05, acc
+    assert abs(acc[0.0][0]) < 0.01 * abs(acc[1.0][0]), acc
+    assert abs(acc[1.0][1]) < 1e-6 and abs(acc[0.0][1]) < 1e-6, acc
+    with pytest.raises(ValueError, match="visco_bound_factor"):
+        NearField(x0=0.0, x1=0.6, dp=0.02, depth=0.2, visco_bound_factor=-1.0)
