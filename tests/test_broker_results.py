@@ -26,7 +26,8 @@ def test_writer_layout_and_units(tmp_path):
         w.append(step=n, t=0.1 * (n + 1), gauges_eta=[n, -n],
                  zones={"z": dict(eta_sph=np.zeros(4), eta=np.ones(4), eta_ff=np.ones(4), phi=np.zeros(4),
                                   layer_left=np.zeros(3), layer_right=np.zeros(3),
-                                  diagnostics=dict(particles=10, substeps=5 * n, compute_s=0.1, lost_particles=0),
+                                  diagnostics=dict(particles=10, substeps=5 * n, compute_s=0.1, lost_particles=0,
+                                                   fluid_volume=2.5 - 0.001 * n),
                                   bodies=[dict(position=[1, 2, 3], velocity=[0, 0, 0], force=[0, 9, 0])])},
                  timing=dict(wall_s=0.01, farfield_s=0.001, nearfield_s={"z": 0.005}, broker_s=0.001,
                              messaging_s=0.003), wall_time_s=0.03 * (n + 1))
@@ -38,6 +39,8 @@ def test_writer_layout_and_units(tmp_path):
         assert f["zones/z"].attrs["substeps"] == 10
         assert f["timing/nearfield_s"].shape == (3, 1)
         assert f["gauges/eta"].attrs["units"] == "m" and f["zones/z/phi"].attrs["units"] == "m2/s"
+        assert f["zones/z/fluid_volume"][:].tolist() == [2.5, 2.499, 2.498]
+        assert f["zones/z/fluid_volume"].attrs["units"] == "m2"
 
 
 def test_broker_state_round_trip(tmp_path):
