@@ -162,15 +162,15 @@ class Zone(_Strict):
         default=None, ge=0,
         description="length inside each end of the zone where the SPH velocity is relaxed toward the far field's "
                     "(coupled modes), m; 0 = off (the moving layers alone generate and absorb, and reflect any "
-                    "mismatch); default 1/5 of the zone length")
+                    "mismatch); default 0.3 of the zone length (measured on waves II and III: VALIDATION.md)")
     velocity_relaxation_rate: float = Field(
         default=50.0, gt=0, description="relaxation rate at the layers, 1/s, ramped as f² from 0 at the inner edge")
 
     def sph_relaxation_length(self) -> float:
-        """The SPH velocity-relaxation length in use (m): the field, or 1/5 of the zone."""
+        """The SPH velocity-relaxation length in use (m): the field, or 0.3 of the zone."""
         if self.velocity_relaxation is not None:
             return float(self.velocity_relaxation)
-        return 0.2 * (self.x[1] - self.x[0])
+        return 0.3 * (self.x[1] - self.x[0])
 
     @field_validator("name")
     @classmethod

@@ -60,11 +60,12 @@ def _case(campaign, case):
     return r
 
 
-# Measured on this machine with the shipped defaults (SPH velocity relaxation over 1/5 of the zone at each
-# end, returned-surface relaxation 1 m, η-only feedback, layers' Stokes drift bounded; 2026-12-13):
-#   II  (dp 0.05 m): SPH crest 95.5 %, trough 95.6 % of Stokes-2; upstream Kr 0.025, Kr_zone 0.026
-#   III (dp 0.05 m): SPH crest 93.7 %, trough 96.4 % of the stream function; Kr 0.049, Kr_zone 0.053
-# (before the velocity relaxation and the η-only feedback: III 99.6 / 102.7 % but Kr 0.17; II 112 / 126 %).
+# Measured on this machine with the shipped defaults (SPH velocity relaxation over 0.3 of the zone at each
+# end, returned-surface relaxation over the same 1.5 m, η-only feedback, layers' Stokes drift bounded; 2026-12-13):
+#   II  (dp 0.05 m): SPH crest 96.7 %, trough 97.6 % of Stokes-2; upstream Kr 0.020, Kr_zone 0.026
+#   III (dp 0.05 m): SPH crest 97.1 %, trough 98.0 % of the stream function; Kr 0.061, Kr_zone 0.037
+# (with 1.0 m relaxations: II 95.5 / 95.6 %, III 93.7 / 96.4 %; before the velocity relaxation and the η-only
+# feedback: III 99.6 / 102.7 % but Kr 0.17; II 112 / 126 %).
 # I and IV are not claimed: not re-measured with these defaults (VALIDATION.md).
 MEASURED = ("II", "III")
 UNMEASURED = pytest.mark.xfail(strict=False, reason="not re-measured at the quick preset with these defaults")
@@ -91,11 +92,11 @@ def test_zone_reflection_below_10_percent(campaign, case):
 
 
 # Issue 5: "two-way coupling must not spoil the far field": the far-field surface 5 m downstream of the zone
-# within 3 % of the far-field-alone run.  Measured for II: crest −5.9 %, trough −5.6 % (−5.4 / −5.6 % at
-# dp 0.025 m, so not the SPH resolution): the far field downstream carries the wave the SPH zone transmits,
-# and the zone's wave is 3–5 % low (VALIDATION.md, addendum 2).  A strict xfail: the day it passes, the
-# suite says so.
-@pytest.mark.xfail(strict=True, reason="measured −6 % against the far field alone 5 m downstream (issue 5 asks 3 %)")
+# within 3 % of the far-field-alone run.  Measured for II: crest −4.7 %, trough −4.9 % (with 1.0 m relaxations
+# −5.9 / −5.6 %, and −5.0 / −5.4 % at dp 0.025 m): the far field downstream carries the wave the SPH zone
+# transmits, and the zone's wave is 2–4 % low (VALIDATION.md, addendum 3).  A strict xfail: the day it
+# passes, the suite says so.
+@pytest.mark.xfail(strict=True, reason="measured −5 % against the far field alone 5 m downstream (issue 5 asks 3 %)")
 def test_far_field_5m_downstream_of_the_zone_within_3_percent_of_far_field_alone(campaign, campaign_dir):
     """Crest and trough of the far-field gauge at x = 30 m (5 m downstream of the zone [20, 25] m), averaged
     over the steady window, coupled two-way against the far-field-alone run of the same scene."""
