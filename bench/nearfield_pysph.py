@@ -55,8 +55,10 @@ def run_pysph(py: str, dx: float, tf: float, threads: int, work: Path) -> dict:
     env = dict(os.environ, OMP_NUM_THREADS=str(threads))
     p = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=3600)
     text = p.stdout + p.stderr
-    if p.returncode != 0:
-        raise RuntimeError(f"PySPH run failed (rc {p.returncode}): {text[-2000:]}")
+    if p.returncode != 0 or "Run took" not in text:
+        m = re.search(r"Total:\s*(\d+)", text)
+        return dict(code="PySPH 1.0b2 dam_break_2d (WCSPH, PEC)", dx=dx, threads=threads,
+                    particles=int(m.group(1)) if m else 0, failed=f"crashed (rc {p.returncode})", tf=tf)
     total = int(re.search(r"Total:\s*(\d+)", text).group(1))
     fluid = int(re.search(r"fluid:\s*(\d+)", text).group(1))
     wall = float(re.search(r"Run took:\s*([0-9.]+)", text).group(1))
@@ -86,6 +88,8 @@ def run_ours(dx: float, tf: float, threads: int, work: Path) -> dict:
 
 
 def _row(r: dict) -> str:
+    if r.get("failed"):
+        return f"| {r['code']} | {r['dx']:g} | {r['threads']} | {r['particles']} | – | {r['failed']} | – | – | – |"
     ps = r["particles"] * r["steps"] / r["wall"]
     return (f"| {r['code']} | {r['dx']:g} | {r['threads']} | {r['particles']} | {r['steps']} | {r['wall']:.2f} | "
             f"{ps / 1e6:.2f} | {ps * r['evals_per_step'] / 1e6:.2f} | {r['wall'] / r['tf']:.1f} |")
@@ -94,7 +98,7 @@ def _row(r: dict) -> str:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser()
     p.add_argument("--pysph-python", required=True, help="a Python where `import pysph` works")
-    p.add_argument("--dx", type=float, nargs="+", default=[0.03, 0.015])
+    p.add_argument("--dx", type=float, nargs="+", default=[0.03, 0.02, 0.0125])
     p.add_argument("--tf", type=float, default=0.3, help="simulated seconds (the column has fallen about 0.4 m)")
     p.add_argument("--threads", type=int, nargs="+", default=[1, 2])
     p.add_argument("--no-write", action="store_true")
@@ -120,7 +124,7 @@ def main(argv=None) -> int:
     model = next((ln.split(":", 1)[1].strip() for ln in cpu.splitlines() if ln.startswith("Model name")), "?")
     lines = [f"Command: `python bench/nearfield_pysph.py --pysph-python VENV/bin/python --dx {' '.join(f'{d:g}' for d in a.dx)} "
              f"--tf {a.tf:g} --threads {' '.join(map(str, a.threads))}` ({time.strftime('%Y-%m-%d %H:%M')}, "
-             f"{os.cpu_count()} cores {model}, load average {load} at the end; PySPH {' / NumPy / Cython '.join(ver)}; "
+             f"{os.cpu_count()} cores {model}, load average {load} at the end; PySPH {ver[0]}, NumPy {ver[1]}, Cython {ver[2]}; "
              f"numba {numba.__version__}).", "",
              "The same dam break (PySPH's dam_break_2d: 1 x 2 m column, 4 x 4 m tank), the same dp, "
              f"{a.tf:g} s simulated. Wall: the solver's own time (PySPH's \"Run took\"; ours: time inside "
@@ -141,11 +145,11 @@ def _write(body: str) -> None:
     path = HERE / "RESULTS_nearfield.md"
     text = path.read_text()
     start, end = "<!-- pysph -->", "<!-- /pysph -->"
-    block = f"{start}\n### Against PySPH (same dam break, same dp, same machine)\n\n{body}\n{end}"
+    block = f"{start}\n{body}\n{end}"
     if start in text and end in text:
         text = text[:text.index(start)] + block + text[text.index(end) + len(end):]
     else:
-        text = text.rstrip() + "\n\n" + block + "\n"
+        text = text.rstrip() + "\n\n### Against PySPH (same dam break, same dp, same machine)\n\n" + block + "\n"
     path.write_text(text)
 
 
