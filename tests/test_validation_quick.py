@@ -66,11 +66,13 @@ def _case(campaign, case):
 #   III (dp 0.05 m): SPH crest 97.1 %, trough 98.0 % of the stream function; Kr 0.061, Kr_zone 0.037
 # (with 1.0 m relaxations: II 95.5 / 95.6 %, III 93.7 / 96.4 %; before the velocity relaxation and the η-only
 # feedback: III 99.6 / 102.7 % but Kr 0.17; II 112 / 126 %).
-# I and IV are not claimed: not re-measured with these defaults (VALIDATION.md).
+# I (dp 0.04 m, H/dp 0.5): crest 96.2 %, trough 86.4 %, Kr 0.022 (zone 0.018); IV (dp 0.03 m, d/dp 10): crest
+# 86.8 %, trough 87.2 %, Kr 0.056 (zone 0.060): their reflection passes, their crest/trough do not (strict
+# xfail: a pass would be news).  Not in the default selection: ≈ 5 and 2 more minutes on 2 cores.
 MEASURED = ("II", "III")
-UNMEASURED = pytest.mark.xfail(strict=False, reason="not re-measured at the quick preset with these defaults")
-CREST_PARAMS = [pytest.param(c, marks=() if c in MEASURED else UNMEASURED) for c in V.WAVE_CASES]
-CASE_PARAMS = [pytest.param(c, marks=() if c in MEASURED else UNMEASURED) for c in V.WAVE_CASES]
+MISSES = pytest.mark.xfail(strict=True, reason="measured below 90 % at the quick dp (I trough 86.4 %, IV 86.8/87.2 %)")
+CREST_PARAMS = [pytest.param(c, marks=() if c in MEASURED else MISSES) for c in V.WAVE_CASES]
+CASE_PARAMS = list(V.WAVE_CASES)
 
 
 @pytest.mark.parametrize("case", CREST_PARAMS)
