@@ -30,8 +30,8 @@ def run(dp=0.05, alpha=0.01, delta=0.1, visco_bound_factor=1.0, duration=16.0, t
     import numba
     from scipy.optimize import least_squares
 
-    from services.broker.interface import update_layers
     from services.nearfield import NearField
+    from services.nearfield.drive import FieldDrive
     from services.waves import make_wave
     numba.set_num_threads(threads)
     H, T, d, ramp, dt = 0.08, 2.0, 1.0, 2.0, 0.05
@@ -45,28 +45,13 @@ def run(dp=0.05, alpha=0.01, delta=0.1, visco_bound_factor=1.0, duration=16.0, t
         u, ww = w.velocity(x, np.minimum(z, w.eta(x, t)), t)
         return r * u, r * ww
 
-    lz = {s: np.asarray(nf.layer_z[s]) for s in ("left", "right")}
-    xr = nf.layer_x_rest
-    zg = np.linspace(-d, 0.1, 23)
-    gx = {"left": np.linspace(x0, x0 + RL, 8), "right": np.linspace(x1 - RL, x1, 8)}
-    disp = {s: np.zeros(lz[s].size) for s in lz}
-    uprev = {s: None for s in lz}
+    drive = FieldDrive(nf, vel, z_grid=np.linspace(-d, 0.1, 23), nx=8, restoring_s=4 * T)
     xq = np.arange(x0, x1 + 1e-6, 0.1)
     rec, ts = [], []
     t0 = time.perf_counter()
     for n in range(int(round(duration / dt))):
         t = n * dt
-        new, relax = {}, {}
-        for s in lz:
-            u, _ = vel(xr[s] + disp[s], lz[s], t)
-            new[s] = update_layers(disp[s], u, dt, u_prev=uprev[s], method="ab2", restoring_s=4 * T)
-            uprev[s] = u
-            X, Z = np.meshgrid(gx[s], zg)
-            u0, w0 = vel(X, Z, t)
-            u1, w1 = vel(X, Z, t + dt)
-            relax[s] = dict(x=gx[s], z=zg, u0=u0, w0=w0, u1=u1, w1=w1)
-        nf.advance(t + dt, left=(disp["left"], new["left"]), right=(disp["right"], new["right"]), relax=relax)
-        disp = new
+        drive.step(t, dt)
         rec.append(nf.surface_elevation(xq))
         ts.append(t + dt)
     wall = time.perf_counter() - t0

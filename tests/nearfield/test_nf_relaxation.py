@@ -13,9 +13,9 @@ for the coarse dp's gauge noise (±0.1 dp ≈ 0.03 H) but fail the piston-only z
 import numpy as np
 import pytest
 
-from services.broker.interface import update_layers
 from services.farfield.analysis import reflection_coefficient
 from services.nearfield import NearField
+from services.nearfield.drive import FieldDrive
 from services.waves import make_wave
 
 
@@ -56,33 +56,18 @@ def test_theory_driven_zone_transmits_wave_III_without_standing_wave(one_thread)
     x0, x1, dp = 20.0, 25.0, 0.05
     nf = NearField(x0=x0, x1=x1, dp=dp, depth=d, wave_height=w.height, coefsound=10.0, relax_length=1.0,
                    relax_rate=50.0)
-    lz = {s: np.asarray(nf.layer_z[s]) for s in ("left", "right")}
-    xr = nf.layer_x_rest
 
     def vel(x, z, t):
         r = 0.5 * (1 - np.cos(np.pi * min(t / ramp, 1.0)))
         u, ww = w.velocity(x, np.minimum(z, w.eta(x, t)), t)
         return r * u, r * ww
 
-    zg = np.linspace(-d, -d + 20 * dp, 21)
-    gx = {"left": np.linspace(x0, x0 + 1.0, 6), "right": np.linspace(x1 - 1.0, x1, 6)}
-    disp = {s: np.zeros(lz[s].size) for s in lz}
-    uprev = {s: None for s in lz}
+    drive = FieldDrive(nf, vel, z_grid=np.linspace(-d, -d + 20 * dp, 21), nx=6, restoring_s=4 * T)
     xq = np.arange(20.0, 25.0001, 0.1)
     rec, ts = [], []
     for n in range(int(round(dur / dt))):
         t = n * dt
-        new, relax = {}, {}
-        for s in lz:
-            u, _ = vel(xr[s] + disp[s], lz[s], t)
-            new[s] = update_layers(disp[s], u, dt, u_prev=uprev[s], method="ab2", restoring_s=4 * T)
-            uprev[s] = u
-            X, Z = np.meshgrid(gx[s], zg)
-            u0, w0 = vel(X, Z, t)
-            u1, w1 = vel(X, Z, t + dt)
-            relax[s] = dict(x=gx[s], z=zg, u0=u0, w0=w0, u1=u1, w1=w1)
-        nf.advance(t + dt, left=(disp["left"], new["left"]), right=(disp["right"], new["right"]), relax=relax)
-        disp = new
+        drive.step(t, dt)
         rec.append(nf.surface_elevation(xq))
         ts.append(t + dt)
     rec, ts = np.array(rec), np.array(ts)
