@@ -164,7 +164,8 @@ class Zone(_Strict):
                     "(coupled modes), m; 0 = off (the moving layers alone generate and absorb, and reflect any "
                     "mismatch); default 0.3 of the zone length (measured on waves II and III: VALIDATION.md)")
     velocity_relaxation_rate: float = Field(
-        default=50.0, gt=0, description="relaxation rate at the layers, 1/s, ramped as f² from 0 at the inner edge")
+        default=200.0, gt=0, description="relaxation rate at the layers, 1/s, ramped as f² from 0 at the inner edge "
+                                         "(200: measured on waves II and III, VALIDATION.md addendum 3)")
 
     def sph_relaxation_length(self) -> float:
         """The SPH velocity-relaxation length in use (m): the field, or 0.3 of the zone."""

@@ -61,11 +61,12 @@ def _case(campaign, case):
 
 
 # Measured on this machine with the shipped defaults (SPH velocity relaxation over 0.3 of the zone at each
-# end, returned-surface relaxation over the same 1.5 m, η-only feedback, layers' Stokes drift bounded; 2026-12-13):
-#   II  (dp 0.05 m): SPH crest 96.7 %, trough 97.6 % of Stokes-2; upstream Kr 0.020, Kr_zone 0.026
-#   III (dp 0.05 m): SPH crest 97.1 %, trough 98.0 % of the stream function; Kr 0.061, Kr_zone 0.037
-# (with 1.0 m relaxations: II 95.5 / 95.6 %, III 93.7 / 96.4 %; before the velocity relaxation and the η-only
-# feedback: III 99.6 / 102.7 % but Kr 0.17; II 112 / 126 %).
+# end at 200 1/s, returned-surface relaxation over the same 1.5 m, η-only feedback, layers' Stokes drift
+# bounded; 2026-12-13):
+#   II  (dp 0.05 m): SPH crest 97.5 %, trough 97.8 % of Stokes-2; upstream Kr 0.025, Kr_zone 0.027
+#   III (dp 0.05 m): SPH crest 98.8 %, trough 97.6 % of the stream function; Kr 0.069, Kr_zone 0.030
+# (at 50 1/s: II 96.7 / 97.6 %, III 97.1 / 98.0 %; with 1.0 m relaxations: II 95.5 / 95.6 %, III 93.7 / 96.4 %;
+# before the velocity relaxation and the η-only feedback: III 99.6 / 102.7 % but Kr 0.17; II 112 / 126 %).
 # I (dp 0.04 m, H/dp 0.5): crest 96.2 %, trough 86.4 %, Kr 0.022 (zone 0.018); IV (dp 0.03 m, d/dp 10): crest
 # 86.8 %, trough 87.2 %, Kr 0.056 (zone 0.060): their reflection passes, their crest/trough do not (strict
 # xfail: a pass would be news).  Not in the default selection: ≈ 5 and 2 more minutes on 2 cores.
@@ -94,11 +95,11 @@ def test_zone_reflection_below_10_percent(campaign, case):
 
 
 # Issue 5: "two-way coupling must not spoil the far field": the far-field surface 5 m downstream of the zone
-# within 3 % of the far-field-alone run.  Measured for II: crest −4.7 %, trough −4.9 % (with 1.0 m relaxations
-# −5.9 / −5.6 %, and −5.0 / −5.4 % at dp 0.025 m): the far field downstream carries the wave the SPH zone
-# transmits, and the zone's wave is 2–4 % low (VALIDATION.md, addendum 3).  A strict xfail: the day it
+# within 3 % of the far-field-alone run.  Measured for II: crest −3.6 %, trough −4.3 % (at 50 1/s −4.7 / −4.9 %;
+# with 1.0 m relaxations −5.9 / −5.6 %, and −5.0 / −5.4 % at dp 0.025 m): the far field downstream carries the
+# wave the SPH zone transmits, and the zone's wave is 2–4 % low (VALIDATION.md, addendum 3).  A strict xfail: the day it
 # passes, the suite says so.
-@pytest.mark.xfail(strict=True, reason="measured −5 % against the far field alone 5 m downstream (issue 5 asks 3 %)")
+@pytest.mark.xfail(strict=True, reason="measured −3.6 / −4.3 % against the far field alone 5 m downstream (issue 5 asks 3 %)")
 def test_far_field_5m_downstream_of_the_zone_within_3_percent_of_far_field_alone(campaign, campaign_dir):
     """Crest and trough of the far-field gauge at x = 30 m (5 m downstream of the zone [20, 25] m), averaged
     over the steady window, coupled two-way against the far-field-alone run of the same scene."""
