@@ -32,7 +32,7 @@ from services.broker import validate as V
 
 pytestmark = pytest.mark.slow
 
-DEFAULT_CASES = "II,III"   # dp 0.05 m in 1.0 and 0.7 m: ≈ 2.5 and 2 min on one free core
+DEFAULT_CASES = "I,II,III,IV"   # ≈ 5, 3, 2.5 and 2 min on one free core (dp 0.04, 0.05, 0.05, 0.03 m)
 CASES = [c.strip() for c in os.environ.get("WAVECOUPLE_VALIDATION_CASES", DEFAULT_CASES).split(",") if c.strip()]
 
 
@@ -67,12 +67,10 @@ def _case(campaign, case):
 #   III (dp 0.05 m): SPH crest 98.8 %, trough 97.6 % of the stream function; Kr 0.069, Kr_zone 0.030
 # (at 50 1/s: II 96.7 / 97.6 %, III 97.1 / 98.0 %; with 1.0 m relaxations: II 95.5 / 95.6 %, III 93.7 / 96.4 %;
 # before the velocity relaxation and the η-only feedback: III 99.6 / 102.7 % but Kr 0.17; II 112 / 126 %).
-# I (dp 0.04 m, H/dp 0.5): crest 96.2 %, trough 86.4 %, Kr 0.022 (zone 0.018); IV (dp 0.03 m, d/dp 10): crest
-# 86.8 %, trough 87.2 %, Kr 0.056 (zone 0.060): their reflection passes, their crest/trough do not (strict
-# xfail: a pass would be news).  Not in the default selection: ≈ 5 and 2 more minutes on 2 cores.
-MEASURED = ("II", "III")
-MISSES = pytest.mark.xfail(strict=True, reason="measured below 90 % at the quick dp (I trough 86.4 %, IV 86.8/87.2 %)")
-CREST_PARAMS = [pytest.param(c, marks=() if c in MEASURED else MISSES) for c in V.WAVE_CASES]
+#   I   (dp 0.04 m, H/dp 0.5): SPH crest 91.8 %, trough 92.8 % of Airy; Kr 0.012, Kr_zone 0.009
+#   IV  (dp 0.03 m, d/dp 10): SPH crest 94.9 %, trough 97.0 % of the stream function; Kr 0.011, Kr_zone 0.011
+# (at 50 1/s I was 96.2 / 86.4 % and IV 86.8 / 87.2 %: outside the band).
+CREST_PARAMS = list(V.WAVE_CASES)
 CASE_PARAMS = list(V.WAVE_CASES)
 
 
