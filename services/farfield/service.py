@@ -52,13 +52,14 @@ def _body(link: ServiceLink, cfg: Configure, factory) -> int:
     link.send(FarfieldReady(**link.header(-1, ff.t), nx=nx, dx=scene.farfield.dx, levels=scene.farfield.levels,
                             x_req=x_req, gauges=gauges, build_s=time.perf_counter() - t0))
     two_way = cfg.mode == "two-way" and bool(cfg.zones)
-    awaiting_feedback = None   # step whose Feedback must come before the next Step
-    held: Step | None = None   # a Step that arrived before that Feedback
+    awaiting_feedback = None   # step whose Feedback must come before the next Step or Checkpoint
+    # A Step or Checkpoint that arrived before that Feedback waits for it, in arrival order: the broker
+    # sends Feedback first, but they travel on different keys, whose relative order is not guaranteed
+    # (a checkpoint taken before the overwrite would resume from a state the run never had).
+    held: list[Step | Checkpoint] = []
     idle_s = max(3600.0, 10 * scene.coupling.timeout_s)
     while True:
-        msg = held if (held is not None and awaiting_feedback is None) else link.recv(timeout=idle_s)
-        if msg is held:
-            held = None
+        msg = held.pop(0) if (held and awaiting_feedback is None) else link.recv(timeout=idle_s)
         if msg is None:
             raise RunFailed(f"no message from the broker for {idle_s:g} s")
         if isinstance(msg, Shutdown):
@@ -71,6 +72,9 @@ def _body(link: ServiceLink, cfg: Configure, factory) -> int:
             for zone, ow in msg.zones.items():
                 ff.overwrite(ow.x_lo, ow.x_hi, ow.x, ow.eta, ow.phi)
             awaiting_feedback = None
+            continue
+        if isinstance(msg, (Step, Checkpoint)) and awaiting_feedback is not None:
+            held.append(msg)
             continue
         if isinstance(msg, Checkpoint):
             path = Path(msg.path)
@@ -88,9 +92,6 @@ def _body(link: ServiceLink, cfg: Configure, factory) -> int:
             continue
         if msg.step != expect:
             link.log(f"refused Step {msg.step} (expected step {expect})")
-            continue
-        if awaiting_feedback is not None:
-            held = msg
             continue
         if abs(msg.dt - scene.farfield.dt) > 1e-12 * scene.farfield.dt or abs(msg.t - ff.t) > 1e-6 * max(1.0, msg.dt):
             raise RunFailed(f"Step {msg.step}: t = {msg.t}, dt = {msg.dt} do not match the far field "
