@@ -363,7 +363,7 @@ class NearfieldState(Message):
 
     kind: Literal["nearfield_state"] = "nearfield_state"
     zone: str
-    eta_sph: FArrayNaN = Field(description="SPH surface elevation at x_req, m (NaN: no surface found)")
+    eta_sph: FArrayNaN = Field(description="SPH surface elevation at x_req, m (NaN: no surface found, or under a floating body)")
     u_s: FArrayNaN = Field(description="SPH surface u at x_req, m/s")
     w_s: FArrayNaN = Field(description="SPH surface w at x_req, m/s")
     bodies: list[BodyState] = Field(default_factory=list)

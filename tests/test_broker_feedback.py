@@ -40,3 +40,26 @@ def test_returned_surface_options(feedback):
         assert abs(miss) < 1e-4 * scale
     if feedback == "eta":
         assert np.array_equal(pb, phi)
+
+
+def test_gap_under_a_body_keeps_the_far_field_surface():
+    """A floating body's footprint arrives as NaN (the near field finds the hull there, not a free
+    surface).  There the far field keeps its own η (an imposed η with no free-surface kinematics under
+    it let the far field's Φ̃ grow at the body until it broke: measured on wec_quick), the SPH surface is
+    returned everywhere else, and in the Φ̃ options the velocities are bridged so Φ̃ stays finite."""
+    x = np.arange(20.0, 25.0 + 1e-9, 0.1)
+    zp = _zone(x)
+    zp.relaxation = 0.0
+    eta_sph = 0.01 + 0.002 * (x - 20.0)              # a tilted SPH surface, m
+    eta_ff = np.full_like(x, -0.05)                   # a far field that differs everywhere, m
+    body = (x > 22.3) & (x < 22.7)
+    gapped = np.where(body, np.nan, eta_sph)
+    u = np.where(body, np.nan, 0.05)
+    w0 = np.where(body, np.nan, 0.0)
+    for feedback in ("eta", "eta-phi"):
+        e, p = returned_surface(zp, gapped, u, w0, eta_ff, np.zeros_like(x), filter=False, feedback=feedback)
+        assert np.array_equal(e[body], eta_ff[body]) and np.abs(e[~body] - eta_sph[~body]).max() < 1e-12
+        assert np.isfinite(p).all()
+    _, p = returned_surface(zp, gapped, u, w0, eta_sph, np.zeros_like(x), filter=False, feedback="eta-phi")
+    # u = 0.05 m/s bridged across the gap: Φ̃ = ∫ u dx from the upstream edge, a straight line
+    assert np.abs(p - 0.05 * (x - 20.0)).max() < 1e-6

@@ -219,7 +219,10 @@ def initial_state(plan: Plan) -> BrokerState:
 
 def returned_surface(zp: ZonePlan, eta_sph, u_s, w_s, eta_ff, phi_ff, *, filter: bool, feedback: str = "eta-phi"):
     """η and Φ̃ sent back over x_req: SPH gaps filled by the far field, filtered and relaxed (eq. 5),
-    Φ̃ integrated from the upstream edge (eq. 4) and relaxed with the same weights."""
+    Φ̃ integrated from the upstream edge (eq. 4) and relaxed with the same weights.  A gap is where the
+    near field found no free surface (NaN): a floating body's footprint (the gauge would read the hull)
+    or a dry spot.  There the far field keeps its own surface; the velocities of the Φ̃ integral are
+    bridged linearly across it."""
     from services.broker.interface import (relax_surface, relax_weights, savgol_surface, smoothing_length,
                                            surface_potential)
 

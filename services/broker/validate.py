@@ -592,6 +592,22 @@ def _body_dict(b: dict, **upd) -> dict:
     return out
 
 
+# zone keys that only the coupling reads (the stand-alone SPH runs do not depend on them)
+_COUPLING_ONLY_ZONE_KEYS = ("relaxation", "velocity_relaxation", "velocity_relaxation_rate")
+
+
+def _standalone_key(scene: dict, decay_time, still_time, *, parsed: bool = False) -> str:
+    """The reuse key of the WEC stand-alone result: zone (without the coupling-only keys), wave, depth,
+    dt and durations.  ``parsed``: ``scene`` is an older key already decoded (its durations kept)."""
+    if parsed:
+        d = dict(scene)
+        d["zone"] = {k: v for k, v in d["zone"].items() if k not in _COUPLING_ONLY_ZONE_KEYS}
+        return json.dumps(d, sort_keys=True)
+    zone = {k: v for k, v in scene["zones"][0].items() if k not in _COUPLING_ONLY_ZONE_KEYS}
+    return json.dumps(dict(zone=zone, wave=scene["wave"], depth=scene["flume"]["depth"], dt=scene["farfield"]["dt"],
+                           decay_time=decay_time, still_time=still_time, version=1), sort_keys=True)
+
+
 def run_wec_standalone(scene: dict, out_dir: Path, *, decay_time: float = 4.0, still_time: float = 1.5,
                        reuse: bool = True, log=print) -> dict:
     """Equilibrium draft (still water), free decay and the stand-alone SPH piston flume
@@ -601,17 +617,16 @@ def run_wec_standalone(scene: dict, out_dir: Path, *, decay_time: float = 4.0, s
     from services.nearfield import NearField
 
     out_dir.mkdir(parents=True, exist_ok=True)
-    key = json.dumps(dict(zone=scene["zones"][0], wave=scene["wave"], depth=scene["flume"]["depth"],
-                          dt=scene["farfield"]["dt"], decay_time=decay_time, still_time=still_time,
-                          version=1), sort_keys=True)
+    key = _standalone_key(scene, decay_time, still_time)
     cache = out_dir / "standalone.json"
     if reuse and cache.exists():
         try:
             old = json.loads(cache.read_text())
-            if old.get("key") == key:
+            # an older cache's key still holds the coupling-only zone keys: compare without them
+            if _standalone_key(json.loads(old["key"]), None, None, parsed=True) == key:
                 log(f"  WEC stand-alone: reusing {cache}")
                 return old["result"]
-        except (ValueError, KeyError):
+        except (ValueError, KeyError, TypeError):
             pass
     res = _wec_standalone(scene, decay_time, still_time, log)
     cache.write_text(json.dumps(_json_clean(dict(key=key, result=res))))

@@ -91,6 +91,13 @@ def _body(link: ServiceLink, cfg: Configure, factory) -> int:
                    relax=relax or None)
         eta = np.asarray(nf.surface_elevation(msg.x_req), float)
         u, w = nf.surface_velocity(msg.x_req, extrapolate=True)
+        u, w = np.asarray(u, float), np.asarray(w, float)
+        # under a floating body the gauge finds the hull, not a free surface: none there (NaN); the
+        # broker bridges the gap from the free surface either side (lockstep.returned_surface)
+        xq = np.asarray(msg.x_req, float)
+        for lo, hi in (nf.body_extents() if hasattr(nf, "body_extents") else []):
+            under = (xq >= lo) & (xq <= hi)
+            eta[under] = u[under] = w[under] = np.nan
         d = nf.diagnostics()
         link.send(NearfieldState(
             **link.header(msg.step, nf.t), zone=link.zone, eta_sph=eta, u_s=np.asarray(u, float),

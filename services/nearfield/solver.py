@@ -514,6 +514,20 @@ class NearField:
                      mass=float(self._bmass[i]), inertia=float(self._binertia[i]))
                 for i in range(len(self.bodies))]
 
+    def body_extents(self):
+        """Per body: the horizontal span (x_min, x_max), m, where the surface gauge reads the hull (or the
+        fluid under it) rather than a free surface: its boundary particles' span now, widened by the
+        smoothing length h each side (the outer row sits ``body_inset`` dp inside the outline, and
+        within ~h of the hull the gauge's kernel sum is short of fluid).  Any shape and rotation."""
+        x = self.F[K.X, :self.N]
+        kind = self.I[K.KIND, :self.N]
+        grp = self.I[K.GRP, :self.N]
+        out = []
+        for b in range(len(self.bodies)):
+            xb = x[(kind == K.BODY) & (grp == b)]
+            out.append((float(xb.min()) - self.h, float(xb.max()) + self.h) if xb.size else (np.nan, np.nan))
+        return out
+
     def fluid_volume(self):
         """Fluid volume per unit width (m²) between the two layer stacks: sum of m/rho over the
         fluid particles whose x lies between the left and right stacks at their height (each stack's

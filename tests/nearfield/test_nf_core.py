@@ -167,3 +167,19 @@ def test_visco_bound_factor_scales_the_wall_drag_only():
     assert abs(acc[1.0][1]) < 1e-6 and abs(acc[0.0][1]) < 1e-6, acc
     with pytest.raises(ValueError, match="visco_bound_factor"):
         NearField(x0=0.0, x1=0.6, dp=0.02, depth=0.2, visco_bound_factor=-1.0)
+
+
+def test_body_extents_cover_the_hull_and_its_kernel_reach():
+    """body_extents(): a box of width 0.1 m at x = 0.25 m: the span covers the outline and reaches at
+    most h + dp/2 beyond it (outer particle row 1 dp inside the outline, widened by h), and follows the
+    body when it moves."""
+    dp = 0.01
+    nf = NearField(x0=0.0, x1=0.5, dp=dp, depth=0.2, wave_height=0.02,
+                   bodies=[dict(shape="box", x=0.25, width=0.1, draft=0.05, dof=["heave"])])
+    (lo, hi), = nf.body_extents()
+    assert 0.2 - nf.h - 0.5 * dp <= lo <= 0.2 and 0.3 <= hi <= 0.3 + nf.h + 0.5 * dp, (lo, hi, nf.h)
+    from services.nearfield import kernels as K
+    body = nf.I[K.KIND, :nf.N] == K.BODY
+    nf.F[K.X, :nf.N][body] += 0.02
+    (lo2, hi2), = nf.body_extents()
+    assert lo2 == pytest.approx(lo + 0.02, abs=1e-12) and hi2 == pytest.approx(hi + 0.02, abs=1e-12)
