@@ -42,11 +42,12 @@ def test_returned_surface_options(feedback):
         assert np.array_equal(pb, phi)
 
 
-def test_gap_under_a_body_keeps_the_far_field_surface():
+def test_gap_under_a_body_is_bridged():
     """A floating body's footprint arrives as NaN (the near field finds the hull there, not a free
-    surface).  There the far field keeps its own η (an imposed η with no free-surface kinematics under
-    it let the far field's Φ̃ grow at the body until it broke: measured on wec_quick), the SPH surface is
-    returned everywhere else, and in the Φ̃ options the velocities are bridged so Φ̃ stays finite."""
+    surface).  Between SPH values the gap is bridged linearly: η from the SPH surface either side (a
+    linear SPH surface comes back exactly, not the far field's), with η-only feedback the far field's
+    Φ̃ from its own values either side, with Φ̃ feedback the velocities of the integral (u = 0.05 m/s
+    bridged: Φ̃ a straight line).  A gap reaching the zone's end takes the far field's surface."""
     x = np.arange(20.0, 25.0 + 1e-9, 0.1)
     zp = _zone(x)
     zp.relaxation = 0.0
@@ -56,10 +57,14 @@ def test_gap_under_a_body_keeps_the_far_field_surface():
     gapped = np.where(body, np.nan, eta_sph)
     u = np.where(body, np.nan, 0.05)
     w0 = np.where(body, np.nan, 0.0)
-    for feedback in ("eta", "eta-phi"):
-        e, p = returned_surface(zp, gapped, u, w0, eta_ff, np.zeros_like(x), filter=False, feedback=feedback)
-        assert np.array_equal(e[body], eta_ff[body]) and np.abs(e[~body] - eta_sph[~body]).max() < 1e-12
-        assert np.isfinite(p).all()
+    phi_ff = np.where(body, 7.0, 0.3 * (x - 20.0))    # a far-field Φ̃ with a spike under the body, m²/s
+    e, p = returned_surface(zp, gapped, u, w0, eta_ff, phi_ff, filter=False, feedback="eta")
+    assert np.abs(e - eta_sph).max() < 1e-12
+    assert np.abs(p - 0.3 * (x - 20.0)).max() < 1e-12
     _, p = returned_surface(zp, gapped, u, w0, eta_sph, np.zeros_like(x), filter=False, feedback="eta-phi")
-    # u = 0.05 m/s bridged across the gap: Φ̃ = ∫ u dx from the upstream edge, a straight line
     assert np.abs(p - 0.05 * (x - 20.0)).max() < 1e-6
+    end = x > 24.5                                     # a gap that reaches the downstream end
+    e2, p2 = returned_surface(zp, np.where(end, np.nan, eta_sph), u * 0 + 0.05, w0 * 0, eta_ff, phi_ff,
+                              filter=False, feedback="eta")
+    assert np.array_equal(e2[end], eta_ff[end]) and np.abs(e2[~end] - eta_sph[~end]).max() < 1e-12
+    assert np.array_equal(p2, phi_ff)

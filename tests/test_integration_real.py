@@ -89,17 +89,19 @@ def test_resume_from_checkpoint_continues_bit_identically(tmp_path):
 def test_floating_body_footprint_is_not_returned_as_a_surface(tmp_path):
     """A zone with a floating box (real solvers, two-way): under the body the near field reports no free
     surface (NaN: its gauge would read the hull, 0.1 m down, and the far field would then be sent a
-    hole down to the draft, which broke wec_quick within 6 steps); the far field keeps its own surface
-    there, and the SPH surface is returned elsewhere."""
+    hole down to the draft, which broke wec_quick within 6 steps); the returned surface bridges the
+    footprint from the SPH surface either side."""
     scene = tiny_scene("two-way", 1, duration=0.15, bodies=True, timeout_s=300)
     r, out = run(tmp_path, scene)
     assert r.returncode == 0, r.stderr[-3000:]
     body = scene["zones"][0]["bodies"][0]
     with h5py.File(out / "results.h5", "r") as f:
         g = f["zones/z1"]
-        x, es, eta, eff = g["x"][:], g["eta_sph"][:], g["eta"][:], g["eta_ff"][:]
+        x, es, eta = g["x"][:], g["eta_sph"][:], g["eta"][:]
     under = np.abs(x - body["x"]) < 0.5 * body["width"] - 1e-9
     assert under.any() and np.isnan(es[:, under]).all()
     assert np.isfinite(es[:, np.abs(x - body["x"]) > 0.5 * body["width"] + 0.05]).all()
     assert np.abs(eta).max() < 0.01            # nothing like the draft (0.1 m) reaches the far field
-    np.testing.assert_allclose(eta[:, under], eff[:, under], atol=2e-3)   # its own, up to the filter's reach
+    ok = np.isfinite(es[0])
+    bridge = np.array([np.interp(x, x[ok], row[ok]) for row in es])
+    np.testing.assert_allclose(eta[:, under], bridge[:, under], atol=2e-3)   # up to the filter's reach

@@ -218,17 +218,27 @@ def initial_state(plan: Plan) -> BrokerState:
 
 
 def returned_surface(zp: ZonePlan, eta_sph, u_s, w_s, eta_ff, phi_ff, *, filter: bool, feedback: str = "eta-phi"):
-    """η and Φ̃ sent back over x_req: SPH gaps filled by the far field, filtered and relaxed (eq. 5),
-    Φ̃ integrated from the upstream edge (eq. 4) and relaxed with the same weights.  A gap is where the
-    near field found no free surface (NaN): a floating body's footprint (the gauge would read the hull)
-    or a dry spot.  There the far field keeps its own surface; the velocities of the Φ̃ integral are
-    bridged linearly across it."""
+    """η and Φ̃ sent back over x_req: SPH gaps bridged, filtered and relaxed (eq. 5), Φ̃ integrated from
+    the upstream edge (eq. 4) and relaxed with the same weights.
+
+    A gap is where the near field found no free surface (NaN): a floating body's footprint, where its
+    gauge would read the hull, or a dry spot.  A gap between SPH values is bridged linearly: η from
+    the SPH surface either side, the velocities of the Φ̃ integral likewise, and with η-only feedback
+    the far field's own Φ̃ from its values either side (a far field left free there, or with an imposed
+    η over its own Φ̃, grew a grid-scale mode at the body until it broke: measured on wec_quick).  A
+    gap that reaches an end of the zone takes the far field's surface."""
     from services.broker.interface import (relax_surface, relax_weights, savgol_surface, smoothing_length,
                                            surface_potential)
 
     x = zp.x_req
+    eta_sph = np.asarray(eta_sph, float)
     gap = ~np.isfinite(eta_sph)
     eta_in = np.where(gap, eta_ff, eta_sph)
+    inner = np.zeros_like(gap)
+    if gap.any() and (~gap).sum() >= 2:
+        have = np.flatnonzero(~gap)
+        inner = gap & (x > x[have[0]]) & (x < x[have[-1]])
+        eta_in[inner] = np.interp(x[inner], x[have], eta_sph[have])
     eta_f = savgol_surface(x, eta_in, smoothing_length(zp.dp)) if filter else eta_in
     eta = relax_surface(x, zp.x0, zp.x1, zp.relaxation, eta_f, eta_ff)
 
@@ -239,7 +249,14 @@ def returned_surface(zp: ZonePlan, eta_sph, u_s, w_s, eta_ff, phi_ff, *, filter:
         return np.interp(x, x[ok], v[ok]) if ok.sum() >= 2 else np.zeros_like(x)
 
     if feedback == "eta":
-        return eta, np.asarray(phi_ff, float)
+        phi = np.array(phi_ff, float)
+        if inner.any():
+            phi[inner] = np.interp(x[inner], x[~inner], phi[~inner])
+        if filter:
+            # under an imposed η the far field's kinematic condition no longer damps its Φ̃: remove the
+            # grid-scale modes (5-point quadratic Savitzky–Golay, ±2 dx; a 4 m wave changes by ~1e-4)
+            phi = relax_surface(x, zp.x0, zp.x1, zp.relaxation, savgol_surface(x, phi, 2.0 * (x[1] - x[0])), phi)
+        return eta, phi
     phi_sph = surface_potential(x, fill(u_s), fill(w_s), eta, float(phi_ff[0]))
     if feedback == "eta-phi-fit":
         # eq. 4 fixes Φ̃ only up to a constant: take the one that best meets the far field's own Φ̃ where
