@@ -61,15 +61,16 @@ def _case(campaign, case):
 
 
 # Measured on this machine with the shipped defaults (SPH velocity relaxation over 0.3 of the zone at each
-# end at 200 1/s, returned-surface relaxation over the same 1.5 m, η-only feedback, layers' Stokes drift
-# bounded; 2026-12-13):
-#   II  (dp 0.05 m): SPH crest 97.5 %, trough 97.8 % of Stokes-2; upstream Kr 0.025, Kr_zone 0.027
-#   III (dp 0.05 m): SPH crest 98.8 %, trough 97.6 % of the stream function; Kr 0.069, Kr_zone 0.030
-# (at 50 1/s: II 96.7 / 97.6 %, III 97.1 / 98.0 %; with 1.0 m relaxations: II 95.5 / 95.6 %, III 93.7 / 96.4 %;
-# before the velocity relaxation and the η-only feedback: III 99.6 / 102.7 % but Kr 0.17; II 112 / 126 %).
-#   I   (dp 0.04 m, H/dp 0.5): SPH crest 91.8 %, trough 92.8 % of Airy; Kr 0.012, Kr_zone 0.009
-#   IV  (dp 0.03 m, d/dp 10): SPH crest 94.9 %, trough 97.0 % of the stream function; Kr 0.011, Kr_zone 0.011
-# (at 50 1/s I was 96.2 / 86.4 % and IV 86.8 / 87.2 %: outside the band).
+# end at 200 1/s, returned-surface relaxation over the same 1.5 m, η-only feedback with the far field's Φ̃
+# in the zone rid of its grid-scale modes, layers' Stokes drift bounded; session 4, 2026-12-13):
+#   II  (dp 0.05 m): SPH crest 97.6 %, trough 97.2 % of Stokes-2; upstream Kr 0.022, Kr_zone 0.022
+#   III (dp 0.05 m): SPH crest 98.1 %, trough 98.6 % of the stream function; Kr 0.021, Kr_zone 0.027
+#   I   (dp 0.04 m, H/dp 0.5): SPH crest 92.1 %, trough 92.5 % of Airy; Kr 0.009, Kr_zone 0.007
+#   IV  (dp 0.03 m, d/dp 10): SPH crest 96.3 %, trough 96.0 % of the stream function; Kr 0.008, Kr_zone 0.007
+# (session 3, without the Φ̃ filter: II 97.5 / 97.8 % Kr 0.025, III 98.8 / 97.6 % Kr 0.069, I 91.8 / 92.8 %,
+# IV 94.9 / 97.0 %; at 50 1/s: II 96.7 / 97.6 %, III 97.1 / 98.0 %, I 96.2 / 86.4 %, IV 86.8 / 87.2 %; with 1.0 m
+# relaxations: II 95.5 / 95.6 %, III 93.7 / 96.4 %; before the velocity relaxation and the η-only feedback:
+# III 99.6 / 102.7 % but Kr 0.17; II 112 / 126 %).
 CREST_PARAMS = list(V.WAVE_CASES)
 CASE_PARAMS = list(V.WAVE_CASES)
 
@@ -93,11 +94,11 @@ def test_zone_reflection_below_10_percent(campaign, case):
 
 
 # Issue 5: "two-way coupling must not spoil the far field": the far-field surface 5 m downstream of the zone
-# within 3 % of the far-field-alone run.  Measured for II: crest −3.6 %, trough −4.3 % (at 50 1/s −4.7 / −4.9 %;
+# within 3 % of the far-field-alone run.  Measured for II: crest −3.4 %, trough −4.0 % (session 3 −3.6 / −4.3 %; at 50 1/s −4.7 / −4.9 %;
 # with 1.0 m relaxations −5.9 / −5.6 %, and −5.0 / −5.4 % at dp 0.025 m): the far field downstream carries the
 # wave the SPH zone transmits, and the zone's wave is 2–4 % low (VALIDATION.md, addendum 3).  A strict xfail: the day it
 # passes, the suite says so.
-@pytest.mark.xfail(strict=True, reason="measured −3.6 / −4.3 % against the far field alone 5 m downstream (issue 5 asks 3 %)")
+@pytest.mark.xfail(strict=True, reason="measured −3.4 / −4.0 % against the far field alone 5 m downstream (issue 5 asks 3 %)")
 def test_far_field_5m_downstream_of_the_zone_within_3_percent_of_far_field_alone(campaign, campaign_dir):
     """Crest and trough of the far-field gauge at x = 30 m (5 m downstream of the zone [20, 25] m), averaged
     over the steady window, coupled two-way against the far-field-alone run of the same scene."""

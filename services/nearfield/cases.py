@@ -38,7 +38,7 @@ CASES = {
                       alpha=0.1, coefsound=20.0, threads=None),
     "piston": dict(depth=0.1, kd=1.0, height=0.02, dp=0.004, wavelengths=4.0,
                    damping_wavelengths=1.25, periods=7.0, ramp_periods=2.0, output_dt=0.01,
-                   coefsound=10.0, threads=None),
+                   coefsound=10.0, threads=None, gauge_wavelengths=[1.0, 1.5, 2.0, 2.5]),
     "decay": dict(shape="box", width=0.2, draft=0.1, depth=0.4, tank_length=1.6, dp=0.0125,
                   offset=0.02, duration=2.5, damping_length=0.4, output_dt=0.005,
                   coefsound=10.0, body_inset=1.0, threads=None),
@@ -197,7 +197,14 @@ def _piston(s, w):
                    coefsound=s["coefsound"], threads=s["threads"],
                    damping=[dict(x_start=xd0, x_end=length, redumax=10.0)],
                    bed_extension=max(0.6 * piston_stroke(H, T, d) + 10 * s["dp"], 20 * s["dp"]))
-    xg = np.array([L, 1.5 * L, 2.0 * L, 2.5 * L])
+    try:
+        xg = np.array([float(g) * L for g in s["gauge_wavelengths"]])
+    except (TypeError, ValueError):
+        raise ValueError(f"case 'piston': gauge_wavelengths = {s['gauge_wavelengths']!r} must be a list of "
+                         "numbers (gauge positions in wavelengths from the paddle)") from None
+    if xg.size == 0 or not ((xg > 0) & (xg < length)).all():
+        raise ValueError(f"case 'piston': gauge_wavelengths = {s['gauge_wavelengths']!r} must lie inside the "
+                         f"flume, between 0 and {length / L:g} wavelengths")
     w.g.create_dataset("gauge_x", data=xg).attrs["units"] = "m"
     w.f["case"].attrs.update(dict(period=T, wavelength=L, stroke=piston_stroke(H, T, d),
                                   target_height=H))
