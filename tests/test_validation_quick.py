@@ -24,6 +24,8 @@ from __future__ import annotations
 
 import json
 import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -48,6 +50,24 @@ def campaign(campaign_dir):
     waves = [c for c in CASES if c in V.WAVE_CASES]
     if not waves:
         pytest.skip("no wave case selected")
+    # two campaigns side by side, one per core (each coupled run is one SPH thread, and its far field waits
+    # while the SPH steps), each case in its own out/<case>/; the campaign below then reuses every run
+    # and writes the summary the tests read
+    cost = dict(I=5.0, II=3.0, III=2.5, IV=2.0)   # min on one core (DEFAULT_CASES); longest first, to the lighter half
+    halves, load = ([], []), [0.0, 0.0]
+    for c in sorted(waves, key=lambda c: -cost.get(c, 3.0)):
+        i = load.index(min(load))
+        halves[i].append(c)
+        load[i] += cost.get(c, 3.0)
+    procs = []
+    for k, part in enumerate(h for h in halves if h):
+        code = (f"from pathlib import Path; from services.broker import validate as V; "
+                f"V.run_validation('quick', {part!r}, Path({str(out)!r}), reuse=True)")
+        log = open(out / f"part{k}.log", "w")
+        procs.append((subprocess.Popen([sys.executable, "-c", code], stdout=log, stderr=subprocess.STDOUT), log))
+    for pr, log in procs:
+        pr.wait(timeout=3600)
+        log.close()
     V.run_validation("quick", waves, out, reuse=True)
     return json.loads((out / "validation.json").read_text())["results"]
 
