@@ -21,15 +21,16 @@ the two steady waves at 2 L within that run are **0.914 and 0.896 H** (mean
 5 % and is marked xfail(strict) -- the tolerance is not loosened.
 What was found: the wave is right in period (0.998 T) and phase speed
 (L -> 2 L: 1.008 of linear theory, so the effective depth and kd are right);
-the height converges with dp: at dp = H/3 (d/dp = 15, same flume) it is
-0.87 H at L and 0.785 H at 2 L, at dp = H/4 0.915 H at L and 0.905 H at 2 L.
-So both the generation deficit (at L) and the decay along the flume shrink
-as dp falls (the decay from L to 2 L: 10 % at H/3, 1 % at H/4).  A power-law
-extrapolation of the two points puts dp = H/6 at ~3 % low at 2 L (~5 % at L),
-i.e. this check needs about H/dp = 6 (3.4x the cost: ~30 min CPU, ~16 min on
-two free cores), beyond the test budget.  The DBC paddle (the fluid rides on
-a ~1.5 dp cushion, with a stroke of only 4 dp here) is the likely reason for
-the generation part; mDBC is the known remedy.
+at dp = H/3 (d/dp 15, same flume) it is 0.87 H at L and 0.785 H at 2 L, at
+dp = H/4 0.915 H at L and 0.905 H at 2 L, and at dp = H/6 (d/dp 30, 22 974
+particles, session 4) 0.916 H at L and 0.896 H at 2 L: the deficit is NOT a
+resolution effect beyond H/4 (the earlier power-law extrapolation to ~3 % at
+H/6 was wrong).  Per period, the first whole wave of the train reaches 0.99 H
+at L and 0.98 H at 2 L; the waves behind it settle ~8 % lower.  The gauges
+at L, 1.5 L, 2 L sit L/2 apart, i.e. at the same phase of any partial
+standing wave made by the damping zone's reflection, so they cannot tell a
+reflected component from a generation deficit; bench/nearfield_piston.py
+with gauge_wavelengths around 2 L separates them (RESULTS_nearfield.md).
 """
 import math
 
