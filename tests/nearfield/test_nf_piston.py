@@ -30,7 +30,9 @@ at L and 0.98 H at 2 L; the waves behind it settle ~8 % lower.  The gauges
 at L, 1.5 L, 2 L sit L/2 apart, i.e. at the same phase of any partial
 standing wave made by the damping zone's reflection, so they cannot tell a
 reflected component from a generation deficit; bench/nearfield_piston.py
-with gauge_wavelengths around 2 L separates them (RESULTS_nearfield.md).
+with gauge_wavelengths around 2 L separates them: with a 2 L damping zone
+(dp = H/4) Kr is 0.006 and the incident height 0.864 H, so the deficit is
+the wave the paddle makes (RESULTS_nearfield.md).
 """
 import math
 
