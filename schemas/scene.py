@@ -190,7 +190,7 @@ class Zone(_Strict):
 
 class Coupling(_Strict):
     mode: Literal["none", "one-way", "two-way"] = "two-way"
-    filter: bool = Field(default=True, description="Savitzky–Golay filter of the returned SPH surface")
+    filter: bool = Field(default=True, description="Savitzky–Golay filter of the returned SPH surface (over ±h) and, with η-only feedback, of the far field's Φ̃ in the zone (over ±2 dx: its grid-scale modes)")
     layer_update: Literal["euler", "ab2"] = Field(default="ab2", description="layer position update: eq. 3 (euler) or 2nd-order Adams–Bashforth (ab2)")
     feedback: Literal["eta-phi", "eta-phi-matched", "eta-phi-fit", "eta"] = Field(
         default="eta", description="what two-way mode sends back: η only, the far field evolving its own Φ̃ under "

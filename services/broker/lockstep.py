@@ -226,7 +226,9 @@ def returned_surface(zp: ZonePlan, eta_sph, u_s, w_s, eta_ff, phi_ff, *, filter:
     the SPH surface either side, the velocities of the Φ̃ integral likewise, and with η-only feedback
     the far field's own Φ̃ from its values either side (a far field left free there, or with an imposed
     η over its own Φ̃, grew a grid-scale mode at the body until it broke: measured on wec_quick).  A
-    gap that reaches an end of the zone takes the far field's surface."""
+    gap that reaches an end of the zone takes the far field's surface.  With η-only feedback and
+    ``filter``, the far field's Φ̃ in the zone also loses its grid-scale modes (5-point Savitzky–Golay):
+    under the imposed η its kinematic condition no longer damps them."""
     from services.broker.interface import (relax_surface, relax_weights, savgol_surface, smoothing_length,
                                            surface_potential)
 
