@@ -117,6 +117,10 @@ class FakeNearField:
         return [dict(position=(0.5 * (self.x0 + self.x1), zc, 0.0), velocity=(0.0, 0.01 * math.cos(self.t), 0.0),
                      force=(0.0, 1.0, 0.0)) for _ in range(self.nbodies)]
 
+    def body_extents(self):
+        """No footprint: the fake's flat sea has no hull to hide (NearField.body_extents' interface)."""
+        return []
+
     def diagnostics(self):
         return dict(particles=self.particles, substeps=self._substeps, compute_s=0.0, dt_last=1e-3,
                     fluid_volume=float((self.x1 - self.x0)), lost_particles=0)

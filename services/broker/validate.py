@@ -596,16 +596,11 @@ def _body_dict(b: dict, **upd) -> dict:
 _COUPLING_ONLY_ZONE_KEYS = ("relaxation", "velocity_relaxation", "velocity_relaxation_rate")
 
 
-def _standalone_key(scene: dict, decay_time, still_time, *, parsed: bool = False) -> str:
-    """The reuse key of the WEC stand-alone result: zone (without the coupling-only keys), wave, depth,
-    dt and durations.  ``parsed``: ``scene`` is an older key already decoded (its durations kept)."""
-    if parsed:
-        d = dict(scene)
-        d["zone"] = {k: v for k, v in d["zone"].items() if k not in _COUPLING_ONLY_ZONE_KEYS}
-        return json.dumps(d, sort_keys=True)
-    zone = {k: v for k, v in scene["zones"][0].items() if k not in _COUPLING_ONLY_ZONE_KEYS}
-    return json.dumps(dict(zone=zone, wave=scene["wave"], depth=scene["flume"]["depth"], dt=scene["farfield"]["dt"],
-                           decay_time=decay_time, still_time=still_time, version=1), sort_keys=True)
+def _standalone_key(key: dict) -> str:
+    """The reuse key of the WEC stand-alone result (zone, wave, depth, dt, durations) as a string, with
+    the coupling-only zone keys left out; also applied to an older cache's key, which still holds them."""
+    zone = {k: v for k, v in key["zone"].items() if k not in _COUPLING_ONLY_ZONE_KEYS}
+    return json.dumps({**key, "zone": zone}, sort_keys=True)
 
 
 def run_wec_standalone(scene: dict, out_dir: Path, *, decay_time: float = 4.0, still_time: float = 1.5,
@@ -617,13 +612,13 @@ def run_wec_standalone(scene: dict, out_dir: Path, *, decay_time: float = 4.0, s
     from services.nearfield import NearField
 
     out_dir.mkdir(parents=True, exist_ok=True)
-    key = _standalone_key(scene, decay_time, still_time)
+    key = _standalone_key(dict(zone=scene["zones"][0], wave=scene["wave"], depth=scene["flume"]["depth"],
+                               dt=scene["farfield"]["dt"], decay_time=decay_time, still_time=still_time, version=1))
     cache = out_dir / "standalone.json"
     if reuse and cache.exists():
         try:
             old = json.loads(cache.read_text())
-            # an older cache's key still holds the coupling-only zone keys: compare without them
-            if _standalone_key(json.loads(old["key"]), None, None, parsed=True) == key:
+            if _standalone_key(json.loads(old["key"])) == key:
                 log(f"  WEC stand-alone: reusing {cache}")
                 return old["result"]
         except (ValueError, KeyError, TypeError):

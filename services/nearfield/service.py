@@ -95,13 +95,12 @@ def _body(link: ServiceLink, cfg: Configure, factory) -> int:
         # under a floating body the gauge finds the hull, not a free surface: none there (NaN); the
         # broker bridges the gap from the free surface either side (lockstep.returned_surface)
         xq = np.asarray(msg.x_req, float)
-        for lo, hi in (nf.body_extents() if hasattr(nf, "body_extents") else []):
+        for lo, hi in nf.body_extents():
             under = (xq >= lo) & (xq <= hi)
             eta[under] = u[under] = w[under] = np.nan
         d = nf.diagnostics()
         link.send(NearfieldState(
-            **link.header(msg.step, nf.t), zone=link.zone, eta_sph=eta, u_s=np.asarray(u, float),
-            w_s=np.asarray(w, float),
+            **link.header(msg.step, nf.t), zone=link.zone, eta_sph=eta, u_s=u, w_s=w,
             bodies=[BodyState(position=b["position"], velocity=b["velocity"], force=b["force"])
                     for b in nf.bodies_state()],
             diagnostics=Diagnostics(particles=int(d["particles"]), substeps=int(d["substeps"]),
