@@ -9,7 +9,8 @@ as child processes, services.broker.fakes solvers) and reads /timing of results.
   the solvers' own compute: encoding/decoding, Zenoh round trips (Step→FarfieldState,
   Drive→NearfieldState, Feedback), the broker's interface maths and the results append+flush;
 * broker_s: the broker's interface maths alone; write_s: the results append + flush (on the
-  critical path with ``WAVECOUPLE_RESULTS_SYNC=1``, else on the writer thread).
+  critical path with ``WAVECOUPLE_RESULTS_WRITER=sync``, else in the writer process (default) or
+  thread (``WAVECOUPLE_RESULTS_WRITER=thread``).
 
 Prints a Markdown table (median, 99th percentile, worst) to paste into bench/RESULTS_coupling.md.
 """
@@ -48,13 +49,15 @@ def one(steps: int, zones: int, mode: str, out: Path) -> dict:
         br = f["timing/broker_s"][:]
         wr = f["timing/write_s"][:]
     nfmax = nf.max(axis=1) if nf.shape[1] else np.zeros_like(wall)
-    sync = os.environ.get("WAVECOUPLE_RESULTS_SYNC") == "1"
+    how = os.environ.get("WAVECOUPLE_RESULTS_WRITER", "sync" if os.environ.get("WAVECOUPLE_RESULTS_SYNC") == "1"
+                         else "process")
+    sync = how == "sync"
     # wall_s stops before the results append; a synchronous append is on the critical path too
     over = wall - ff - nfmax + (wr if sync else 0.0)
     skip = min(20, len(over) // 10)  # warm-up (first publishes declare the keys, caches fill)
     o, b = over[skip:], br[skip:]
     ms = lambda a, q: 1e3 * float(np.percentile(a, q))  # noqa: E731
-    return dict(writer="sync" if sync else "thread", write_median=ms(wr[skip:], 50), mode=mode, zones=zones, steps=len(wall), median=ms(o, 50), p99=ms(o, 99), worst=1e3 * float(o.max()),
+    return dict(writer=how, write_median=ms(wr[skip:], 50), mode=mode, zones=zones, steps=len(wall), median=ms(o, 50), p99=ms(o, 99), worst=1e3 * float(o.max()),
                 broker_median=ms(b, 50), solver_median=1e3 * float(np.median((ff + nfmax)[skip:])),
                 share=float(o.sum() / wall.sum()), total_s=total)
 

@@ -1,5 +1,6 @@
-"""results.h5: a broker killed with SIGKILL mid-run leaves every finished step readable; the
-broker state is serialisable."""
+"""results.h5: the three writers (in the broker, on a thread, in a child process) write the same
+layout; a broker killed with SIGKILL mid-run leaves every finished step readable; the broker state
+is serialisable."""
 from __future__ import annotations
 
 import json
@@ -15,25 +16,38 @@ import numpy as np
 import pytest
 
 from services.broker.fakes import tiny_scene
-from services.broker.results import ResultsWriter
+from services.broker.results import VANISHED, ResultsProcess, ResultsWriter
 from services.broker.state import BrokerState
 
 
-def test_writer_layout_and_units(tmp_path):
-    w = ResultsWriter(tmp_path / "r.h5", scene_json={"name": "x"}, version="0", run_id="r", mode="two-way",
-                      gauges_x=[1.0, 2.0], zones={"z": dict(x=np.arange(4.0), nbodies=1, nlayers=(3, 3))})
+WRITERS = {
+    "sync": lambda path, **kw: ResultsWriter(path, **kw),
+    "thread": lambda path, **kw: ResultsWriter(path, background=True, **kw),
+    "process": lambda path, **kw: ResultsProcess(path, **kw),
+}
+HEAD = dict(scene_json={"name": "x"}, version="0", run_id="r", mode="two-way")
+
+
+def _step(n, nq=4):
+    return dict(step=n, t=0.1 * (n + 1), gauges_eta=[n, -n],
+                zones={"z": dict(eta_sph=np.zeros(nq), eta=np.ones(nq), eta_ff=np.ones(nq), phi=np.zeros(nq),
+                                 layer_left=np.zeros(3), layer_right=np.zeros(3),
+                                 diagnostics=dict(particles=10, substeps=5 * n, compute_s=0.1, lost_particles=0,
+                                                  fluid_volume=2.5 - 0.001 * n),
+                                 bodies=[dict(position=[1, 2, 3], velocity=[0, 0, 0], force=[0, 9, 0])])},
+                timing=dict(wall_s=0.01, farfield_s=0.001, nearfield_s={"z": 0.005}, broker_s=0.001,
+                            messaging_s=0.003), wall_time_s=0.03 * (n + 1))
+
+
+@pytest.mark.parametrize("writer", WRITERS)
+def test_writer_layout_and_units(tmp_path, writer):
+    w = WRITERS[writer](tmp_path / "r.h5", gauges_x=[1.0, 2.0],
+                        zones={"z": dict(x=np.arange(4.0), nbodies=1, nlayers=(3, 3))}, **HEAD)
     for n in range(3):
-        w.append(step=n, t=0.1 * (n + 1), gauges_eta=[n, -n],
-                 zones={"z": dict(eta_sph=np.zeros(4), eta=np.ones(4), eta_ff=np.ones(4), phi=np.zeros(4),
-                                  layer_left=np.zeros(3), layer_right=np.zeros(3),
-                                  diagnostics=dict(particles=10, substeps=5 * n, compute_s=0.1, lost_particles=0,
-                                                   fluid_volume=2.5 - 0.001 * n),
-                                  bodies=[dict(position=[1, 2, 3], velocity=[0, 0, 0], force=[0, 9, 0])])},
-                 timing=dict(wall_s=0.01, farfield_s=0.001, nearfield_s={"z": 0.005}, broker_s=0.001,
-                             messaging_s=0.003), wall_time_s=0.03 * (n + 1))
-    w.finish("complete", 1.0)
+        w.append(**_step(n))
+    w.finish("complete", 1.0, extra={"services": "x"})
     with h5py.File(tmp_path / "r.h5", "r") as f:
-        assert f.attrs["status"] == "complete" and f.attrs["steps"] == 3
+        assert f.attrs["status"] == "complete" and f.attrs["steps"] == 3 and f.attrs["services"] == "x"
         assert f["gauges/eta"][:].tolist() == [[0, 0], [1, -1], [2, -2]]
         assert f["zones/z/bodies/0/position"].shape == (3, 3)
         assert f["zones/z"].attrs["substeps"] == 10
@@ -41,6 +55,35 @@ def test_writer_layout_and_units(tmp_path):
         assert f["gauges/eta"].attrs["units"] == "m" and f["zones/z/phi"].attrs["units"] == "m2/s"
         assert f["zones/z/fluid_volume"][:].tolist() == [2.5, 2.499, 2.498]
         assert f["zones/z/fluid_volume"].attrs["units"] == "m2"
+
+
+def test_writer_process_raises_opening_errors_as_the_writer_does(tmp_path):
+    with pytest.raises(OSError):
+        ResultsProcess(tmp_path / "no" / "such" / "dir" / "r.h5", gauges_x=[1.0], zones={}, **HEAD)
+    w = ResultsProcess(tmp_path / "r.h5", gauges_x=[1.0, 2.0], zones={}, **HEAD)
+    w.finish("complete", 1.0)
+    with pytest.raises(ValueError, match="cannot resume: /gauges/x"):  # another run's file
+        ResultsProcess(tmp_path / "r.h5", gauges_x=[1.0, 2.0, 3.0], zones={}, resume_step=0, **HEAD)
+    with h5py.File(tmp_path / "r.h5", "r") as f:  # a refused resume changes nothing that matters
+        assert f["gauges/x"][:].tolist() == [1.0, 2.0]
+
+
+def test_writer_process_failure_reaches_the_broker_and_the_file(tmp_path):
+    """A step the writer cannot store (wrong zone width) stops the child; the broker's next append
+    raises naming the file, and the file keeps the steps before it with a failed status."""
+    w = ResultsProcess(tmp_path / "r.h5", gauges_x=[1.0, 2.0],
+                       zones={"z": dict(x=np.arange(4.0), nbodies=1, nlayers=(3, 3))}, **HEAD)
+    w.append(**_step(0))
+    w.append(**_step(1, nq=5))
+    deadline = time.monotonic() + 30
+    with pytest.raises(RuntimeError, match="r.h5 failed"):
+        while time.monotonic() < deadline:
+            w.append(**_step(2))
+            time.sleep(0.05)
+    w.finish("complete", 1.0)
+    with h5py.File(tmp_path / "r.h5", "r") as f:
+        assert f.attrs["steps"] == 1
+        assert f.attrs["status"].startswith("failed: results writing failed")
 
 
 def test_broker_state_round_trip(tmp_path):
@@ -75,8 +118,19 @@ def test_sigkill_broker_mid_run_leaves_finished_steps_readable(tmp_path):
     finally:
         if p.poll() is None:
             p.kill()
+    # the results writer (a child process) sees its pipe close, stores what was sent and says why
+    deadline = time.monotonic() + 30
+    while True:
+        try:
+            with h5py.File(out / "results.h5", "r") as f:
+                if f.attrs["status"] != "running" or time.monotonic() > deadline:
+                    break
+        except OSError:  # still open for writing
+            if time.monotonic() > deadline:
+                raise
+        time.sleep(0.1)
     with h5py.File(out / "results.h5", "r") as f:
-        assert f.attrs["status"] == "running"  # nobody could say otherwise
+        assert f.attrs["status"] == VANISHED
         n = int(f.attrs["steps"])
         assert 8 <= n < 400
         series = []

@@ -149,7 +149,17 @@ def savgol_surface(x_req, eta, h: float, polyorder: int = 2) -> np.ndarray:
         n = x.size - (x.size + 1) % 2
     if n < polyorder + 2:
         return eta.copy()
-    return savgol_filter(eta, n, polyorder, axis=-1, mode="interp")
+    return eta @ _savgol_matrix(x.size, n, polyorder).T
+
+
+@lru_cache(maxsize=64)
+def _savgol_matrix(npts: int, window: int, polyorder: int) -> np.ndarray:
+    """The filter of :func:`savgol_surface` as a matrix (it is linear in η): scipy's ``savgol_filter``
+    (``mode="interp"``) of the identity, built once per grid; a product costs ~µs where the call
+    costs ~0.8 ms per step (its end fits are least-squares solves)."""
+    m = savgol_filter(np.eye(npts), window, polyorder, axis=0, mode="interp")
+    m.setflags(write=False)
+    return m
 
 
 # --------------------------------------------------------------------------- surface potential, eq. 4

@@ -40,14 +40,19 @@ path                                   shape        meaning
 Robustness: every dataset is chunked and resizable along time; each step is appended to all of
 them and the file flushed, so a broker killed between two steps leaves every finished step
 readable (``tests/test_broker_results.py`` kills a broker with SIGKILL mid-run and reads the file).
-With ``background=True`` (the broker's default) the appends happen, in order, on a writer thread
-so that the HDF5 calls (~0.05 ms each, ~20 per step) overlap the next step's solver time instead of
-adding to it; a bounded queue (64 steps) keeps a slow disk from eating memory, and
-:meth:`ResultsWriter.finish` drains it before the final status is written.
+With ``background=True`` the appends happen, in order, on a writer thread so that the HDF5 calls
+(~0.05 ms each, ~20 per step) overlap the next step's solver time instead of adding to it; a bounded
+queue (64 steps) keeps a slow disk from eating memory, and :meth:`ResultsWriter.finish` drains it
+before the final status is written.  The thread still shares the broker's GIL (its HDF5 calls hold
+it), which slows the broker's Zenoh puts and callbacks; :class:`ResultsProcess` (the broker's
+default) runs the same writer in a child process fed through a pipe: a step costs the broker one
+pickle + ``send`` (~0.05 ms), and if the broker is killed the child still writes every step already
+in the pipe, marks the file ``failed: the broker vanished ...`` and closes it.
 """
 from __future__ import annotations
 
 import json
+import os
 import queue
 import threading
 import time
@@ -266,3 +271,150 @@ class ResultsWriter:
             self.f.attrs[k] = v
         self.f.flush()
         self.f.close()
+
+
+# --------------------------------------------------------------------------- the writer in a child process
+
+VANISHED = "failed: the broker vanished (its results pipe closed before the run finished)"
+
+
+def _serve(recv_fd: int, send_fd: int) -> None:
+    """Child process: a synchronous :class:`ResultsWriter` fed through two pipes (:class:`ResultsProcess`)."""
+    import signal
+    from multiprocessing.connection import Connection
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the broker's to handle; it then calls finish
+    inbox, outbox = Connection(recv_fd, writable=False), Connection(send_fd, readable=False)
+    try:
+        w = ResultsWriter(**inbox.recv(), background=False)
+    except BaseException as e:  # noqa: BLE001 - reported to the broker, which raises it
+        outbox.send(("error", isinstance(e, OSError), isinstance(e, ValueError), str(e)))
+        return
+    outbox.send(("ready",))
+    t0 = time.perf_counter()
+    while True:
+        try:
+            msg = inbox.recv()
+        except (EOFError, OSError):
+            w.finish(VANISHED, time.perf_counter() - t0)
+            return
+        if msg[0] == "append":
+            try:
+                w._append(**msg[1])
+            except BaseException as e:  # noqa: BLE001 - the broker raises it at its next append
+                failed = f"{type(e).__name__}: {e}"
+                outbox.send(("error", False, False, failed))
+                w.finish(f"failed: results writing failed: {failed}", time.perf_counter() - t0)
+                return  # the broker sees the exit (a cheap waitpid per step) and reads why
+        else:  # ("finish", status, wall_time_s, extra)
+            _, status, wall, extra = msg
+            w.finish(status, wall, extra)
+            outbox.send(("done",))
+            return
+
+
+class ResultsProcess:
+    """:class:`ResultsWriter` in a child process (same arguments, same ``append`` / ``finish``).
+
+    Why: the HDF5 calls of a writer thread hold the broker's GIL for ~1–2 ms per step, and the
+    broker's Zenoh puts and subscriber callbacks wait for it (bench/coupling_overhead.py).  Here the
+    broker pickles each step onto a pipe (a fresh ``python -c`` child, not multiprocessing's spawn,
+    which would re-import the caller's main script); the pipe's buffer, then ``send`` blocking, bound
+    the memory.  Opening errors (a file that cannot be created, a resume that does not fit) are raised
+    here, in the constructor, as OSError / ValueError, as the in-process writer raises them.
+    """
+
+    def __init__(self, path: Path, *, start_timeout_s: float = 120.0, **kwargs):
+        import subprocess
+        import sys
+        from multiprocessing.connection import Connection
+
+        self.path = Path(path)
+        to_child_r, to_child_w = os.pipe()
+        from_child_r, from_child_w = os.pipe()
+        root = str(Path(__file__).resolve().parents[2])  # the directory holding the services package
+        env = dict(os.environ, PYTHONPATH=os.pathsep.join([root] + [p for p in [os.environ.get("PYTHONPATH")] if p]))
+        self._proc = subprocess.Popen(
+            [sys.executable, "-c", f"from services.broker.results import _serve; _serve({to_child_r}, {from_child_w})"],
+            pass_fds=(to_child_r, from_child_w), env=env, stdin=subprocess.DEVNULL)
+        os.close(to_child_r)
+        os.close(from_child_w)
+        self._out = Connection(to_child_w, readable=False)
+        self._in = Connection(from_child_r, writable=False)
+        self._error: str | None = None
+        try:
+            self._out.send(dict(path=self.path, **kwargs))
+            if not self._in.poll(start_timeout_s):
+                raise OSError(f"the results writer process did not open {self.path} within {start_timeout_s:g} s")
+            reply = self._in.recv()
+        except (EOFError, BrokenPipeError):
+            self._close()
+            raise OSError(f"the results writer process died opening {self.path} "
+                          f"(exit code {self._proc.returncode})") from None
+        except BaseException:
+            self._close()
+            raise
+        if reply[0] == "error":
+            self._close()
+            _, is_os, is_value, text = reply
+            raise (OSError if is_os else ValueError if is_value else RuntimeError)(text)
+
+    def _close(self) -> None:
+        for c in (self._out, self._in):
+            c.close()
+        try:
+            self._proc.wait(10)
+        except Exception:  # noqa: BLE001 - a writer that does not stop is killed
+            self._proc.kill()
+            self._proc.wait()
+
+    def _check(self) -> None:
+        if self._error is None and self._proc.poll() is not None:  # the writer stops early only on an error
+            self._error = f"the writer process exited (code {self._proc.returncode})"
+            try:
+                while self._in.poll():
+                    reply = self._in.recv()
+                    if reply[0] == "error":
+                        self._error = reply[3]
+            except (EOFError, OSError):
+                pass
+        if self._error is not None:
+            raise RuntimeError(f"writing {self.path} failed: {self._error}")
+
+    def append(self, **item) -> None:
+        """Hand one coupling step to the writer process (fields as :meth:`ResultsWriter._append`)."""
+        self._check()
+        try:
+            self._out.send(("append", item))
+        except OSError as e:
+            raise RuntimeError(f"writing {self.path} failed: the writer process is gone "
+                               f"(exit code {self._proc.poll()}): {e}") from None
+
+    def finish(self, status: str, wall_time_s: float, extra: dict | None = None, *, timeout_s: float = 120.0) -> None:
+        """Write the final status once every step sent so far is on disk; stop the child."""
+        try:
+            self._out.send(("finish", status, float(wall_time_s), dict(extra or {})))
+            deadline = time.monotonic() + timeout_s
+            while self._in.poll(max(0.0, deadline - time.monotonic())):
+                if self._in.recv()[0] == "done":
+                    break
+        except (EOFError, OSError):
+            pass  # the child is gone: what it wrote is on disk, flushed step by step
+        self._close()
+
+
+WRITERS = ("process", "thread", "sync")
+
+
+def open_results(path: Path, **kwargs):
+    """The broker's results writer: ``WAVECOUPLE_RESULTS_WRITER`` = ``process`` (default: a child
+    process, :class:`ResultsProcess`), ``thread`` (a writer thread) or ``sync`` (on the broker's
+    critical path; ``WAVECOUPLE_RESULTS_SYNC=1`` is the same).  Raises OSError / ValueError."""
+    how = os.environ.get("WAVECOUPLE_RESULTS_WRITER", "sync" if os.environ.get("WAVECOUPLE_RESULTS_SYNC") == "1"
+                         else "process")
+    if how not in WRITERS:
+        raise ValueError(f"WAVECOUPLE_RESULTS_WRITER={how!r} is not one of {', '.join(WRITERS)}: "
+                         "unset it for the default (process)")
+    if how == "process":
+        return ResultsProcess(path, **kwargs)
+    return ResultsWriter(path, background=how == "thread", **kwargs)

@@ -21,7 +21,7 @@ from schemas.messages import Shutdown
 from services import __version__
 from services.broker.lockstep import checkpoint, form_run, initial_state, resume_files, run_lockstep
 from services.broker.protocol import BrokerLink, RunFailed, log
-from services.broker.results import ResultsWriter
+from services.broker.results import open_results
 from services.transport import Link, open_router
 
 
@@ -88,10 +88,9 @@ def broker_main(link: Link, scene, run_id: str, out_dir: Path, *, progress: bool
         zones = {z.name: dict(x=z.x_req, nbodies=z.nbodies, nlayers=(len(z.layer_z["left"]), len(z.layer_z["right"])))
                  for z in plan.zones.values()}
         try:
-            results = ResultsWriter(out_dir / "results.h5", scene_json=plan.scene_json, version=__version__,
-                                    run_id=run_id, mode=plan.mode, gauges_x=plan.gauges, zones=zones,
-                                    background=os.environ.get("WAVECOUPLE_RESULTS_SYNC") != "1",
-                                    resume_step=None if resumed is None else resumed.step)
+            results = open_results(out_dir / "results.h5", scene_json=plan.scene_json, version=__version__,
+                                   run_id=run_id, mode=plan.mode, gauges_x=plan.gauges, zones=zones,
+                                   resume_step=None if resumed is None else resumed.step)
         except (OSError, ValueError) as e:
             raise RunFailed(str(e)) from None
         if resumed is not None:
