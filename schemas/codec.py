@@ -51,6 +51,9 @@ class ContractError(ValueError):
 
 
 _ALLOWED_DT = {np.dtype(k): v for k, v in _ALLOWED.items()}  # native dtypes: no dtype.name string per call
+_WIRE_DT = {w: np.dtype(w) for w in _WIRE_OK}                     # wire string -> dtype (built once, not per array)
+_NATIVE_DT = {w: d.newbyteorder("=") for w, d in _WIRE_DT.items()}
+_PACK_ARRAY_HEADER = msgpack.Packer(use_bin_type=True)
 
 
 def _pack_array(a: np.ndarray) -> msgpack.ExtType:
@@ -59,8 +62,8 @@ def _pack_array(a: np.ndarray) -> msgpack.ExtType:
         raise ContractError("", f"array dtype {a.dtype} is not allowed on the wire (allowed: {', '.join(_ALLOWED)})")
     if a.ndim > MAX_NDIM:
         raise ContractError("", f"array with {a.ndim} dimensions (at most {MAX_NDIM})")
-    le = np.asarray(a, dtype=np.dtype(wire))  # (ascontiguousarray would turn 0-d into 1-d)
-    payload = msgpack.packb([wire, list(le.shape), le.tobytes(order="C")], use_bin_type=True)
+    le = np.asarray(a, dtype=_WIRE_DT[wire])  # (ascontiguousarray would turn 0-d into 1-d)
+    payload = _PACK_ARRAY_HEADER.pack([wire, list(le.shape), le.tobytes(order="C")])
     return msgpack.ExtType(NDARRAY_EXT, payload)
 
 
@@ -79,14 +82,14 @@ def _unpack_array(data: bytes) -> np.ndarray:
         raise ContractError("", f"array shape {shape!r} must be a list of at most {MAX_NDIM} non-negative ints")
     if not isinstance(buf, (bytes, bytearray)):
         raise ContractError("", "array data must be bytes")
-    dtype = np.dtype(dt)
+    dtype = _WIRE_DT[dt]
     n = 1
     for s in shape:
         n *= s
     if n * dtype.itemsize != len(buf):
         raise ContractError("", f"array of shape {shape} and dtype {dt} needs {n * dtype.itemsize} bytes, got {len(buf)}")
     arr = np.frombuffer(buf, dtype=dtype).reshape(shape)
-    return arr.astype(dtype.newbyteorder("="), copy=True)
+    return arr.astype(_NATIVE_DT[dt], copy=True)  # writable, native byte order
 
 
 def _default(obj: Any):

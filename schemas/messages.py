@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 from typing import Annotated, Any, Literal, Optional, Union
 
 import numpy as np
@@ -67,8 +68,11 @@ def _array_validator(kind: str, ndim: int, finite: bool):
             raise ValueError(f"expected an array of {kind}, got {type(v).__name__}")
         if a.ndim != ndim:
             raise ValueError(f"expected a {ndim}-D array, got shape {list(a.shape)}")
-        a = a.astype(target, copy=False)
-        if finite and kind == "float" and a.size and not np.isfinite(a).all():
+        if a.dtype != target:
+            a = a.astype(target)
+        # the sum is finite when every value is (~1 µs against ~2 µs for isfinite().all() on a
+        # small array); a non-finite sum is then checked element by element (it may be an overflow)
+        if finite and kind == "float" and a.size and not math.isfinite(a.sum()) and not np.isfinite(a).all():
             bad = int(np.flatnonzero(~np.isfinite(a.ravel()))[0])
             raise ValueError(f"non-finite value {a.ravel()[bad]} at flat index {bad} (must be finite)")
         return a

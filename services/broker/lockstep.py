@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Callable
 
@@ -40,8 +41,10 @@ class ZonePlan:
     # SPH velocity-relaxation grids per side: (columns x, levels z), m; empty when off
     relax_grid: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
 
+    @cached_property
     def relax_points(self) -> dict[str, Points]:
-        """The grid nodes, z-major, as far-field sample sets relax_left / relax_right."""
+        """The grid nodes, z-major, as far-field sample sets relax_left / relax_right (fixed for the
+        run: built once, sent in every Step)."""
         out = {}
         for side, (xs, zs) in self.relax_grid.items():
             X, Z = np.meshgrid(xs, zs)
@@ -304,7 +307,7 @@ def run_lockstep(bl: BrokerLink, plan: Plan, state: BrokerState, results=None, *
 
         # 1. far field: step n → n+1, sampling u at the layers' current positions
         points = {z.name: {**{s: Points(x=z.layer_x_rest[s] + state.disp(z.name, s), z=z.layer_z[s]) for s in SIDES},
-                           **z.relax_points()}
+                           **z.relax_points}
                   for z in plan.zones.values()} if plan.coupled else {}
         step = Step(**hdr(n, t_n), dt=dt, points=points)
         bl.send("farfield", None, step)
