@@ -6,6 +6,7 @@ acc_h of η_SPH at the zone centre and their absolute errors (m), from
 
     python bench/validation_convergence.py [--dps 0.1,0.05,0.025] [--out runs/validation_convergence]
         [--reuse DIR]   # a quick campaign folder whose II run is the dp it was run at
+        [--duration S]  # a longer record than the preset's 18 s: more steady waves in the window
 
 Result: bench/RESULTS_validation.md, section "convergence".
 """
@@ -28,19 +29,21 @@ def main(argv=None) -> int:
     p.add_argument("--dps", default="0.1,0.05,0.025")
     p.add_argument("--out", default="runs/validation_convergence")
     p.add_argument("--reuse", help="a quick campaign folder: its II run is used for the quick dp")
+    p.add_argument("--duration", type=float, default=None, help="run.duration (s); default: the preset's (18 s)")
     a = p.parse_args(argv)
+    more = [] if a.duration is None else [f"run.duration={a.duration:g}"]
     dps = [float(v) for v in a.dps.split(",")]
     _, base = V.preset_scene("II", "quick")
     dp_quick = float(base["zones"][0]["dp"])
     log = lambda m: print(time.strftime("%H:%M:%S"), m, flush=True)  # noqa: E731
     rows = []
     for dp in dps:
-        if a.reuse and abs(dp - dp_quick) < 1e-12:
+        if a.reuse and abs(dp - dp_quick) < 1e-12 and not more:
             out = Path(a.reuse)
             V.run_validation("quick", ["II"], out, reuse=True, log=log)
         else:
             out = Path(a.out) / f"dp{dp:g}"
-            V.run_validation("quick", ["II"], out, extra={"II": [f"zones.0.dp={dp}"]}, reuse=True, log=log)
+            V.run_validation("quick", ["II"], out, extra={"II": [f"zones.0.dp={dp}"] + more}, reuse=True, log=log)
         r = json.loads((out / "validation.json").read_text())["results"]["II"]
         s = (r.get("rows") or {}).get("sph") or {}
         rows.append(dict(dp=dp, H_over_dp=0.08 / dp, crest_acc=s.get("crest_acc"), trough_acc=s.get("trough_acc"),
@@ -52,8 +55,10 @@ def main(argv=None) -> int:
     Path(a.out).mkdir(parents=True, exist_ok=True)
     (Path(a.out) / "convergence.json").write_text(json.dumps(V._json_clean(rows), indent=1))
     f = V._f
-    lines = [f"Command: `python bench/validation_convergence.py --dps {a.dps}`; wave II (stokes2 H 0.08 T 2 d 1), "
-             "two-way, scenes/wave2_stokes2_quick.toml with the quick preset's overrides (coefsound 10, 18 s, 1 thread) and zones.0.dp set; η_SPH at the "
+    dur = "18 s" if a.duration is None else f"{a.duration:g} s instead of 18"
+    lines = [f"Command: `python bench/validation_convergence.py --dps {a.dps}"
+             + ("" if a.duration is None else f" --duration {a.duration:g}") + "`; wave II (stokes2 H 0.08 T 2 d 1), "
+             f"two-way, scenes/wave2_stokes2_quick.toml with the quick preset's overrides (coefsound 10, {dur}, 1 thread) and zones.0.dp set; η_SPH at the "
              "zone centre over the steady window against Stokes 2nd order.", "",
              "| dp (m) | H/dp | waves | crest acc % | crest abs err (mm) | crest acc_h | trough acc % | "
              "trough abs err (mm) | trough acc_h | Kr zone | coupled wall (s) |",

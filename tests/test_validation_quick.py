@@ -114,11 +114,10 @@ def test_zone_reflection_below_10_percent(campaign, case):
 
 
 # Issue 5: "two-way coupling must not spoil the far field": the far-field surface 5 m downstream of the zone
-# within 3 % of the far-field-alone run.  Measured for II: crest −3.4 %, trough −4.0 % (session 3 −3.6 / −4.3 %; at 50 1/s −4.7 / −4.9 %;
-# with 1.0 m relaxations −5.9 / −5.6 %, and −5.0 / −5.4 % at dp 0.025 m): the far field downstream carries the
-# wave the SPH zone transmits, and the zone's wave is 2–4 % low (VALIDATION.md, addendum 3).  A strict xfail: the day it
-# passes, the suite says so.
-@pytest.mark.xfail(strict=True, reason="measured −3.4 / −4.0 % against the far field alone 5 m downstream (issue 5 asks 3 %)")
+# within 3 % of the far-field-alone run.  Measured for II: crest −2.0 %, trough −2.5 % with the quick scenes'
+# 2.0 m relaxations (session 5; with 1.5 m −3.4 / −4.0 %, with 1.0 m −5.9 / −5.6 %): the far field downstream
+# carries the wave the SPH zone transmits, and the free SPH wave at this dp loses ~1.5 % of its height per
+# metre, so the free stretch between the relaxations sets the margin (VALIDATION.md, addendum 5).
 def test_far_field_5m_downstream_of_the_zone_within_3_percent_of_far_field_alone(campaign, campaign_dir):
     """Crest and trough of the far-field gauge at x = 30 m (5 m downstream of the zone [20, 25] m), averaged
     over the steady window, coupled two-way against the far-field-alone run of the same scene."""

@@ -34,7 +34,7 @@ path                                   shape        meaning
 ``/timing/broker_s``                   (nt,)        s, broker interface maths + results writing
 ``/timing/messaging_s``                (nt,)        s, the rest: wall − far field − slowest zone − broker
 ``/timing/write_s``                    (nt,)        s, appending this step to results.h5 (off the
-                                                    critical path: a writer thread)
+                                                    critical path: the writer process)
 =====================================  ===========  ==============================================
 
 Robustness: every dataset is chunked and resizable along time; each step is appended to all of
