@@ -249,13 +249,97 @@ def _write_q(F, Q, i, rho0):
 
 
 # ---------------------------------------------------------------------------
-# the fused interaction pass
+# the fused interaction pass: pair terms, neighbour list, the passes
 # ---------------------------------------------------------------------------
+@njit(cache=True, fastmath=True, inline="always")
+def _pair_consts(h, alpha, ddtgz, rho0, inv_gamma, alpha_bound):
+    """float32 constants of the pair terms: eta^2, 1, 1/(2h), the Wendland C2 2D
+    gradient factor, the two rho^H Taylor coefficients, alpha h (fluid-fluid and
+    fluid-boundary), 2 rho0, 0."""
+    f4 = np.float32
+    return (f4(0.01 * h * h), f4(1.0), f4(0.5 / h), f4(-35.0 / (4.0 * math.pi * h * h * h * h)),
+            f4(ddtgz * rho0 * inv_gamma), f4(0.5 * ddtgz * ddtgz * rho0 * inv_gamma * (inv_gamma - 1.0)),
+            f4(alpha * h), f4(alpha_bound * h), f4(2.0 * rho0), f4(0.0))
+
+
+@njit(cache=True, fastmath=True, inline="always")
+def _pair_ff(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q, j, k):
+    """Fluid i, fluid j (r_ij = (dxd, dzd) in float64, r2d = |r_ij|^2 < 4h^2):
+    (m-free) contributions to drho_i/dt (continuity), D_i (Fourtakas diffusion,
+    sign included), v_ij.r_ij/(r^2+eta^2) (viscous dt) and -dv_i/dt (the pressure
+    and viscosity factor times r_ij), float32; ``k`` = :func:`_pair_consts`."""
+    eta2, one, half_inv_h, kfac, ddt_a, ddt_b, alpha_h, _ab, rho0x2, zero = k
+    dx = np.float32(dxd)
+    dz = np.float32(dzd)
+    r2 = np.float32(r2d)
+    t = one - half_inv_h * math.sqrt(r2)
+    fac = kfac * t * t * t
+    dot_vr = (ui - Q[j, QU]) * dx + (wi - Q[j, QW]) * dz
+    irj = Q[j, QIR]
+    rdj = Q[j, QRD]
+    inv_r2e = one / (r2 + eta2)
+    drh = (ddt_a + ddt_b * dz) * dz
+    dd = ((rdj - rdi) - drh) * fac * r2 * inv_r2e * irj
+    dvr = dot_vr * inv_r2e
+    pv = (pi + Q[j, QP]) * iri * irj
+    if dot_vr < zero:
+        pv -= alpha_h * (ci + Q[j, QC]) * dvr / (rho0x2 + rdi + rdj)
+    pf = pv * fac
+    return fac * dot_vr, dd, dvr, pf * dx, pf * dz
+
+
+@njit(cache=True, fastmath=True, inline="always")
+def _pair_fb(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q, j, k):
+    """Fluid i, boundary j: as :func:`_pair_ff` without diffusion (returns 0 for
+    it) and with alpha_bound."""
+    eta2, one, half_inv_h, kfac, _a, _b, _ah, alpha_bh, rho0x2, zero = k
+    dx = np.float32(dxd)
+    dz = np.float32(dzd)
+    r2 = np.float32(r2d)
+    t = one - half_inv_h * math.sqrt(r2)
+    fac = kfac * t * t * t
+    dot_vr = (ui - Q[j, QU]) * dx + (wi - Q[j, QW]) * dz
+    irj = Q[j, QIR]
+    inv_r2e = one / (r2 + eta2)
+    dvr = dot_vr * inv_r2e
+    pv = (pi + Q[j, QP]) * iri * irj
+    if dot_vr < zero:
+        pv -= alpha_bh * (ci + Q[j, QC]) * dvr / (rho0x2 + rdi + Q[j, QRD])
+    pf = pv * fac
+    return fac * dot_vr, pf * dx, pf * dz, dvr
+
+
+@njit(cache=True, fastmath=True, inline="always")
+def _pair_bf(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q, j, k, body):
+    """Boundary i, fluid j: continuity; for a BODY particle also the momentum
+    terms (its share of the fluid's force), else 0."""
+    eta2, one, half_inv_h, kfac, _a, _b, _ah, alpha_bh, rho0x2, zero = k
+    dx = np.float32(dxd)
+    dz = np.float32(dzd)
+    r2 = np.float32(r2d)
+    t = one - half_inv_h * math.sqrt(r2)
+    fac = kfac * t * t * t
+    dot_vr = (ui - Q[j, QU]) * dx + (wi - Q[j, QW]) * dz
+    pfx = zero
+    pfz = zero
+    if body:
+        irj = Q[j, QIR]
+        pv = (pi + Q[j, QP]) * iri * irj
+        if dot_vr < zero:
+            inv_r2e = one / (r2 + eta2)
+            pv -= (alpha_bh * (ci + Q[j, QC]) * dot_vr * inv_r2e
+                   / (rho0x2 + rdi + Q[j, QRD]))
+        pf = pv * fac
+        pfx = pf * dx
+        pfz = pf * dz
+    return fac * dot_vr, pfx, pfz
+
+
 @njit(parallel=True, fastmath=True, cache=True, boundscheck=False, error_model="numpy")
 def interact(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, h, mass, alpha, ddt_coef, ddtgz,
              rho0, inv_gamma, gravity, alpha_bound):
-    """One gather pass over the 5x5 neighbouring cells (size h) for every
-    particle: continuity (DualSPHysics eq. 6, drho_i/dt = sum_j m_j v_ij .
+    """One gather pass over the 5x5 neighbouring cells for every particle:
+    continuity (DualSPHysics eq. 6, drho_i/dt = sum_j m_j v_ij .
     grad_i W_ij), density diffusion (Fourtakas 2019, fluid-fluid pairs),
     momentum with the symmetric pressure term and Monaghan viscosity, and
     the viscous time-step term max_j v_ij.r_ij/(r^2+eta^2).  Fluid particles
@@ -266,29 +350,24 @@ def interact(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, h, mass, alpha, ddt_co
     ViscoBoundFactor in place of alpha.  Writes A; allocates nothing.
 
     The equations are those of the small functions above, written out with
-    1/rho precomputed; r_ij is formed in float64 from F and rounded to
-    float32, the pair terms are float32 (``Q``), and each particle's sums are
-    accumulated in float64.  Measured (still-water tank, 2 s): float32
-    accumulators let the density drift (deep pressure error 2.3 % against
-    1.6 % in float64); float64 accumulators give the float64 result (1.6 %)
-    at 10 % more time than float32 ones and 2.5x less than all-float64."""
+    1/rho precomputed (:func:`_pair_ff`, :func:`_pair_fb`, :func:`_pair_bf`);
+    r_ij is formed in float64 from F and rounded to float32, the pair terms
+    are float32 (``Q``), and each particle's sums are accumulated in float64.
+    Measured (still-water tank, 2 s): float32 accumulators let the density
+    drift (deep pressure error 2.3 % against 1.6 % in float64); float64
+    accumulators give the float64 result (1.6 %) at 10 % more time than
+    float32 ones and 2.5x less than all-float64.
+
+    The stepping uses :func:`interact_list` (the same sums over the neighbour
+    list, in the same order); this cell pass is its fallback for a second
+    pass whose positions have drifted beyond the list's skin."""
     x = F[X]
     z = F[Z]
     kind = I[KIND]
     cell = I[CELL]
     ncell = ncx * ncz
-    f4 = np.float32
     h2x4 = 4.0 * h * h
-    eta2 = f4(0.01 * h * h)
-    one = f4(1.0)
-    zero = f4(0.0)
-    half_inv_h = f4(0.5 / h)
-    kfac = f4(-35.0 / (4.0 * math.pi * h * h * h * h))   # Wendland C2 2D gradient factor
-    ddt_a = f4(ddtgz * rho0 * inv_gamma)                   # rho^H Taylor coefficients
-    ddt_b = f4(0.5 * ddtgz * ddtgz * rho0 * inv_gamma * (inv_gamma - 1.0))
-    alpha_h = f4(alpha * h)
-    alpha_bh = f4(alpha_bound * h)
-    rho0x2 = f4(2.0 * rho0)
+    k = _pair_consts(h, alpha, ddtgz, rho0, inv_gamma, alpha_bound)
     nblk = (nact + BLK - 1) // BLK
     for lane in prange(NLANE):
         for blk in range(lane, nblk, NLANE):
@@ -306,7 +385,7 @@ def interact(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, h, mass, alpha, ddt_co
                 azi = 0.0
                 dri = 0.0
                 ddi = 0.0
-                visc = zero
+                visc = np.float32(0.0)
                 ci_cell = cell[i]
                 iz = ci_cell // ncx
                 ix = ci_cell - iz * ncx
@@ -315,7 +394,6 @@ def interact(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, h, mass, alpha, ddt_co
                 jx0 = ix - 2 if ix > 1 else 0
                 jx1 = ix + 2 if ix < ncx - 2 else ncx - 1
                 if ki == FLUID:
-                    # fluid neighbours: continuity, diffusion, momentum
                     for jz in range(jz0, jz1 + 1):
                         row = jz * ncx
                         for j in range(cell_start[row + jx0], cell_start[row + jx1 + 1]):
@@ -324,28 +402,13 @@ def interact(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, h, mass, alpha, ddt_co
                             r2d = dxd * dxd + dzd * dzd
                             if r2d >= h2x4 or r2d < 1e-18:
                                 continue
-                            dx = f4(dxd)
-                            dz = f4(dzd)
-                            r2 = f4(r2d)
-                            t = one - half_inv_h * math.sqrt(r2)
-                            fac = kfac * t * t * t
-                            dot_vr = (ui - Q[j, QU]) * dx + (wi - Q[j, QW]) * dz
-                            dri += fac * dot_vr
-                            irj = Q[j, QIR]
-                            rdj = Q[j, QRD]
-                            inv_r2e = one / (r2 + eta2)
-                            drh = (ddt_a + ddt_b * dz) * dz
-                            ddi -= ((rdj - rdi) - drh) * fac * r2 * inv_r2e * irj
-                            dvr = dot_vr * inv_r2e
-                            if dvr > visc:
-                                visc = dvr
-                            pv = (pi + Q[j, QP]) * iri * irj
-                            if dot_vr < zero:
-                                pv -= alpha_h * (ci + Q[j, QC]) * dvr / (rho0x2 + rdi + rdj)
-                            pf = pv * fac
-                            axi -= pf * dx
-                            azi -= pf * dz
-                    # boundary neighbours: continuity, momentum
+                            a, b, c, px, pz = _pair_ff(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q, j, k)
+                            dri += a
+                            ddi -= b
+                            if c > visc:
+                                visc = c
+                            axi -= px
+                            azi -= pz
                     for jz in range(jz0, jz1 + 1):
                         row = ncell + jz * ncx
                         for j in range(cell_start[row + jx0], cell_start[row + jx1 + 1]):
@@ -354,24 +417,12 @@ def interact(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, h, mass, alpha, ddt_co
                             r2d = dxd * dxd + dzd * dzd
                             if r2d >= h2x4 or r2d < 1e-18:
                                 continue
-                            dx = f4(dxd)
-                            dz = f4(dzd)
-                            r2 = f4(r2d)
-                            t = one - half_inv_h * math.sqrt(r2)
-                            fac = kfac * t * t * t
-                            dot_vr = (ui - Q[j, QU]) * dx + (wi - Q[j, QW]) * dz
-                            dri += fac * dot_vr
-                            irj = Q[j, QIR]
-                            inv_r2e = one / (r2 + eta2)
-                            dvr = dot_vr * inv_r2e
-                            if dvr > visc:
-                                visc = dvr
-                            pv = (pi + Q[j, QP]) * iri * irj
-                            if dot_vr < zero:
-                                pv -= alpha_bh * (ci + Q[j, QC]) * dvr / (rho0x2 + rdi + Q[j, QRD])
-                            pf = pv * fac
-                            axi -= pf * dx
-                            azi -= pf * dz
+                            a, px, pz, c = _pair_fb(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q, j, k)
+                            dri += a
+                            if c > visc:
+                                visc = c
+                            axi -= px
+                            azi -= pz
                 else:
                     body = ki == BODY
                     for jz in range(jz0, jz1 + 1):
@@ -382,23 +433,10 @@ def interact(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, h, mass, alpha, ddt_co
                             r2d = dxd * dxd + dzd * dzd
                             if r2d >= h2x4 or r2d < 1e-18:
                                 continue
-                            dx = f4(dxd)
-                            dz = f4(dzd)
-                            r2 = f4(r2d)
-                            t = one - half_inv_h * math.sqrt(r2)
-                            fac = kfac * t * t * t
-                            dot_vr = (ui - Q[j, QU]) * dx + (wi - Q[j, QW]) * dz
-                            dri += fac * dot_vr
-                            if body:
-                                irj = Q[j, QIR]
-                                pv = (pi + Q[j, QP]) * iri * irj
-                                if dot_vr < zero:
-                                    inv_r2e = one / (r2 + eta2)
-                                    pv -= (alpha_bh * (ci + Q[j, QC]) * dot_vr * inv_r2e
-                                           / (rho0x2 + rdi + Q[j, QRD]))
-                                pf = pv * fac
-                                axi -= pf * dx
-                                azi -= pf * dz
+                            a, px, pz = _pair_bf(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q, j, k, body)
+                            dri += a
+                            axi -= px
+                            azi -= pz
                 A[AX, i] = mass * axi
                 A[AZ, i] = mass * azi - (gravity if ki == FLUID else 0.0)
                 A[DRHO, i] = mass * (dri + ddt_coef * ddi)
