@@ -443,6 +443,208 @@ def interact(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, h, mass, alpha, ddt_co
                 A[VISC, i] = visc
 
 
+# ---------------------------------------------------------------------------
+# Verlet neighbour list (radius 2 cs = 2h + skin), reused while the drift allows
+# ---------------------------------------------------------------------------
+@njit(parallel=True, fastmath=True, cache=True, boundscheck=False)
+def build_list(F, I, cell_start, ncx, ncz, nfl, nact, r2list, nbr, nnf, nn, ref, lmax):
+    """Neighbour list of every active particle from the 5x5 cells of size cs
+    (just after :func:`sort_by_cell`): every j != i with |r_i - r_j| < 2 cs,
+    ``r2list`` = (2 cs)^2, in the order of the cell pass (fluid block, then for a
+    fluid particle the boundary block), so that :func:`interact_list` sums in
+    the same order as :func:`interact`.  nbr[i, :nnf[i]] are fluid neighbours,
+    nbr[i, nnf[i]:nn[i]] boundary ones (none for a boundary particle).
+    ``ref`` (2, N) keeps the positions the list was built at.  A row holds
+    nbr.shape[1] entries; the counts are the true ones, so the caller sees an
+    overflow as a count beyond that.  ``lmax`` (NLANE,) is scratch.  Returns
+    the largest count."""
+    x = F[X]
+    z = F[Z]
+    kind = I[KIND]
+    cell = I[CELL]
+    ncell = ncx * ncz
+    cap = nbr.shape[1]
+    nblk = (nact + BLK - 1) // BLK
+    for lane in prange(NLANE):
+        m = 0
+        for blk in range(lane, nblk, NLANE):
+            for i in range(blk * BLK, min(nact, (blk + 1) * BLK)):
+                xi = x[i]
+                zi = z[i]
+                ref[0, i] = xi
+                ref[1, i] = zi
+                ci_cell = cell[i]
+                iz = ci_cell // ncx
+                ix = ci_cell - iz * ncx
+                jz0 = iz - 2 if iz > 1 else 0
+                jz1 = iz + 2 if iz < ncz - 2 else ncz - 1
+                jx0 = ix - 2 if ix > 1 else 0
+                jx1 = ix + 2 if ix < ncx - 2 else ncx - 1
+                cnt = 0
+                for jz in range(jz0, jz1 + 1):
+                    row = jz * ncx
+                    for j in range(cell_start[row + jx0], cell_start[row + jx1 + 1]):
+                        dx = xi - x[j]
+                        dz = zi - z[j]
+                        if dx * dx + dz * dz < r2list and j != i:
+                            if cnt < cap:
+                                nbr[i, cnt] = j
+                            cnt += 1
+                nnf[i] = cnt
+                if kind[i] == FLUID:
+                    for jz in range(jz0, jz1 + 1):
+                        row = ncell + jz * ncx
+                        for j in range(cell_start[row + jx0], cell_start[row + jx1 + 1]):
+                            dx = xi - x[j]
+                            dz = zi - z[j]
+                            if dx * dx + dz * dz < r2list:
+                                if cnt < cap:
+                                    nbr[i, cnt] = j
+                                cnt += 1
+                nn[i] = cnt
+                if cnt > m:
+                    m = cnt
+        lmax[lane] = m
+    m = 0
+    for lane in range(NLANE):
+        if lmax[lane] > m:
+            m = lmax[lane]
+    return m
+
+
+@njit(parallel=True, fastmath=True, cache=True, boundscheck=False, error_model="numpy")
+def interact_list(F, I, Q, A, nbr, nnf, nn, nact, h, mass, alpha, ddt_coef, ddtgz,
+                  rho0, inv_gamma, gravity, alpha_bound):
+    """:func:`interact` over the neighbour list of :func:`build_list`: the same
+    pair terms, summed in the same order; valid while no particle has moved
+    more than skin/2 from where the list was built (every pair within 2h is
+    then in the list).  The candidate test of the cell pass (~72 candidates
+    for ~36 neighbours, ~9 of its 22 ms at 54 556 particles) is paid once per
+    list build instead of twice per step."""
+    x = F[X]
+    z = F[Z]
+    kind = I[KIND]
+    h2x4 = 4.0 * h * h
+    k = _pair_consts(h, alpha, ddtgz, rho0, inv_gamma, alpha_bound)
+    nblk = (nact + BLK - 1) // BLK
+    for lane in prange(NLANE):
+        for blk in range(lane, nblk, NLANE):
+            for i in range(blk * BLK, min(nact, (blk + 1) * BLK)):
+                ki = kind[i]
+                xi = x[i]
+                zi = z[i]
+                ui = Q[i, QU]
+                wi = Q[i, QW]
+                rdi = Q[i, QRD]
+                iri = Q[i, QIR]
+                pi = Q[i, QP]
+                ci = Q[i, QC]
+                axi = 0.0
+                azi = 0.0
+                dri = 0.0
+                ddi = 0.0
+                visc = np.float32(0.0)
+                n1 = nnf[i]
+                if ki == FLUID:
+                    for q in range(n1):
+                        j = nbr[i, q]
+                        dxd = xi - x[j]
+                        dzd = zi - z[j]
+                        r2d = dxd * dxd + dzd * dzd
+                        if r2d >= h2x4 or r2d < 1e-18:
+                            continue
+                        a, b, c, px, pz = _pair_ff(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q, j, k)
+                        dri += a
+                        ddi -= b
+                        if c > visc:
+                            visc = c
+                        axi -= px
+                        azi -= pz
+                    for q in range(n1, nn[i]):
+                        j = nbr[i, q]
+                        dxd = xi - x[j]
+                        dzd = zi - z[j]
+                        r2d = dxd * dxd + dzd * dzd
+                        if r2d >= h2x4 or r2d < 1e-18:
+                            continue
+                        a, px, pz, c = _pair_fb(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q, j, k)
+                        dri += a
+                        if c > visc:
+                            visc = c
+                        axi -= px
+                        azi -= pz
+                else:
+                    body = ki == BODY
+                    for q in range(n1):
+                        j = nbr[i, q]
+                        dxd = xi - x[j]
+                        dzd = zi - z[j]
+                        r2d = dxd * dxd + dzd * dzd
+                        if r2d >= h2x4 or r2d < 1e-18:
+                            continue
+                        a, px, pz = _pair_bf(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q, j, k, body)
+                        dri += a
+                        axi -= px
+                        azi -= pz
+                A[AX, i] = mass * axi
+                A[AZ, i] = mass * azi - (gravity if ki == FLUID else 0.0)
+                A[DRHO, i] = mass * (dri + ddt_coef * ddi)
+                A[VISC, i] = visc
+
+
+@njit(parallel=True, cache=True)
+def list_drift(F, I, ref, nfl, nact, hdt, gx0, gz0, inv_cs, ncx, ncz, bpos, bvel, red):
+    """How far the list of :func:`build_list` is from going stale: the largest
+    |r_i - ref_i| + 1.5 hdt s_i over active particles (m), s_i a bound on the
+    speed of its coming half step (|v_i| for fluid and layers, |V| + |Omega|
+    |r_i - X| for a body particle); 1.5 is margin (the predictor checks the half
+    step exactly).  Flag (1) when some fluid particle is LOST (the corrector
+    marks it; the next sort moves it out) or outside the grid (the sort makes
+    it LOST): both need a sort.  Parallel over fixed chunks, then serial (max
+    is exact: independent of the thread count).  ``red`` (nchunk, 3) scratch."""
+    nch = red.shape[0]
+    x = F[X]
+    z = F[Z]
+    u = F[U]
+    w = F[W]
+    kind = I[KIND]
+    grp = I[GRP]
+    for c in prange(nch):
+        a0 = (nact * c) // nch
+        a1 = (nact * (c + 1)) // nch
+        emax = 0.0
+        flag = 0.0
+        for i in range(a0, a1):
+            k = kind[i]
+            dx = x[i] - ref[0, i]
+            dz = z[i] - ref[1, i]
+            if k == BODY:
+                g = grp[i]
+                s = (math.sqrt(bvel[g, 0] * bvel[g, 0] + bvel[g, 1] * bvel[g, 1])
+                     + abs(bvel[g, 2]) * math.sqrt((x[i] - bpos[g, 0]) ** 2 + (z[i] - bpos[g, 1]) ** 2))
+            else:
+                s = math.sqrt(u[i] * u[i] + w[i] * w[i])
+            e = math.sqrt(dx * dx + dz * dz) + 1.5 * hdt * s
+            if e > emax:
+                emax = e
+            if i < nfl:
+                if k == LOST:
+                    flag = 1.0
+                else:
+                    fx = (x[i] - gx0) * inv_cs
+                    fz = (z[i] - gz0) * inv_cs
+                    if not (fx >= 0.0 and fz >= 0.0 and fx < ncx and fz < ncz):
+                        flag = 1.0
+        red[c, 0] = emax
+        red[c, 1] = flag
+    emax = 0.0
+    flag = 0.0
+    for c in range(nch):
+        emax = max(emax, red[c, 0])
+        flag = max(flag, red[c, 1])
+    return emax, flag > 0.0
+
+
 @njit(parallel=True, cache=True)
 def reduce_step(F, I, A, nfl, nact, mass, bpos, bforce, red):
     """Reductions after an interaction pass: the largest fluid acceleration,
@@ -610,7 +812,7 @@ def _grid_bilinear(G, r, s, gx0, gdx, gz0, gdz, px, pz):
 
 
 @njit(parallel=True, fastmath=FM, cache=True)
-def corrector(F, I, A, nact, dt, rho0, b, c0, gamma, layer_d, layer_v, bpos, bvel,
+def corrector(F, I, A, Q, nact, dt, rho0, b, c0, gamma, layer_d, layer_v, bpos, bvel,
               damping, rho_min, rho_max, rlx, rgrid, s_rel):
     """Symplectic corrector (DualSPHysics eqs. 25-26):
     v^{n+1} = v^n + dt a^{n+1/2},  r^{n+1} = r^n + dt (v^n + v^{n+1})/2,
@@ -626,7 +828,8 @@ def corrector(F, I, A, nact, dt, rho0, b, c0, gamma, layer_d, layer_v, bpos, bve
     between x_in and x_edge the new velocity is pulled toward the target field,
     v <- v + min(1, dt rate f^2) (v_target - v), f = (x - x_in)/(x_edge - x_in) in [0, 1],
     v_target bilinear in (x, z) on the grid and linear in time (``s_rel`` = the fraction of
-    the coupling interval at the end of this sub-step)."""
+    the coupling interval at the end of this sub-step).  Refreshes ``Q`` for the
+    next step's first pass (a step that reuses the neighbour list does not sort)."""
     hdt = 0.5 * dt
     kind = I[KIND]
     grp = I[GRP]
@@ -680,6 +883,7 @@ def corrector(F, I, A, nact, dt, rho0, b, c0, gamma, layer_d, layer_v, bpos, bve
             F[RHO, i] = r if r > rho0 else rho0
             _boundary_kinematics(F, i, k, grp[i], layer_d, layer_v, bpos, bvel)
         _eos_row(F, i, rho0, b, c0, gamma)
+        _write_q(F, Q, i, rho0)
 
 
 @njit(parallel=True, cache=True)
@@ -696,21 +900,29 @@ def set_boundaries(F, I, n, layer_d, layer_v, bpos, bvel):
 # ---------------------------------------------------------------------------
 # the whole sub-step loop
 # ---------------------------------------------------------------------------
-# par: the physical constants, in this order
+# par: the physical constants, in this order (P_SKIN: the neighbour list's skin, m)
 (P_H, P_MASS, P_ALPHA, P_DDT, P_DDTGZ, P_RHO0, P_INVG, P_G, P_B, P_C0, P_GAMMA, P_CFL,
- P_RHOMIN, P_RHOMAX, P_GX0, P_GZ0, P_INVCS, P_ALPHAB) = range(18)
-NPAR = 18
-# tt: times, in and out
-T_START, T_NOW, T_END, T_DTNEXT, T_DTLAST = range(5)
+ P_RHOMIN, P_RHOMAX, P_GX0, P_GZ0, P_INVCS, P_ALPHAB, P_SKIN) = range(19)
+NPAR = 19
+# tt: times, in and out; counters out: list builds (each with a sort), second
+# passes that fell back to the cell pass, the list row length an overflow needs
+T_START, T_NOW, T_END, T_DTNEXT, T_DTLAST, T_NBUILD, T_NFALL, T_NEED = range(8)
+NTT = 8
 
 
 @njit(cache=True)
-def _interact_dt(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, par, bpos, bforce, red):
-    """Interaction pass, reductions and the DualSPHysics DtVariable step
+def _interact_dt(F, I, Q, A, cell_start, ncx, ncz, nbr, nnf, nn, use_list, nfl, nact, par,
+                 bpos, bforce, red):
+    """Interaction pass (over the neighbour list, or the cells when not
+    ``use_list``), reductions and the DualSPHysics DtVariable step
     CFL min(dt_f, dt_cv), dt_f = sqrt(h/|a|max), dt_cv = h/(c_max + h visc_max)."""
     h = par[P_H]
-    interact(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, h, par[P_MASS], par[P_ALPHA],
-             par[P_DDT], par[P_DDTGZ], par[P_RHO0], par[P_INVG], par[P_G], par[P_ALPHAB])
+    if use_list:
+        interact_list(F, I, Q, A, nbr, nnf, nn, nact, h, par[P_MASS], par[P_ALPHA],
+                      par[P_DDT], par[P_DDTGZ], par[P_RHO0], par[P_INVG], par[P_G], par[P_ALPHAB])
+    else:
+        interact(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, h, par[P_MASS], par[P_ALPHA],
+                 par[P_DDT], par[P_DDTGZ], par[P_RHO0], par[P_INVG], par[P_G], par[P_ALPHAB])
     amax, vmax, cmax = reduce_step(F, I, A, nfl, nact, par[P_MASS], bpos, bforce, red)
     dtf = math.sqrt(h / amax) if amax > 0 else math.inf
     cmax = max(cmax, par[P_C0])
@@ -731,14 +943,28 @@ def _body_acc(bforce, bmass, binertia, bdof, g, acc):
 @njit(cache=True)
 def run_steps(F, I, A, Q, cell_start, cursor, dest, fscr, iscr, red, ncx, ncz, par, tt,
               d0, d1, lv, ld, ldh, bpos, bvel, bforce, bpos0, bvel0, bacc, bmass, binertia,
-              bdof, damping, rlx, rgrid):
+              bdof, damping, rlx, rgrid, nbr, nnf, nn, ref, lmax):
     """Symplectic sub-steps (DualSPHysics ComputeStep_Sym) from tt[T_NOW] to
     exactly tt[T_END], with variable dt: a step never exceeds the remaining
     time, one longer than half of it is halved, the last one lands on t_end.
     Layer l sits at d0[l] + lv[l] (t - tt[T_START]) (``ld`` holds the
     displacement of the last corrector, ``ldh`` is scratch).  Rigid bodies
-    follow the same predictor-corrector on their summed force.  Updates tt
-    (T_NOW, T_DTNEXT, T_DTLAST); returns (sub-steps, nfl, nact)."""
+    follow the same predictor-corrector on their summed force.
+
+    Neighbours: a Verlet list (:func:`build_list`, radius 2 cs = 2h + skin,
+    cells of size cs = h + skin/2) built after a sort at the first step of the
+    call and again whenever a step would let some particle drift more than
+    skin/2 from where the list was built (:func:`list_drift`, which also asks
+    for a sort when fluid is LOST or leaves the grid); both passes of every
+    step use it.  The predictor's half-step positions are checked exactly:
+    beyond skin/2 (not seen in the tests; the check's 1.5 margin is there to
+    avoid it) the second pass falls back to the cell pass and the next step
+    rebuilds.  A list row too short for some particle stops the call at the
+    start of that step with tt[T_NEED] = the length needed (the caller grows
+    the list and calls again; the state is that of an ordinary step start).
+
+    Updates tt (T_NOW, T_DTNEXT, T_DTLAST, and adds to the counters);
+    returns (sub-steps, nfl, nact)."""
     t0 = tt[T_START]
     t = tt[T_NOW]
     t_end = tt[T_END]
@@ -749,12 +975,21 @@ def run_steps(F, I, A, Q, cell_start, cursor, dest, fscr, iscr, red, ncx, ncz, p
     c0 = par[P_C0]
     gamma = par[P_GAMMA]
     g = par[P_G]
+    gx0 = par[P_GX0]
+    gz0 = par[P_GZ0]
+    inv_cs = par[P_INVCS]
+    r2list = 4.0 / (inv_cs * inv_cs)
+    half_skin = 0.5 * par[P_SKIN]
     nb = bpos.shape[0]
     nl = ld.shape[0]
     tol = 1e-12 * max(1.0, abs(t_end))
     n = 0
     nfl = 0
     nact = 0
+    nbuild = 0
+    nfall = 0
+    tt[T_NEED] = 0.0
+    fresh = True
     while True:
         rem = t_end - t
         if rem <= tol:
@@ -769,9 +1004,21 @@ def run_steps(F, I, A, Q, cell_start, cursor, dest, fscr, iscr, red, ncx, ncz, p
         th = t + 0.5 * dt
         for l in range(nl):
             ldh[l] = d0[l] + lv[l] * (th - t0)
-        nfl, nact = sort_by_cell(F, I, Q, par[P_GX0], par[P_GZ0], par[P_INVCS], ncx, ncz, rho0,
-                                 cell_start, cursor, dest, fscr, iscr)
-        dtp = _interact_dt(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, par, bpos, bforce, red)
+        if not fresh:
+            e, flag = list_drift(F, I, ref, nfl, nact, 0.5 * dt, gx0, gz0, inv_cs, ncx, ncz,
+                                 bpos, bvel, red)
+            fresh = flag or e >= half_skin
+        if fresh:
+            nfl, nact = sort_by_cell(F, I, Q, gx0, gz0, inv_cs, ncx, ncz, rho0,
+                                     cell_start, cursor, dest, fscr, iscr)
+            m = build_list(F, I, cell_start, ncx, ncz, nfl, nact, r2list, nbr, nnf, nn, ref, lmax)
+            nbuild += 1
+            if m > nbr.shape[1]:
+                tt[T_NEED] = m
+                break
+            fresh = False
+        dtp = _interact_dt(F, I, Q, A, cell_start, ncx, ncz, nbr, nnf, nn, True, nfl, nact, par,
+                           bpos, bforce, red)
         if nb > 0:
             _body_acc(bforce, bmass, binertia, bdof, g, bacc)
             for b in range(nb):
@@ -781,7 +1028,13 @@ def run_steps(F, I, A, Q, cell_start, cursor, dest, fscr, iscr, red, ncx, ncz, p
                     bpos[b, k] += 0.5 * dt * bvel[b, k]
                     bvel[b, k] += 0.5 * dt * bacc[b, k]
         predictor(F, I, A, Q, nact, dt, rho0, bb, c0, gamma, ldh, lv, bpos, bvel)
-        dtc = _interact_dt(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, par, bpos, bforce, red)
+        e, flag = list_drift(F, I, ref, nfl, nact, 0.0, gx0, gz0, inv_cs, ncx, ncz, bpos, bvel, red)
+        use_list = e < half_skin
+        if not use_list:
+            nfall += 1
+            fresh = True
+        dtc = _interact_dt(F, I, Q, A, cell_start, ncx, ncz, nbr, nnf, nn, use_list, nfl, nact,
+                           par, bpos, bforce, red)
         if nb > 0:
             _body_acc(bforce, bmass, binertia, bdof, g, bacc)
             for b in range(nb):
@@ -793,7 +1046,7 @@ def run_steps(F, I, A, Q, cell_start, cursor, dest, fscr, iscr, red, ncx, ncz, p
             ld[l] = d1[l] if last else d0[l] + lv[l] * (t + dt - t0)
         span = t_end - t0
         s_rel = (t + dt - t0) / span if span > 0.0 else 1.0
-        corrector(F, I, A, nact, dt, rho0, bb, c0, gamma, ld, lv, bpos, bvel, damping,
+        corrector(F, I, A, Q, nact, dt, rho0, bb, c0, gamma, ld, lv, bpos, bvel, damping,
                   par[P_RHOMIN], par[P_RHOMAX], rlx, rgrid, 1.0 if last else s_rel)
         dt_next = min(dtp, dtc)
         dt_last = dt
@@ -802,6 +1055,8 @@ def run_steps(F, I, A, Q, cell_start, cursor, dest, fscr, iscr, red, ncx, ncz, p
     tt[T_NOW] = t
     tt[T_DTNEXT] = dt_next
     tt[T_DTLAST] = dt_last
+    tt[T_NBUILD] += nbuild
+    tt[T_NFALL] += nfall
     return n, nfl, nact
 
 

@@ -30,7 +30,7 @@ from .geometry import (BodySpec, bed_particles, depth_function, fluid_lattice, l
 
 __all__ = ["NearField"]
 
-_VERSION = 2
+_VERSION = 3
 
 
 def _surface_offset(h, dp, limit):
@@ -104,7 +104,7 @@ class NearField:
                  h_factor=1.2 * math.sqrt(2.0), gamma=7, rho0=1000.0, g=9.81, damping=None,
                  threads=None, fill_x=None, surface=None, bed_extension=None,
                  gauge_mass_limit=0.4, rho_out=(700.0, 1300.0), grid_top=None, body_inset=1.0,
-                 relax_length=0.0, relax_rate=10.0, visco_bound_factor=1.0):
+                 relax_length=0.0, relax_rate=10.0, visco_bound_factor=1.0, neighbour_skin=0.1):
         if not x1 > x0:
             raise ValueError(f"x1 = {x1} must exceed x0 = {x0}")
         if not dp > 0:
@@ -125,13 +125,16 @@ class NearField:
                   rho_out=[float(rho_out[0]), float(rho_out[1])],
                   grid_top=None if grid_top is None else float(grid_top),
                   body_inset=float(body_inset), relax_length=float(relax_length),
-                  relax_rate=float(relax_rate), visco_bound_factor=float(visco_bound_factor))
+                  relax_rate=float(relax_rate), visco_bound_factor=float(visco_bound_factor),
+                  neighbour_skin=float(neighbour_skin))
         if not (0.0 <= kw["relax_length"] <= 0.5 * (kw["x1"] - kw["x0"])):
             raise ValueError(f"relax_length = {relax_length} m must lie in [0, (x1 - x0)/2 = "
                              f"{0.5 * (kw['x1'] - kw['x0']):g}] m")
         if not kw["visco_bound_factor"] >= 0.0:
             raise ValueError(f"visco_bound_factor = {visco_bound_factor} must be >= 0 (1 = the fluid's "
                              f"artificial viscosity against walls, layers and bodies; 0 = free slip)")
+        if not kw["neighbour_skin"] >= 0.0:
+            raise ValueError(f"neighbour_skin = {neighbour_skin} (in units of h) must be >= 0")
         if not kw["relax_rate"] >= 0.0:
             raise ValueError(f"relax_rate = {relax_rate} 1/s must be >= 0")
         self._params(kw)
@@ -184,7 +187,9 @@ class NearField:
         self._rgrid = np.zeros((2, 4, 2, 2))
         self._gauge_limit = kw["gauge_mass_limit"] / (self.dp * self.dp)
         self._gauge_offset = _surface_offset(self.h, self.dp, kw["gauge_mass_limit"])
-        self.cs = self.h  # neighbour cells of size h, 5 x 5 gather
+        # neighbour list radius 2h + skin from 5 x 5 cells of size h + skin/2 (kernels.run_steps)
+        self.skin = kw.get("neighbour_skin", 0.1) * self.h
+        self.cs = self.h + 0.5 * self.skin
 
     def _build(self, bodies):
         dp, x0, x1 = self.dp, self.x0, self.x1
@@ -295,6 +300,8 @@ class NearField:
         F[K.IR] = 1.0 / F[K.RHO]
         self._substeps = 0
         self._compute_s = 0.0
+        self._list_builds = 0
+        self._list_fallbacks = 0
         self._dt_last = 0.0
 
     def _alloc(self):
@@ -308,6 +315,7 @@ class NearField:
         self._iscr = np.zeros((K.NI, N), dtype=np.int64)
         self.Q = np.zeros((N, K.NQ), dtype=np.float32)
         self._red = np.zeros((64, 3))
+        self._alloc_list(self._LIST0)
         self._inv_cs = 1.0 / self.cs
         self._nact = 0
         self._nfl = 0
@@ -319,12 +327,25 @@ class NearField:
         par[K.P_RHOMIN], par[K.P_RHOMAX] = self._kw["rho_out"]
         par[K.P_GX0], par[K.P_GZ0], par[K.P_INVCS] = self.gx0, self.gz0, self._inv_cs
         par[K.P_ALPHAB] = self.alpha * self._kw.get("visco_bound_factor", 1.0)
+        par[K.P_SKIN] = self.skin
         self._par = par
-        self._tt = np.zeros(5)
+        self._tt = np.zeros(K.NTT)
         nb = self._bpos.shape[0]
         self._bacc = np.zeros((nb, 3))
         self._bpos0 = np.zeros((nb, 3))
         self._bvel0 = np.zeros((nb, 3))
+
+    # a neighbour list row: ~40 entries in a uniform lattice (pi (2.1 h)^2 / dp^2 with
+    # h = 1.2 sqrt(2) dp); grown by run_steps' overflow report when a row needs more
+    _LIST0 = 64
+
+    def _alloc_list(self, cap):
+        N = self.N
+        self._nbr = np.zeros((N, int(cap)), dtype=np.int32)
+        self._nnf = np.zeros(N, dtype=np.int32)
+        self._nn = np.zeros(N, dtype=np.int32)
+        self._ref = np.zeros((2, N))
+        self._lmax = np.zeros(K.NLANE, dtype=np.int64)
 
     # ------------------------------------------------------------ stepping
     def _sort(self):
@@ -412,12 +433,23 @@ class NearField:
         tt = self._tt
         tt[K.T_START], tt[K.T_NOW], tt[K.T_END] = t0, t0, float(t_end)
         tt[K.T_DTNEXT], tt[K.T_DTLAST] = self._dt_next, self._dt_last
-        n, nfl, nact = K.run_steps(self.F, self.I, self.A, self.Q, self._cell_start, self._cursor,
-                                   self._dest, self._fscr, self._iscr, self._red, self.ncx, self.ncz,
-                                   self._par, tt, d0, d1, self._lv, self._ld, ldh, self._bpos,
-                                   self._bvel, self._bforce, self._bpos0, self._bvel0, self._bacc,
-                                   self._bmass, self._binertia, self._bdof, self._damp, self._rlx,
-                                   self._rgrid)
+        n = 0
+        while True:
+            ns, nfl, nact = K.run_steps(self.F, self.I, self.A, self.Q, self._cell_start,
+                                        self._cursor, self._dest, self._fscr, self._iscr, self._red,
+                                        self.ncx, self.ncz, self._par, tt, d0, d1, self._lv, self._ld,
+                                        ldh, self._bpos, self._bvel, self._bforce, self._bpos0,
+                                        self._bvel0, self._bacc, self._bmass, self._binertia,
+                                        self._bdof, self._damp, self._rlx, self._rgrid, self._nbr,
+                                        self._nnf, self._nn, self._ref, self._lmax)
+            n += ns
+            if tt[K.T_NEED] <= self._nbr.shape[1]:
+                break
+            # a neighbour list row overflowed at the start of a step: grow, go on from there
+            self._alloc_list(8 * math.ceil(1.25 * tt[K.T_NEED] / 8))
+        self._list_builds += int(tt[K.T_NBUILD])
+        self._list_fallbacks += int(tt[K.T_NFALL])
+        tt[K.T_NBUILD] = tt[K.T_NFALL] = 0.0
         if n:
             self._nfl, self._nact = int(nfl), int(nact)
             self._dt_next, self._dt_last = float(tt[K.T_DTNEXT]), float(tt[K.T_DTLAST])
@@ -551,6 +583,7 @@ class NearField:
         fl = kind == K.FLUID
         return dict(particles=int(self.N), fluid_particles=int(fl.sum()),
                     substeps=int(self._substeps), compute_s=float(self._compute_s),
+                    list_builds=int(self._list_builds), list_fallbacks=int(self._list_fallbacks),
                     dt_last=float(self._dt_last),
                     fluid_volume=self.fluid_volume(),
                     lost_particles=int(np.count_nonzero(kind == K.LOST)))
@@ -562,6 +595,7 @@ class NearField:
         group.attrs["kwargs"] = json.dumps(self._kw)
         meta = dict(t=self.t, dt_next=self._dt_next, dt_last=self._dt_last,
                     substeps=self._substeps, compute_s=self._compute_s, nact=self._nact,
+                    list_builds=self._list_builds, list_fallbacks=self._list_fallbacks,
                     nfl=self._nfl,
                     gx0=self.gx0, gz0=self.gz0, ncx=self.ncx, ncz=self.ncz,
                     layer_slice=self.layer_slice, bed_extension=self.bed_extension,
@@ -584,7 +618,7 @@ class NearField:
         ver = int(group.attrs.get("nearfield_version", 1))
         if ver != _VERSION:
             raise ValueError(f"near-field checkpoint version {ver}, this code reads {_VERSION} "
-                             "(version 2: neighbour cells of size h, fluid/boundary blocks)")
+                             "(version 3: neighbour cells of size h + skin/2 for the neighbour list)")
         kw = json.loads(group.attrs["kwargs"])
         meta = json.loads(group.attrs["meta"])
         self = cls.__new__(cls)
@@ -621,4 +655,6 @@ class NearField:
         self._dt_last = meta["dt_last"]
         self._substeps = meta["substeps"]
         self._compute_s = meta["compute_s"]
+        self._list_builds = meta.get("list_builds", 0)
+        self._list_fallbacks = meta.get("list_fallbacks", 0)
         return self
