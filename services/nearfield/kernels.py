@@ -263,17 +263,21 @@ def _pair_consts(h, alpha, ddtgz, rho0, inv_gamma, alpha_bound):
 
 
 @njit(cache=True, fastmath=True, inline="always")
-def _pair_ff(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q, j, k):
-    """Fluid i, fluid j (r_ij = (dxd, dzd) in float64, r2d = |r_ij|^2 < 4h^2):
+def _pair_ff(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q, j, k, inside):
+    """Fluid i, fluid j (r_ij = (dxd, dzd) in float64, r2d = |r_ij|^2):
     (m-free) contributions to drho_i/dt (continuity), D_i (Fourtakas diffusion,
     sign included), v_ij.r_ij/(r^2+eta^2) (viscous dt) and -dv_i/dt (the pressure
-    and viscosity factor times r_ij), float32; ``k`` = :func:`_pair_consts`."""
+    and viscosity factor times r_ij), float32; ``k`` = :func:`_pair_consts`.
+    Not ``inside`` (r2d outside [1e-18, 4h^2)): all contributions 0 (a select,
+    not a branch: in the list pass ~10 % of the entries lie in the skin, at
+    random, and the masked loop measured 19.1 against 20.0 ms for the branch)."""
     eta2, one, half_inv_h, kfac, ddt_a, ddt_b, alpha_h, _ab, rho0x2, zero = k
     dx = np.float32(dxd)
     dz = np.float32(dzd)
     r2 = np.float32(r2d)
     t = one - half_inv_h * math.sqrt(r2)
     fac = kfac * t * t * t
+    fac = fac if inside else zero
     dot_vr = (ui - Q[j, QU]) * dx + (wi - Q[j, QW]) * dz
     irj = Q[j, QIR]
     rdj = Q[j, QRD]
@@ -281,6 +285,7 @@ def _pair_ff(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q, j, k):
     drh = (ddt_a + ddt_b * dz) * dz
     dd = ((rdj - rdi) - drh) * fac * r2 * inv_r2e * irj
     dvr = dot_vr * inv_r2e
+    dvr = dvr if inside else zero
     pv = (pi + Q[j, QP]) * iri * irj
     if dot_vr < zero:
         pv -= alpha_h * (ci + Q[j, QC]) * dvr / (rho0x2 + rdi + rdj)
@@ -289,19 +294,21 @@ def _pair_ff(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q, j, k):
 
 
 @njit(cache=True, fastmath=True, inline="always")
-def _pair_fb(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q, j, k):
-    """Fluid i, boundary j: as :func:`_pair_ff` without diffusion (returns 0 for
-    it) and with alpha_bound."""
+def _pair_fb(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q, j, k, inside):
+    """Fluid i, boundary j: as :func:`_pair_ff` without diffusion and with
+    alpha_bound."""
     eta2, one, half_inv_h, kfac, _a, _b, _ah, alpha_bh, rho0x2, zero = k
     dx = np.float32(dxd)
     dz = np.float32(dzd)
     r2 = np.float32(r2d)
     t = one - half_inv_h * math.sqrt(r2)
     fac = kfac * t * t * t
+    fac = fac if inside else zero
     dot_vr = (ui - Q[j, QU]) * dx + (wi - Q[j, QW]) * dz
     irj = Q[j, QIR]
     inv_r2e = one / (r2 + eta2)
     dvr = dot_vr * inv_r2e
+    dvr = dvr if inside else zero
     pv = (pi + Q[j, QP]) * iri * irj
     if dot_vr < zero:
         pv -= alpha_bh * (ci + Q[j, QC]) * dvr / (rho0x2 + rdi + Q[j, QRD])
@@ -402,7 +409,7 @@ def interact(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, h, mass, alpha, ddt_co
                             r2d = dxd * dxd + dzd * dzd
                             if r2d >= h2x4 or r2d < 1e-18:
                                 continue
-                            a, b, c, px, pz = _pair_ff(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q, j, k)
+                            a, b, c, px, pz = _pair_ff(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q, j, k, True)
                             dri += a
                             ddi -= b
                             if c > visc:
@@ -417,7 +424,7 @@ def interact(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, h, mass, alpha, ddt_co
                             r2d = dxd * dxd + dzd * dzd
                             if r2d >= h2x4 or r2d < 1e-18:
                                 continue
-                            a, px, pz, c = _pair_fb(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q, j, k)
+                            a, px, pz, c = _pair_fb(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q, j, k, True)
                             dri += a
                             if c > visc:
                                 visc = c
@@ -447,9 +454,10 @@ def interact(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, h, mass, alpha, ddt_co
 # Verlet neighbour list (radius 2 cs = 2h + skin), reused while the drift allows
 # ---------------------------------------------------------------------------
 @njit(parallel=True, fastmath=True, cache=True, boundscheck=False)
-def build_list(F, I, cell_start, ncx, ncz, nfl, nact, r2list, nbr, nnf, nn, ref, lmax):
-    """Neighbour list of every active particle from the 5x5 cells of size cs
-    (just after :func:`sort_by_cell`): every j != i with |r_i - r_j| < 2 cs,
+def build_list(x, z, I, cell_start, ncx, ncz, nfl, nact, r2list, nbr, nnf, nn, ref, lmax):
+    """Neighbour list of every active particle at positions (x, z) from the 5x5
+    cells of size cs (just after :func:`sort_by_cell`; a restored checkpoint
+    rebuilds it from ``ref``): every j != i with |r_i - r_j| < 2 cs,
     ``r2list`` = (2 cs)^2, in the order of the cell pass (fluid block, then for a
     fluid particle the boundary block), so that :func:`interact_list` sums in
     the same order as :func:`interact`.  nbr[i, :nnf[i]] are fluid neighbours,
@@ -458,8 +466,6 @@ def build_list(F, I, cell_start, ncx, ncz, nfl, nact, r2list, nbr, nnf, nn, ref,
     nbr.shape[1] entries; the counts are the true ones, so the caller sees an
     overflow as a count beyond that.  ``lmax`` (NLANE,) is scratch.  Returns
     the largest count."""
-    x = F[X]
-    z = F[Z]
     kind = I[KIND]
     cell = I[CELL]
     ncell = ncx * ncz
@@ -512,6 +518,14 @@ def build_list(F, I, cell_start, ncx, ncz, nfl, nact, r2list, nbr, nnf, nn, ref,
     return m
 
 
+@njit(parallel=True, cache=True)
+def refresh_q(F, Q, nact, rho0):
+    """The float32 pair-loop copy ``Q`` of rows 0..nact (a call that starts on
+    a valid neighbour list does not sort; the caller may have moved boundaries)."""
+    for i in prange(nact):
+        _write_q(F, Q, i, rho0)
+
+
 @njit(parallel=True, fastmath=True, cache=True, boundscheck=False, error_model="numpy")
 def interact_list(F, I, Q, A, nbr, nnf, nn, nact, h, mass, alpha, ddt_coef, ddtgz,
                   rho0, inv_gamma, gravity, alpha_bound):
@@ -551,9 +565,8 @@ def interact_list(F, I, Q, A, nbr, nnf, nn, nact, h, mass, alpha, ddt_coef, ddtg
                         dxd = xi - x[j]
                         dzd = zi - z[j]
                         r2d = dxd * dxd + dzd * dzd
-                        if r2d >= h2x4 or r2d < 1e-18:
-                            continue
-                        a, b, c, px, pz = _pair_ff(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q, j, k)
+                        inside = r2d < h2x4 and r2d >= 1e-18
+                        a, b, c, px, pz = _pair_ff(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q, j, k, inside)
                         dri += a
                         ddi -= b
                         if c > visc:
@@ -565,9 +578,8 @@ def interact_list(F, I, Q, A, nbr, nnf, nn, nact, h, mass, alpha, ddt_coef, ddtg
                         dxd = xi - x[j]
                         dzd = zi - z[j]
                         r2d = dxd * dxd + dzd * dzd
-                        if r2d >= h2x4 or r2d < 1e-18:
-                            continue
-                        a, px, pz, c = _pair_fb(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q, j, k)
+                        inside = r2d < h2x4 and r2d >= 1e-18
+                        a, px, pz, c = _pair_fb(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q, j, k, inside)
                         dri += a
                         if c > visc:
                             visc = c
@@ -905,9 +917,11 @@ def set_boundaries(F, I, n, layer_d, layer_v, bpos, bvel):
  P_RHOMIN, P_RHOMAX, P_GX0, P_GZ0, P_INVCS, P_ALPHAB, P_SKIN) = range(19)
 NPAR = 19
 # tt: times, in and out; counters out: list builds (each with a sort), second
-# passes that fell back to the cell pass, the list row length an overflow needs
-T_START, T_NOW, T_END, T_DTNEXT, T_DTLAST, T_NBUILD, T_NFALL, T_NEED = range(8)
-NTT = 8
+# passes that fell back to the cell pass, the list row length an overflow needs;
+# T_LIST, in and out: 1 while the neighbour list fits the particle order and the
+# last list_drift (0: build one with a sort at the next step)
+T_START, T_NOW, T_END, T_DTNEXT, T_DTLAST, T_NBUILD, T_NFALL, T_NEED, T_LIST = range(9)
+NTT = 9
 
 
 @njit(cache=True)
@@ -943,7 +957,7 @@ def _body_acc(bforce, bmass, binertia, bdof, g, acc):
 @njit(cache=True)
 def run_steps(F, I, A, Q, cell_start, cursor, dest, fscr, iscr, red, ncx, ncz, par, tt,
               d0, d1, lv, ld, ldh, bpos, bvel, bforce, bpos0, bvel0, bacc, bmass, binertia,
-              bdof, damping, rlx, rgrid, nbr, nnf, nn, ref, lmax):
+              bdof, damping, rlx, rgrid, nbr, nnf, nn, ref, lmax, nfl_in, nact_in):
     """Symplectic sub-steps (DualSPHysics ComputeStep_Sym) from tt[T_NOW] to
     exactly tt[T_END], with variable dt: a step never exceeds the remaining
     time, one longer than half of it is halved, the last one lands on t_end.
@@ -952,19 +966,21 @@ def run_steps(F, I, A, Q, cell_start, cursor, dest, fscr, iscr, red, ncx, ncz, p
     follow the same predictor-corrector on their summed force.
 
     Neighbours: a Verlet list (:func:`build_list`, radius 2 cs = 2h + skin,
-    cells of size cs = h + skin/2) built after a sort at the first step of the
-    call and again whenever a step would let some particle drift more than
-    skin/2 from where the list was built (:func:`list_drift`, which also asks
-    for a sort when fluid is LOST or leaves the grid); both passes of every
-    step use it.  The predictor's half-step positions are checked exactly:
+    cells of size cs = h + skin/2) built after a sort when tt[T_LIST] is 0 and
+    whenever a step would let some particle drift more than skin/2 from where
+    the list was built (:func:`list_drift`, which also asks for a sort when
+    fluid is LOST or leaves the grid; it measures the drift from the list's own
+    positions, so it also sees what the caller moved between calls); both
+    passes of every step use it, and it carries over to the next call.  The predictor's half-step positions are checked exactly:
     beyond skin/2 (not seen in the tests; the check's 1.5 margin is there to
     avoid it) the second pass falls back to the cell pass and the next step
     rebuilds.  A list row too short for some particle stops the call at the
     start of that step with tt[T_NEED] = the length needed (the caller grows
     the list and calls again; the state is that of an ordinary step start).
 
-    Updates tt (T_NOW, T_DTNEXT, T_DTLAST, and adds to the counters);
-    returns (sub-steps, nfl, nact)."""
+    ``nfl_in``, ``nact_in``: the blocks of the last sort (used while the list
+    carries over).  Updates tt (T_NOW, T_DTNEXT, T_DTLAST, T_LIST, and adds to
+    the counters); returns (sub-steps, nfl, nact)."""
     t0 = tt[T_START]
     t = tt[T_NOW]
     t_end = tt[T_END]
@@ -989,7 +1005,11 @@ def run_steps(F, I, A, Q, cell_start, cursor, dest, fscr, iscr, red, ncx, ncz, p
     nbuild = 0
     nfall = 0
     tt[T_NEED] = 0.0
-    fresh = True
+    fresh = tt[T_LIST] == 0.0
+    if not fresh:
+        refresh_q(F, Q, nact_in, rho0)
+        nfl = nfl_in
+        nact = nact_in
     while True:
         rem = t_end - t
         if rem <= tol:
@@ -1011,7 +1031,8 @@ def run_steps(F, I, A, Q, cell_start, cursor, dest, fscr, iscr, red, ncx, ncz, p
         if fresh:
             nfl, nact = sort_by_cell(F, I, Q, gx0, gz0, inv_cs, ncx, ncz, rho0,
                                      cell_start, cursor, dest, fscr, iscr)
-            m = build_list(F, I, cell_start, ncx, ncz, nfl, nact, r2list, nbr, nnf, nn, ref, lmax)
+            m = build_list(F[X], F[Z], I, cell_start, ncx, ncz, nfl, nact, r2list, nbr, nnf, nn,
+                           ref, lmax)
             nbuild += 1
             if m > nbr.shape[1]:
                 tt[T_NEED] = m
@@ -1057,6 +1078,7 @@ def run_steps(F, I, A, Q, cell_start, cursor, dest, fscr, iscr, red, ncx, ncz, p
     tt[T_DTLAST] = dt_last
     tt[T_NBUILD] += nbuild
     tt[T_NFALL] += nfall
+    tt[T_LIST] = 0.0 if fresh else 1.0
     return n, nfl, nact
 
 

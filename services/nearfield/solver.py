@@ -347,6 +347,19 @@ class NearField:
         self._ref = np.zeros((2, N))
         self._lmax = np.zeros(K.NLANE, dtype=np.int64)
 
+    def _rebuild_list(self):
+        """Rebuild the neighbour list at its own positions ``_ref`` (after a restore)."""
+        r2list = 4.0 / (self._inv_cs * self._inv_cs)  # as run_steps forms it
+        xr, zr = self._ref[0].copy(), self._ref[1].copy()
+        while True:
+            m = K.build_list(xr, zr, self.I, self._cell_start,
+                             self.ncx, self.ncz, self._nfl, self._nact, r2list, self._nbr,
+                             self._nnf, self._nn, self._ref, self._lmax)
+            if m <= self._nbr.shape[1]:
+                break
+            self._alloc_list(8 * math.ceil(1.25 * m / 8))
+        self._tt[K.T_LIST] = 1.0
+
     # ------------------------------------------------------------ stepping
     def _sort(self):
         nfl, nact = K.sort_by_cell(self.F, self.I, self.Q, self.gx0, self.gz0, self._inv_cs,
@@ -441,8 +454,11 @@ class NearField:
                                         ldh, self._bpos, self._bvel, self._bforce, self._bpos0,
                                         self._bvel0, self._bacc, self._bmass, self._binertia,
                                         self._bdof, self._damp, self._rlx, self._rgrid, self._nbr,
-                                        self._nnf, self._nn, self._ref, self._lmax)
+                                        self._nnf, self._nn, self._ref, self._lmax, self._nfl,
+                                        self._nact)
             n += ns
+            if ns:
+                self._nfl, self._nact = int(nfl), int(nact)
             if tt[K.T_NEED] <= self._nbr.shape[1]:
                 break
             # a neighbour list row overflowed at the start of a step: grow, go on from there
@@ -451,7 +467,6 @@ class NearField:
         self._list_fallbacks += int(tt[K.T_NFALL])
         tt[K.T_NBUILD] = tt[K.T_NFALL] = 0.0
         if n:
-            self._nfl, self._nact = int(nfl), int(nact)
             self._dt_next, self._dt_last = float(tt[K.T_DTNEXT]), float(tt[K.T_DTLAST])
             self._substeps += int(n)
         self.t = float(t_end)
@@ -596,12 +611,14 @@ class NearField:
         meta = dict(t=self.t, dt_next=self._dt_next, dt_last=self._dt_last,
                     substeps=self._substeps, compute_s=self._compute_s, nact=self._nact,
                     list_builds=self._list_builds, list_fallbacks=self._list_fallbacks,
+                    list_valid=bool(self._tt[K.T_LIST]),
                     nfl=self._nfl,
                     gx0=self.gx0, gz0=self.gz0, ncx=self.ncx, ncz=self.ncz,
                     layer_slice=self.layer_slice, bed_extension=self.bed_extension,
                     n_fluid0=self.n_fluid0, threads=self.threads)
         group.attrs["meta"] = json.dumps(meta)
         for name, arr in (("F", self.F), ("I", self.I), ("cell_start", self._cell_start),
+                          ("list_ref", self._ref),
                           ("layer_d", self._ld), ("layer_v", self._lv), ("bpos", self._bpos),
                           ("bvel", self._bvel), ("bforce", self._bforce), ("bmass", self._bmass),
                           ("binertia", self._binertia), ("bdof", self._bdof),
@@ -657,4 +674,9 @@ class NearField:
         self._compute_s = meta["compute_s"]
         self._list_builds = meta.get("list_builds", 0)
         self._list_fallbacks = meta.get("list_fallbacks", 0)
+        if meta["list_valid"]:
+            # the uninterrupted run goes on with its neighbour list: rebuild the same list (same
+            # order, cells and positions) from where it was built
+            self._ref[:] = np.array(group["list_ref"])
+            self._rebuild_list()
         return self
