@@ -263,7 +263,7 @@ def _pair_consts(h, alpha, ddtgz, rho0, inv_gamma, alpha_bound):
 
 
 @njit(cache=True, fastmath=True, inline="always")
-def _pair_ff(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q, j, k, inside):
+def _pair_ff(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, uj, wj, rdj, irj, pj, cj, k, inside):
     """Fluid i, fluid j (r_ij = (dxd, dzd) in float64, r2d = |r_ij|^2):
     (m-free) contributions to drho_i/dt (continuity), D_i (Fourtakas diffusion,
     sign included), v_ij.r_ij/(r^2+eta^2) (viscous dt) and -dv_i/dt (the pressure
@@ -278,23 +278,21 @@ def _pair_ff(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q, j, k, inside):
     t = one - half_inv_h * math.sqrt(r2)
     fac = kfac * t * t * t
     fac = fac if inside else zero
-    dot_vr = (ui - Q[j, QU]) * dx + (wi - Q[j, QW]) * dz
-    irj = Q[j, QIR]
-    rdj = Q[j, QRD]
+    dot_vr = (ui - uj) * dx + (wi - wj) * dz
     inv_r2e = one / (r2 + eta2)
     drh = (ddt_a + ddt_b * dz) * dz
     dd = ((rdj - rdi) - drh) * fac * r2 * inv_r2e * irj
     dvr = dot_vr * inv_r2e
     dvr = dvr if inside else zero
-    pv = (pi + Q[j, QP]) * iri * irj
+    pv = (pi + pj) * iri * irj
     if dot_vr < zero:
-        pv -= alpha_h * (ci + Q[j, QC]) * dvr / (rho0x2 + rdi + rdj)
+        pv -= alpha_h * (ci + cj) * dvr / (rho0x2 + rdi + rdj)
     pf = pv * fac
     return fac * dot_vr, dd, dvr, pf * dx, pf * dz
 
 
 @njit(cache=True, fastmath=True, inline="always")
-def _pair_fb(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q, j, k, inside):
+def _pair_fb(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, uj, wj, rdj, irj, pj, cj, k, inside):
     """Fluid i, boundary j: as :func:`_pair_ff` without diffusion and with
     alpha_bound."""
     eta2, one, half_inv_h, kfac, _a, _b, _ah, alpha_bh, rho0x2, zero = k
@@ -304,20 +302,19 @@ def _pair_fb(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q, j, k, inside):
     t = one - half_inv_h * math.sqrt(r2)
     fac = kfac * t * t * t
     fac = fac if inside else zero
-    dot_vr = (ui - Q[j, QU]) * dx + (wi - Q[j, QW]) * dz
-    irj = Q[j, QIR]
+    dot_vr = (ui - uj) * dx + (wi - wj) * dz
     inv_r2e = one / (r2 + eta2)
     dvr = dot_vr * inv_r2e
     dvr = dvr if inside else zero
-    pv = (pi + Q[j, QP]) * iri * irj
+    pv = (pi + pj) * iri * irj
     if dot_vr < zero:
-        pv -= alpha_bh * (ci + Q[j, QC]) * dvr / (rho0x2 + rdi + Q[j, QRD])
+        pv -= alpha_bh * (ci + cj) * dvr / (rho0x2 + rdi + rdj)
     pf = pv * fac
     return fac * dot_vr, pf * dx, pf * dz, dvr
 
 
 @njit(cache=True, fastmath=True, inline="always")
-def _pair_bf(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q, j, k, body):
+def _pair_bf(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, uj, wj, rdj, irj, pj, cj, k, body):
     """Boundary i, fluid j: continuity; for a BODY particle also the momentum
     terms (its share of the fluid's force), else 0."""
     eta2, one, half_inv_h, kfac, _a, _b, _ah, alpha_bh, rho0x2, zero = k
@@ -326,16 +323,14 @@ def _pair_bf(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q, j, k, body):
     r2 = np.float32(r2d)
     t = one - half_inv_h * math.sqrt(r2)
     fac = kfac * t * t * t
-    dot_vr = (ui - Q[j, QU]) * dx + (wi - Q[j, QW]) * dz
+    dot_vr = (ui - uj) * dx + (wi - wj) * dz
     pfx = zero
     pfz = zero
     if body:
-        irj = Q[j, QIR]
-        pv = (pi + Q[j, QP]) * iri * irj
+        pv = (pi + pj) * iri * irj
         if dot_vr < zero:
             inv_r2e = one / (r2 + eta2)
-            pv -= (alpha_bh * (ci + Q[j, QC]) * dot_vr * inv_r2e
-                   / (rho0x2 + rdi + Q[j, QRD]))
+            pv -= alpha_bh * (ci + cj) * dot_vr * inv_r2e / (rho0x2 + rdi + rdj)
         pf = pv * fac
         pfx = pf * dx
         pfz = pf * dz
@@ -409,7 +404,8 @@ def interact(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, h, mass, alpha, ddt_co
                             r2d = dxd * dxd + dzd * dzd
                             if r2d >= h2x4 or r2d < 1e-18:
                                 continue
-                            a, b, c, px, pz = _pair_ff(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q, j, k, True)
+                            a, b, c, px, pz = _pair_ff(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q[j, QU], Q[j, QW],
+                                                       Q[j, QRD], Q[j, QIR], Q[j, QP], Q[j, QC], k, True)
                             dri += a
                             ddi -= b
                             if c > visc:
@@ -424,7 +420,8 @@ def interact(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, h, mass, alpha, ddt_co
                             r2d = dxd * dxd + dzd * dzd
                             if r2d >= h2x4 or r2d < 1e-18:
                                 continue
-                            a, px, pz, c = _pair_fb(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q, j, k, True)
+                            a, px, pz, c = _pair_fb(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q[j, QU], Q[j, QW],
+                                                    Q[j, QRD], Q[j, QIR], Q[j, QP], Q[j, QC], k, True)
                             dri += a
                             if c > visc:
                                 visc = c
@@ -440,7 +437,8 @@ def interact(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, h, mass, alpha, ddt_co
                             r2d = dxd * dxd + dzd * dzd
                             if r2d >= h2x4 or r2d < 1e-18:
                                 continue
-                            a, px, pz = _pair_bf(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q, j, k, body)
+                            a, px, pz = _pair_bf(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q[j, QU], Q[j, QW],
+                                                 Q[j, QRD], Q[j, QIR], Q[j, QP], Q[j, QC], k, body)
                             dri += a
                             axi -= px
                             azi -= pz
@@ -566,7 +564,8 @@ def interact_list(F, I, Q, A, nbr, nnf, nn, nact, h, mass, alpha, ddt_coef, ddtg
                         dzd = zi - z[j]
                         r2d = dxd * dxd + dzd * dzd
                         inside = r2d < h2x4 and r2d >= 1e-18
-                        a, b, c, px, pz = _pair_ff(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q, j, k, inside)
+                        a, b, c, px, pz = _pair_ff(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q[j, QU], Q[j, QW],
+                                                   Q[j, QRD], Q[j, QIR], Q[j, QP], Q[j, QC], k, inside)
                         dri += a
                         ddi -= b
                         if c > visc:
@@ -579,7 +578,8 @@ def interact_list(F, I, Q, A, nbr, nnf, nn, nact, h, mass, alpha, ddt_coef, ddtg
                         dzd = zi - z[j]
                         r2d = dxd * dxd + dzd * dzd
                         inside = r2d < h2x4 and r2d >= 1e-18
-                        a, px, pz, c = _pair_fb(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q, j, k, inside)
+                        a, px, pz, c = _pair_fb(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q[j, QU], Q[j, QW],
+                                                Q[j, QRD], Q[j, QIR], Q[j, QP], Q[j, QC], k, inside)
                         dri += a
                         if c > visc:
                             visc = c
@@ -594,7 +594,8 @@ def interact_list(F, I, Q, A, nbr, nnf, nn, nact, h, mass, alpha, ddt_coef, ddtg
                         r2d = dxd * dxd + dzd * dzd
                         if r2d >= h2x4 or r2d < 1e-18:
                             continue
-                        a, px, pz = _pair_bf(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q, j, k, body)
+                        a, px, pz = _pair_bf(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q[j, QU], Q[j, QW],
+                                             Q[j, QRD], Q[j, QIR], Q[j, QP], Q[j, QC], k, body)
                         dri += a
                         axi -= px
                         azi -= pz
@@ -971,7 +972,8 @@ def run_steps(F, I, A, Q, cell_start, cursor, dest, fscr, iscr, red, ncx, ncz, p
     the list was built (:func:`list_drift`, which also asks for a sort when
     fluid is LOST or leaves the grid; it measures the drift from the list's own
     positions, so it also sees what the caller moved between calls); both
-    passes of every step use it, and it carries over to the next call.  The predictor's half-step positions are checked exactly:
+    passes of every step use it, and it carries over to the next call.  The
+    predictor's half-step positions are checked exactly:
     beyond skin/2 (not seen in the tests; the check's 1.5 margin is there to
     avoid it) the second pass falls back to the cell pass and the next step
     rebuilds.  A list row too short for some particle stops the call at the
