@@ -20,18 +20,27 @@ State layout (structure of arrays, float64 master state):
 ``Q`` (N, NQ) float32: the pair loop's copy of each particle's u, w,
 rho - rho0, 1/rho, p, c (one contiguous 32-byte record per neighbour;
 positions are read from F in float64 so that r_ij is exact before it is
-rounded to float32).  Written by the sort (start of a step) and by the
-predictor (for the second pass).
+rounded to float32).  Written by the sort, the predictor (for the second
+pass) and the corrector (for the next step's first pass).
 
 ``A`` (4, N): AX, AZ (m/s^2), DRHO (kg/m^3/s), VISC (max h-free viscous dt term, 1/s).
 
-Neighbour search: cells of size h, a 5 x 5 gather (72 candidates per
-particle for 36 neighbours, against 103 for cells of 2h and 3 x 3).  The
-counting sort keys fluid particles first (block [0, nfl)) and boundary
-particles after them (block [nfl, nact)), each block sorted by cell; lost
-particles go to the end.  So fluid-fluid, fluid-boundary and
-boundary-fluid pairs are separate loops with no kind test inside, and
-boundary-boundary pairs are never visited.
+Neighbour search: a Verlet list (``build_list``) of the pairs within
+2h + skin (skin 0.1 h by default), gathered from the 5 x 5 cells of size
+cs = h + skin/2 around each particle, built after a sort and kept while no
+particle can have drifted skin/2 from where it was built (``list_drift``);
+both interaction passes of every step read it (``interact_list``), so the
+sort and the candidate test (~80 candidates per particle for ~30
+neighbours) are paid once per build instead of once and twice per step.
+Measured (bench/nearfield_speed.py, 1 thread, 54 556 particles, CPU time):
+54 ms/step for the 5 x 5 cell gather in both passes; 44 ms/step with the
+list built at the start of every 10-step advance; 42 ms/step with the list
+carried over and the masked distance test.  A piston-driven wave (4 m
+flume, depth 0.5 m, dp 0.02 m, |u| up to 0.9 m/s) rebuilt every 23 steps.  The counting sort keys fluid
+particles first (block [0, nfl)) and boundary particles after them (block
+[nfl, nact)), each block sorted by cell; lost particles go to the end.  So
+fluid-fluid, fluid-boundary and boundary-fluid pairs are separate loops
+with no kind test inside, and boundary-boundary pairs are never visited.
 
 Units are SI; the model is 2D x-z with gravity along -z, so masses are per
 unit width (kg/m) and densities kg/m^3.

@@ -97,6 +97,12 @@ class NearField:
     motion at the downstream layers reflects; the zones make both ends follow the far field
     smoothly (relaxation zones for SPH wave generation/absorption: Altomare et al. 2017,
     Coast. Eng. 127).
+    ``neighbour_skin`` (in units of h, default 0.1): the neighbour list's skin s (kernels.run_steps):
+    the list holds the pairs within 2h + s, from cells of size h + s/2, and is rebuilt (with a sort)
+    when a particle could drift s/2 from where it was built; a numerical choice, not physics (the
+    pairs within 2h are the same; only the order of the sums changes).  Measured at 54 556 particles,
+    1 thread: a list build with its sort costs ~14 ms, each interaction pass over the list ~19 ms, of
+    which the ~10 % of entries in the skin cost ~2 ms.
     """
 
     def __init__(self, *, x0, x1, dp, depth=None, bathymetry=None, z_top=None, wave_height=0.0,
