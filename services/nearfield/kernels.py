@@ -20,18 +20,27 @@ State layout (structure of arrays, float64 master state):
 ``Q`` (N, NQ) float32: the pair loop's copy of each particle's u, w,
 rho - rho0, 1/rho, p, c (one contiguous 32-byte record per neighbour;
 positions are read from F in float64 so that r_ij is exact before it is
-rounded to float32).  Written by the sort (start of a step) and by the
-predictor (for the second pass).
+rounded to float32).  Written by the sort, the predictor (for the second
+pass) and the corrector (for the next step's first pass).
 
 ``A`` (4, N): AX, AZ (m/s^2), DRHO (kg/m^3/s), VISC (max h-free viscous dt term, 1/s).
 
-Neighbour search: cells of size h, a 5 x 5 gather (72 candidates per
-particle for 36 neighbours, against 103 for cells of 2h and 3 x 3).  The
-counting sort keys fluid particles first (block [0, nfl)) and boundary
-particles after them (block [nfl, nact)), each block sorted by cell; lost
-particles go to the end.  So fluid-fluid, fluid-boundary and
-boundary-fluid pairs are separate loops with no kind test inside, and
-boundary-boundary pairs are never visited.
+Neighbour search: a Verlet list (``build_list``) of the pairs within
+2h + skin (skin 0.1 h by default), gathered from the 5 x 5 cells of size
+cs = h + skin/2 around each particle, built after a sort and kept while no
+particle can have drifted skin/2 from where it was built (``list_drift``);
+both interaction passes of every step read it (``interact_list``), so the
+sort and the candidate test (~80 candidates per particle for ~30
+neighbours) are paid once per build instead of once and twice per step.
+Measured (bench/nearfield_speed.py, 1 thread, 54 556 particles, CPU time):
+54 ms/step for the 5 x 5 cell gather in both passes; 44 ms/step with the
+list built at the start of every 10-step advance; 42 ms/step with the list
+carried over and the masked distance test.  A piston-driven wave (4 m
+flume, depth 0.5 m, dp 0.02 m, |u| up to 0.9 m/s) rebuilt every 23 steps.  The counting sort keys fluid
+particles first (block [0, nfl)) and boundary particles after them (block
+[nfl, nact)), each block sorted by cell; lost particles go to the end.  So
+fluid-fluid, fluid-boundary and boundary-fluid pairs are separate loops
+with no kind test inside, and boundary-boundary pairs are never visited.
 
 Units are SI; the model is 2D x-z with gravity along -z, so masses are per
 unit width (kg/m) and densities kg/m^3.
@@ -249,13 +258,99 @@ def _write_q(F, Q, i, rho0):
 
 
 # ---------------------------------------------------------------------------
-# the fused interaction pass
+# the fused interaction pass: pair terms, neighbour list, the passes
 # ---------------------------------------------------------------------------
+@njit(cache=True, fastmath=True, inline="always")
+def _pair_consts(h, alpha, ddtgz, rho0, inv_gamma, alpha_bound):
+    """float32 constants of the pair terms: eta^2, 1, 1/(2h), the Wendland C2 2D
+    gradient factor, the two rho^H Taylor coefficients, alpha h (fluid-fluid and
+    fluid-boundary), 2 rho0, 0."""
+    f4 = np.float32
+    return (f4(0.01 * h * h), f4(1.0), f4(0.5 / h), f4(-35.0 / (4.0 * math.pi * h * h * h * h)),
+            f4(ddtgz * rho0 * inv_gamma), f4(0.5 * ddtgz * ddtgz * rho0 * inv_gamma * (inv_gamma - 1.0)),
+            f4(alpha * h), f4(alpha_bound * h), f4(2.0 * rho0), f4(0.0))
+
+
+@njit(cache=True, fastmath=True, inline="always")
+def _pair_ff(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, uj, wj, rdj, irj, pj, cj, k, inside):
+    """Fluid i, fluid j (r_ij = (dxd, dzd) in float64, r2d = |r_ij|^2):
+    (m-free) contributions to drho_i/dt (continuity), D_i (Fourtakas diffusion,
+    sign included), v_ij.r_ij/(r^2+eta^2) (viscous dt) and -dv_i/dt (the pressure
+    and viscosity factor times r_ij), float32; ``k`` = :func:`_pair_consts`.
+    Not ``inside`` (r2d outside [1e-18, 4h^2)): all contributions 0 (a select,
+    not a branch: in the list pass ~10 % of the entries lie in the skin, at
+    random, and the masked loop measured 19.1 against 20.0 ms for the branch)."""
+    eta2, one, half_inv_h, kfac, ddt_a, ddt_b, alpha_h, _ab, rho0x2, zero = k
+    dx = np.float32(dxd)
+    dz = np.float32(dzd)
+    r2 = np.float32(r2d)
+    t = one - half_inv_h * math.sqrt(r2)
+    fac = kfac * t * t * t
+    fac = fac if inside else zero
+    dot_vr = (ui - uj) * dx + (wi - wj) * dz
+    inv_r2e = one / (r2 + eta2)
+    drh = (ddt_a + ddt_b * dz) * dz
+    dd = ((rdj - rdi) - drh) * fac * r2 * inv_r2e * irj
+    dvr = dot_vr * inv_r2e
+    dvr = dvr if inside else zero
+    pv = (pi + pj) * iri * irj
+    if dot_vr < zero:
+        pv -= alpha_h * (ci + cj) * dvr / (rho0x2 + rdi + rdj)
+    pf = pv * fac
+    return fac * dot_vr, dd, dvr, pf * dx, pf * dz
+
+
+@njit(cache=True, fastmath=True, inline="always")
+def _pair_fb(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, uj, wj, rdj, irj, pj, cj, k, inside):
+    """Fluid i, boundary j: as :func:`_pair_ff` without diffusion and with
+    alpha_bound."""
+    eta2, one, half_inv_h, kfac, _a, _b, _ah, alpha_bh, rho0x2, zero = k
+    dx = np.float32(dxd)
+    dz = np.float32(dzd)
+    r2 = np.float32(r2d)
+    t = one - half_inv_h * math.sqrt(r2)
+    fac = kfac * t * t * t
+    fac = fac if inside else zero
+    dot_vr = (ui - uj) * dx + (wi - wj) * dz
+    inv_r2e = one / (r2 + eta2)
+    dvr = dot_vr * inv_r2e
+    dvr = dvr if inside else zero
+    pv = (pi + pj) * iri * irj
+    if dot_vr < zero:
+        pv -= alpha_bh * (ci + cj) * dvr / (rho0x2 + rdi + rdj)
+    pf = pv * fac
+    return fac * dot_vr, pf * dx, pf * dz, dvr
+
+
+@njit(cache=True, fastmath=True, inline="always")
+def _pair_bf(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, uj, wj, rdj, irj, pj, cj, k, body):
+    """Boundary i, fluid j: continuity; for a BODY particle also the momentum
+    terms (its share of the fluid's force), else 0."""
+    eta2, one, half_inv_h, kfac, _a, _b, _ah, alpha_bh, rho0x2, zero = k
+    dx = np.float32(dxd)
+    dz = np.float32(dzd)
+    r2 = np.float32(r2d)
+    t = one - half_inv_h * math.sqrt(r2)
+    fac = kfac * t * t * t
+    dot_vr = (ui - uj) * dx + (wi - wj) * dz
+    pfx = zero
+    pfz = zero
+    if body:
+        pv = (pi + pj) * iri * irj
+        if dot_vr < zero:
+            inv_r2e = one / (r2 + eta2)
+            pv -= alpha_bh * (ci + cj) * dot_vr * inv_r2e / (rho0x2 + rdi + rdj)
+        pf = pv * fac
+        pfx = pf * dx
+        pfz = pf * dz
+    return fac * dot_vr, pfx, pfz
+
+
 @njit(parallel=True, fastmath=True, cache=True, boundscheck=False, error_model="numpy")
 def interact(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, h, mass, alpha, ddt_coef, ddtgz,
              rho0, inv_gamma, gravity, alpha_bound):
-    """One gather pass over the 5x5 neighbouring cells (size h) for every
-    particle: continuity (DualSPHysics eq. 6, drho_i/dt = sum_j m_j v_ij .
+    """One gather pass over the 5x5 neighbouring cells for every particle:
+    continuity (DualSPHysics eq. 6, drho_i/dt = sum_j m_j v_ij .
     grad_i W_ij), density diffusion (Fourtakas 2019, fluid-fluid pairs),
     momentum with the symmetric pressure term and Monaghan viscosity, and
     the viscous time-step term max_j v_ij.r_ij/(r^2+eta^2).  Fluid particles
@@ -266,29 +361,24 @@ def interact(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, h, mass, alpha, ddt_co
     ViscoBoundFactor in place of alpha.  Writes A; allocates nothing.
 
     The equations are those of the small functions above, written out with
-    1/rho precomputed; r_ij is formed in float64 from F and rounded to
-    float32, the pair terms are float32 (``Q``), and each particle's sums are
-    accumulated in float64.  Measured (still-water tank, 2 s): float32
-    accumulators let the density drift (deep pressure error 2.3 % against
-    1.6 % in float64); float64 accumulators give the float64 result (1.6 %)
-    at 10 % more time than float32 ones and 2.5x less than all-float64."""
+    1/rho precomputed (:func:`_pair_ff`, :func:`_pair_fb`, :func:`_pair_bf`);
+    r_ij is formed in float64 from F and rounded to float32, the pair terms
+    are float32 (``Q``), and each particle's sums are accumulated in float64.
+    Measured (still-water tank, 2 s): float32 accumulators let the density
+    drift (deep pressure error 2.3 % against 1.6 % in float64); float64
+    accumulators give the float64 result (1.6 %) at 10 % more time than
+    float32 ones and 2.5x less than all-float64.
+
+    The stepping uses :func:`interact_list` (the same sums over the neighbour
+    list, in the same order); this cell pass is its fallback for a second
+    pass whose positions have drifted beyond the list's skin."""
     x = F[X]
     z = F[Z]
     kind = I[KIND]
     cell = I[CELL]
     ncell = ncx * ncz
-    f4 = np.float32
     h2x4 = 4.0 * h * h
-    eta2 = f4(0.01 * h * h)
-    one = f4(1.0)
-    zero = f4(0.0)
-    half_inv_h = f4(0.5 / h)
-    kfac = f4(-35.0 / (4.0 * math.pi * h * h * h * h))   # Wendland C2 2D gradient factor
-    ddt_a = f4(ddtgz * rho0 * inv_gamma)                   # rho^H Taylor coefficients
-    ddt_b = f4(0.5 * ddtgz * ddtgz * rho0 * inv_gamma * (inv_gamma - 1.0))
-    alpha_h = f4(alpha * h)
-    alpha_bh = f4(alpha_bound * h)
-    rho0x2 = f4(2.0 * rho0)
+    k = _pair_consts(h, alpha, ddtgz, rho0, inv_gamma, alpha_bound)
     nblk = (nact + BLK - 1) // BLK
     for lane in prange(NLANE):
         for blk in range(lane, nblk, NLANE):
@@ -306,7 +396,7 @@ def interact(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, h, mass, alpha, ddt_co
                 azi = 0.0
                 dri = 0.0
                 ddi = 0.0
-                visc = zero
+                visc = np.float32(0.0)
                 ci_cell = cell[i]
                 iz = ci_cell // ncx
                 ix = ci_cell - iz * ncx
@@ -315,7 +405,6 @@ def interact(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, h, mass, alpha, ddt_co
                 jx0 = ix - 2 if ix > 1 else 0
                 jx1 = ix + 2 if ix < ncx - 2 else ncx - 1
                 if ki == FLUID:
-                    # fluid neighbours: continuity, diffusion, momentum
                     for jz in range(jz0, jz1 + 1):
                         row = jz * ncx
                         for j in range(cell_start[row + jx0], cell_start[row + jx1 + 1]):
@@ -324,28 +413,14 @@ def interact(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, h, mass, alpha, ddt_co
                             r2d = dxd * dxd + dzd * dzd
                             if r2d >= h2x4 or r2d < 1e-18:
                                 continue
-                            dx = f4(dxd)
-                            dz = f4(dzd)
-                            r2 = f4(r2d)
-                            t = one - half_inv_h * math.sqrt(r2)
-                            fac = kfac * t * t * t
-                            dot_vr = (ui - Q[j, QU]) * dx + (wi - Q[j, QW]) * dz
-                            dri += fac * dot_vr
-                            irj = Q[j, QIR]
-                            rdj = Q[j, QRD]
-                            inv_r2e = one / (r2 + eta2)
-                            drh = (ddt_a + ddt_b * dz) * dz
-                            ddi -= ((rdj - rdi) - drh) * fac * r2 * inv_r2e * irj
-                            dvr = dot_vr * inv_r2e
-                            if dvr > visc:
-                                visc = dvr
-                            pv = (pi + Q[j, QP]) * iri * irj
-                            if dot_vr < zero:
-                                pv -= alpha_h * (ci + Q[j, QC]) * dvr / (rho0x2 + rdi + rdj)
-                            pf = pv * fac
-                            axi -= pf * dx
-                            azi -= pf * dz
-                    # boundary neighbours: continuity, momentum
+                            a, b, c, px, pz = _pair_ff(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q[j, QU], Q[j, QW],
+                                                       Q[j, QRD], Q[j, QIR], Q[j, QP], Q[j, QC], k, True)
+                            dri += a
+                            ddi -= b
+                            if c > visc:
+                                visc = c
+                            axi -= px
+                            azi -= pz
                     for jz in range(jz0, jz1 + 1):
                         row = ncell + jz * ncx
                         for j in range(cell_start[row + jx0], cell_start[row + jx1 + 1]):
@@ -354,24 +429,13 @@ def interact(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, h, mass, alpha, ddt_co
                             r2d = dxd * dxd + dzd * dzd
                             if r2d >= h2x4 or r2d < 1e-18:
                                 continue
-                            dx = f4(dxd)
-                            dz = f4(dzd)
-                            r2 = f4(r2d)
-                            t = one - half_inv_h * math.sqrt(r2)
-                            fac = kfac * t * t * t
-                            dot_vr = (ui - Q[j, QU]) * dx + (wi - Q[j, QW]) * dz
-                            dri += fac * dot_vr
-                            irj = Q[j, QIR]
-                            inv_r2e = one / (r2 + eta2)
-                            dvr = dot_vr * inv_r2e
-                            if dvr > visc:
-                                visc = dvr
-                            pv = (pi + Q[j, QP]) * iri * irj
-                            if dot_vr < zero:
-                                pv -= alpha_bh * (ci + Q[j, QC]) * dvr / (rho0x2 + rdi + Q[j, QRD])
-                            pf = pv * fac
-                            axi -= pf * dx
-                            azi -= pf * dz
+                            a, px, pz, c = _pair_fb(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q[j, QU], Q[j, QW],
+                                                    Q[j, QRD], Q[j, QIR], Q[j, QP], Q[j, QC], k, True)
+                            dri += a
+                            if c > visc:
+                                visc = c
+                            axi -= px
+                            azi -= pz
                 else:
                     body = ki == BODY
                     for jz in range(jz0, jz1 + 1):
@@ -382,27 +446,225 @@ def interact(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, h, mass, alpha, ddt_co
                             r2d = dxd * dxd + dzd * dzd
                             if r2d >= h2x4 or r2d < 1e-18:
                                 continue
-                            dx = f4(dxd)
-                            dz = f4(dzd)
-                            r2 = f4(r2d)
-                            t = one - half_inv_h * math.sqrt(r2)
-                            fac = kfac * t * t * t
-                            dot_vr = (ui - Q[j, QU]) * dx + (wi - Q[j, QW]) * dz
-                            dri += fac * dot_vr
-                            if body:
-                                irj = Q[j, QIR]
-                                pv = (pi + Q[j, QP]) * iri * irj
-                                if dot_vr < zero:
-                                    inv_r2e = one / (r2 + eta2)
-                                    pv -= (alpha_bh * (ci + Q[j, QC]) * dot_vr * inv_r2e
-                                           / (rho0x2 + rdi + Q[j, QRD]))
-                                pf = pv * fac
-                                axi -= pf * dx
-                                azi -= pf * dz
+                            a, px, pz = _pair_bf(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q[j, QU], Q[j, QW],
+                                                 Q[j, QRD], Q[j, QIR], Q[j, QP], Q[j, QC], k, body)
+                            dri += a
+                            axi -= px
+                            azi -= pz
                 A[AX, i] = mass * axi
                 A[AZ, i] = mass * azi - (gravity if ki == FLUID else 0.0)
                 A[DRHO, i] = mass * (dri + ddt_coef * ddi)
                 A[VISC, i] = visc
+
+
+# ---------------------------------------------------------------------------
+# Verlet neighbour list (radius 2 cs = 2h + skin), reused while the drift allows
+# ---------------------------------------------------------------------------
+@njit(parallel=True, fastmath=True, cache=True, boundscheck=False)
+def build_list(x, z, I, cell_start, ncx, ncz, nfl, nact, r2list, nbr, nnf, nn, ref, lmax):
+    """Neighbour list of every active particle at positions (x, z) from the 5x5
+    cells of size cs (just after :func:`sort_by_cell`; a restored checkpoint
+    rebuilds it from ``ref``): every j != i with |r_i - r_j| < 2 cs,
+    ``r2list`` = (2 cs)^2, in the order of the cell pass (fluid block, then for a
+    fluid particle the boundary block), so that :func:`interact_list` sums in
+    the same order as :func:`interact`.  nbr[i, :nnf[i]] are fluid neighbours,
+    nbr[i, nnf[i]:nn[i]] boundary ones (none for a boundary particle).
+    ``ref`` (2, N) keeps the positions the list was built at.  A row holds
+    nbr.shape[1] entries; the counts are the true ones, so the caller sees an
+    overflow as a count beyond that.  ``lmax`` (NLANE,) is scratch.  Returns
+    the largest count."""
+    kind = I[KIND]
+    cell = I[CELL]
+    ncell = ncx * ncz
+    cap = nbr.shape[1]
+    nblk = (nact + BLK - 1) // BLK
+    for lane in prange(NLANE):
+        m = 0
+        for blk in range(lane, nblk, NLANE):
+            for i in range(blk * BLK, min(nact, (blk + 1) * BLK)):
+                xi = x[i]
+                zi = z[i]
+                ref[0, i] = xi
+                ref[1, i] = zi
+                ci_cell = cell[i]
+                iz = ci_cell // ncx
+                ix = ci_cell - iz * ncx
+                jz0 = iz - 2 if iz > 1 else 0
+                jz1 = iz + 2 if iz < ncz - 2 else ncz - 1
+                jx0 = ix - 2 if ix > 1 else 0
+                jx1 = ix + 2 if ix < ncx - 2 else ncx - 1
+                cnt = 0
+                for jz in range(jz0, jz1 + 1):
+                    row = jz * ncx
+                    for j in range(cell_start[row + jx0], cell_start[row + jx1 + 1]):
+                        dx = xi - x[j]
+                        dz = zi - z[j]
+                        if dx * dx + dz * dz < r2list and j != i:
+                            if cnt < cap:
+                                nbr[i, cnt] = j
+                            cnt += 1
+                nnf[i] = cnt
+                if kind[i] == FLUID:
+                    for jz in range(jz0, jz1 + 1):
+                        row = ncell + jz * ncx
+                        for j in range(cell_start[row + jx0], cell_start[row + jx1 + 1]):
+                            dx = xi - x[j]
+                            dz = zi - z[j]
+                            if dx * dx + dz * dz < r2list:
+                                if cnt < cap:
+                                    nbr[i, cnt] = j
+                                cnt += 1
+                nn[i] = cnt
+                if cnt > m:
+                    m = cnt
+        lmax[lane] = m
+    m = 0
+    for lane in range(NLANE):
+        if lmax[lane] > m:
+            m = lmax[lane]
+    return m
+
+
+@njit(parallel=True, cache=True)
+def refresh_q(F, Q, nact, rho0):
+    """The float32 pair-loop copy ``Q`` of rows 0..nact (a call that starts on
+    a valid neighbour list does not sort; the caller may have moved boundaries)."""
+    for i in prange(nact):
+        _write_q(F, Q, i, rho0)
+
+
+@njit(parallel=True, fastmath=True, cache=True, boundscheck=False, error_model="numpy")
+def interact_list(F, I, Q, A, nbr, nnf, nn, nact, h, mass, alpha, ddt_coef, ddtgz,
+                  rho0, inv_gamma, gravity, alpha_bound):
+    """:func:`interact` over the neighbour list of :func:`build_list`: the same
+    pair terms, summed in the same order; valid while no particle has moved
+    more than skin/2 from where the list was built (every pair within 2h is
+    then in the list).  The candidate test of the cell pass (~72 candidates
+    for ~36 neighbours, ~9 of its 22 ms at 54 556 particles) is paid once per
+    list build instead of twice per step."""
+    x = F[X]
+    z = F[Z]
+    kind = I[KIND]
+    h2x4 = 4.0 * h * h
+    k = _pair_consts(h, alpha, ddtgz, rho0, inv_gamma, alpha_bound)
+    nblk = (nact + BLK - 1) // BLK
+    for lane in prange(NLANE):
+        for blk in range(lane, nblk, NLANE):
+            for i in range(blk * BLK, min(nact, (blk + 1) * BLK)):
+                ki = kind[i]
+                xi = x[i]
+                zi = z[i]
+                ui = Q[i, QU]
+                wi = Q[i, QW]
+                rdi = Q[i, QRD]
+                iri = Q[i, QIR]
+                pi = Q[i, QP]
+                ci = Q[i, QC]
+                axi = 0.0
+                azi = 0.0
+                dri = 0.0
+                ddi = 0.0
+                visc = np.float32(0.0)
+                n1 = nnf[i]
+                if ki == FLUID:
+                    for q in range(n1):
+                        j = nbr[i, q]
+                        dxd = xi - x[j]
+                        dzd = zi - z[j]
+                        r2d = dxd * dxd + dzd * dzd
+                        inside = r2d < h2x4 and r2d >= 1e-18
+                        a, b, c, px, pz = _pair_ff(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q[j, QU], Q[j, QW],
+                                                   Q[j, QRD], Q[j, QIR], Q[j, QP], Q[j, QC], k, inside)
+                        dri += a
+                        ddi -= b
+                        if c > visc:
+                            visc = c
+                        axi -= px
+                        azi -= pz
+                    for q in range(n1, nn[i]):
+                        j = nbr[i, q]
+                        dxd = xi - x[j]
+                        dzd = zi - z[j]
+                        r2d = dxd * dxd + dzd * dzd
+                        inside = r2d < h2x4 and r2d >= 1e-18
+                        a, px, pz, c = _pair_fb(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q[j, QU], Q[j, QW],
+                                                Q[j, QRD], Q[j, QIR], Q[j, QP], Q[j, QC], k, inside)
+                        dri += a
+                        if c > visc:
+                            visc = c
+                        axi -= px
+                        azi -= pz
+                else:
+                    body = ki == BODY
+                    for q in range(n1):
+                        j = nbr[i, q]
+                        dxd = xi - x[j]
+                        dzd = zi - z[j]
+                        r2d = dxd * dxd + dzd * dzd
+                        if r2d >= h2x4 or r2d < 1e-18:
+                            continue
+                        a, px, pz = _pair_bf(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q[j, QU], Q[j, QW],
+                                             Q[j, QRD], Q[j, QIR], Q[j, QP], Q[j, QC], k, body)
+                        dri += a
+                        axi -= px
+                        azi -= pz
+                A[AX, i] = mass * axi
+                A[AZ, i] = mass * azi - (gravity if ki == FLUID else 0.0)
+                A[DRHO, i] = mass * (dri + ddt_coef * ddi)
+                A[VISC, i] = visc
+
+
+@njit(parallel=True, cache=True)
+def list_drift(F, I, ref, nfl, nact, hdt, gx0, gz0, inv_cs, ncx, ncz, bpos, bvel, red):
+    """How far the list of :func:`build_list` is from going stale: the largest
+    |r_i - ref_i| + 1.5 hdt s_i over active particles (m), s_i a bound on the
+    speed of its coming half step (|v_i| for fluid and layers, |V| + |Omega|
+    |r_i - X| for a body particle); 1.5 is margin (the predictor checks the half
+    step exactly).  Flag (1) when some fluid particle is LOST (the corrector
+    marks it; the next sort moves it out) or outside the grid (the sort makes
+    it LOST): both need a sort.  Parallel over fixed chunks, then serial (max
+    is exact: independent of the thread count).  ``red`` (nchunk, 3) scratch."""
+    nch = red.shape[0]
+    x = F[X]
+    z = F[Z]
+    u = F[U]
+    w = F[W]
+    kind = I[KIND]
+    grp = I[GRP]
+    for c in prange(nch):
+        a0 = (nact * c) // nch
+        a1 = (nact * (c + 1)) // nch
+        emax = 0.0
+        flag = 0.0
+        for i in range(a0, a1):
+            k = kind[i]
+            dx = x[i] - ref[0, i]
+            dz = z[i] - ref[1, i]
+            if k == BODY:
+                g = grp[i]
+                s = (math.sqrt(bvel[g, 0] * bvel[g, 0] + bvel[g, 1] * bvel[g, 1])
+                     + abs(bvel[g, 2]) * math.sqrt((x[i] - bpos[g, 0]) ** 2 + (z[i] - bpos[g, 1]) ** 2))
+            else:
+                s = math.sqrt(u[i] * u[i] + w[i] * w[i])
+            e = math.sqrt(dx * dx + dz * dz) + 1.5 * hdt * s
+            if e > emax:
+                emax = e
+            if i < nfl:
+                if k == LOST:
+                    flag = 1.0
+                else:
+                    fx = (x[i] - gx0) * inv_cs
+                    fz = (z[i] - gz0) * inv_cs
+                    if not (fx >= 0.0 and fz >= 0.0 and fx < ncx and fz < ncz):
+                        flag = 1.0
+        red[c, 0] = emax
+        red[c, 1] = flag
+    emax = 0.0
+    flag = 0.0
+    for c in range(nch):
+        emax = max(emax, red[c, 0])
+        flag = max(flag, red[c, 1])
+    return emax, flag > 0.0
 
 
 @njit(parallel=True, cache=True)
@@ -572,7 +834,7 @@ def _grid_bilinear(G, r, s, gx0, gdx, gz0, gdz, px, pz):
 
 
 @njit(parallel=True, fastmath=FM, cache=True)
-def corrector(F, I, A, nact, dt, rho0, b, c0, gamma, layer_d, layer_v, bpos, bvel,
+def corrector(F, I, A, Q, nact, dt, rho0, b, c0, gamma, layer_d, layer_v, bpos, bvel,
               damping, rho_min, rho_max, rlx, rgrid, s_rel):
     """Symplectic corrector (DualSPHysics eqs. 25-26):
     v^{n+1} = v^n + dt a^{n+1/2},  r^{n+1} = r^n + dt (v^n + v^{n+1})/2,
@@ -588,7 +850,8 @@ def corrector(F, I, A, nact, dt, rho0, b, c0, gamma, layer_d, layer_v, bpos, bve
     between x_in and x_edge the new velocity is pulled toward the target field,
     v <- v + min(1, dt rate f^2) (v_target - v), f = (x - x_in)/(x_edge - x_in) in [0, 1],
     v_target bilinear in (x, z) on the grid and linear in time (``s_rel`` = the fraction of
-    the coupling interval at the end of this sub-step)."""
+    the coupling interval at the end of this sub-step).  Refreshes ``Q`` for the
+    next step's first pass (a step that reuses the neighbour list does not sort)."""
     hdt = 0.5 * dt
     kind = I[KIND]
     grp = I[GRP]
@@ -642,6 +905,7 @@ def corrector(F, I, A, nact, dt, rho0, b, c0, gamma, layer_d, layer_v, bpos, bve
             F[RHO, i] = r if r > rho0 else rho0
             _boundary_kinematics(F, i, k, grp[i], layer_d, layer_v, bpos, bvel)
         _eos_row(F, i, rho0, b, c0, gamma)
+        _write_q(F, Q, i, rho0)
 
 
 @njit(parallel=True, cache=True)
@@ -658,21 +922,31 @@ def set_boundaries(F, I, n, layer_d, layer_v, bpos, bvel):
 # ---------------------------------------------------------------------------
 # the whole sub-step loop
 # ---------------------------------------------------------------------------
-# par: the physical constants, in this order
+# par: the physical constants, in this order (P_SKIN: the neighbour list's skin, m)
 (P_H, P_MASS, P_ALPHA, P_DDT, P_DDTGZ, P_RHO0, P_INVG, P_G, P_B, P_C0, P_GAMMA, P_CFL,
- P_RHOMIN, P_RHOMAX, P_GX0, P_GZ0, P_INVCS, P_ALPHAB) = range(18)
-NPAR = 18
-# tt: times, in and out
-T_START, T_NOW, T_END, T_DTNEXT, T_DTLAST = range(5)
+ P_RHOMIN, P_RHOMAX, P_GX0, P_GZ0, P_INVCS, P_ALPHAB, P_SKIN) = range(19)
+NPAR = 19
+# tt: times, in and out; counters out: list builds (each with a sort), second
+# passes that fell back to the cell pass, the list row length an overflow needs;
+# T_LIST, in and out: 1 while the neighbour list fits the particle order and the
+# last list_drift (0: build one with a sort at the next step)
+T_START, T_NOW, T_END, T_DTNEXT, T_DTLAST, T_NBUILD, T_NFALL, T_NEED, T_LIST = range(9)
+NTT = 9
 
 
 @njit(cache=True)
-def _interact_dt(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, par, bpos, bforce, red):
-    """Interaction pass, reductions and the DualSPHysics DtVariable step
+def _interact_dt(F, I, Q, A, cell_start, ncx, ncz, nbr, nnf, nn, use_list, nfl, nact, par,
+                 bpos, bforce, red):
+    """Interaction pass (over the neighbour list, or the cells when not
+    ``use_list``), reductions and the DualSPHysics DtVariable step
     CFL min(dt_f, dt_cv), dt_f = sqrt(h/|a|max), dt_cv = h/(c_max + h visc_max)."""
     h = par[P_H]
-    interact(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, h, par[P_MASS], par[P_ALPHA],
-             par[P_DDT], par[P_DDTGZ], par[P_RHO0], par[P_INVG], par[P_G], par[P_ALPHAB])
+    if use_list:
+        interact_list(F, I, Q, A, nbr, nnf, nn, nact, h, par[P_MASS], par[P_ALPHA],
+                      par[P_DDT], par[P_DDTGZ], par[P_RHO0], par[P_INVG], par[P_G], par[P_ALPHAB])
+    else:
+        interact(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, h, par[P_MASS], par[P_ALPHA],
+                 par[P_DDT], par[P_DDTGZ], par[P_RHO0], par[P_INVG], par[P_G], par[P_ALPHAB])
     amax, vmax, cmax = reduce_step(F, I, A, nfl, nact, par[P_MASS], bpos, bforce, red)
     dtf = math.sqrt(h / amax) if amax > 0 else math.inf
     cmax = max(cmax, par[P_C0])
@@ -693,14 +967,31 @@ def _body_acc(bforce, bmass, binertia, bdof, g, acc):
 @njit(cache=True)
 def run_steps(F, I, A, Q, cell_start, cursor, dest, fscr, iscr, red, ncx, ncz, par, tt,
               d0, d1, lv, ld, ldh, bpos, bvel, bforce, bpos0, bvel0, bacc, bmass, binertia,
-              bdof, damping, rlx, rgrid):
+              bdof, damping, rlx, rgrid, nbr, nnf, nn, ref, lmax, nfl_in, nact_in):
     """Symplectic sub-steps (DualSPHysics ComputeStep_Sym) from tt[T_NOW] to
     exactly tt[T_END], with variable dt: a step never exceeds the remaining
     time, one longer than half of it is halved, the last one lands on t_end.
     Layer l sits at d0[l] + lv[l] (t - tt[T_START]) (``ld`` holds the
     displacement of the last corrector, ``ldh`` is scratch).  Rigid bodies
-    follow the same predictor-corrector on their summed force.  Updates tt
-    (T_NOW, T_DTNEXT, T_DTLAST); returns (sub-steps, nfl, nact)."""
+    follow the same predictor-corrector on their summed force.
+
+    Neighbours: a Verlet list (:func:`build_list`, radius 2 cs = 2h + skin,
+    cells of size cs = h + skin/2) built after a sort when tt[T_LIST] is 0 and
+    whenever a step would let some particle drift more than skin/2 from where
+    the list was built (:func:`list_drift`, which also asks for a sort when
+    fluid is LOST or leaves the grid; it measures the drift from the list's own
+    positions, so it also sees what the caller moved between calls); both
+    passes of every step use it, and it carries over to the next call.  The
+    predictor's half-step positions are checked exactly:
+    beyond skin/2 (not seen in the tests; the check's 1.5 margin is there to
+    avoid it) the second pass falls back to the cell pass and the next step
+    rebuilds.  A list row too short for some particle stops the call at the
+    start of that step with tt[T_NEED] = the length needed (the caller grows
+    the list and calls again; the state is that of an ordinary step start).
+
+    ``nfl_in``, ``nact_in``: the blocks of the last sort (used while the list
+    carries over).  Updates tt (T_NOW, T_DTNEXT, T_DTLAST, T_LIST, and adds to
+    the counters); returns (sub-steps, nfl, nact)."""
     t0 = tt[T_START]
     t = tt[T_NOW]
     t_end = tt[T_END]
@@ -711,12 +1002,25 @@ def run_steps(F, I, A, Q, cell_start, cursor, dest, fscr, iscr, red, ncx, ncz, p
     c0 = par[P_C0]
     gamma = par[P_GAMMA]
     g = par[P_G]
+    gx0 = par[P_GX0]
+    gz0 = par[P_GZ0]
+    inv_cs = par[P_INVCS]
+    r2list = 4.0 / (inv_cs * inv_cs)
+    half_skin = 0.5 * par[P_SKIN]
     nb = bpos.shape[0]
     nl = ld.shape[0]
     tol = 1e-12 * max(1.0, abs(t_end))
     n = 0
     nfl = 0
     nact = 0
+    nbuild = 0
+    nfall = 0
+    tt[T_NEED] = 0.0
+    fresh = tt[T_LIST] == 0.0
+    if not fresh:
+        refresh_q(F, Q, nact_in, rho0)
+        nfl = nfl_in
+        nact = nact_in
     while True:
         rem = t_end - t
         if rem <= tol:
@@ -731,9 +1035,22 @@ def run_steps(F, I, A, Q, cell_start, cursor, dest, fscr, iscr, red, ncx, ncz, p
         th = t + 0.5 * dt
         for l in range(nl):
             ldh[l] = d0[l] + lv[l] * (th - t0)
-        nfl, nact = sort_by_cell(F, I, Q, par[P_GX0], par[P_GZ0], par[P_INVCS], ncx, ncz, rho0,
-                                 cell_start, cursor, dest, fscr, iscr)
-        dtp = _interact_dt(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, par, bpos, bforce, red)
+        if not fresh:
+            e, flag = list_drift(F, I, ref, nfl, nact, 0.5 * dt, gx0, gz0, inv_cs, ncx, ncz,
+                                 bpos, bvel, red)
+            fresh = flag or e >= half_skin
+        if fresh:
+            nfl, nact = sort_by_cell(F, I, Q, gx0, gz0, inv_cs, ncx, ncz, rho0,
+                                     cell_start, cursor, dest, fscr, iscr)
+            m = build_list(F[X], F[Z], I, cell_start, ncx, ncz, nfl, nact, r2list, nbr, nnf, nn,
+                           ref, lmax)
+            nbuild += 1
+            if m > nbr.shape[1]:
+                tt[T_NEED] = m
+                break
+            fresh = False
+        dtp = _interact_dt(F, I, Q, A, cell_start, ncx, ncz, nbr, nnf, nn, True, nfl, nact, par,
+                           bpos, bforce, red)
         if nb > 0:
             _body_acc(bforce, bmass, binertia, bdof, g, bacc)
             for b in range(nb):
@@ -743,7 +1060,13 @@ def run_steps(F, I, A, Q, cell_start, cursor, dest, fscr, iscr, red, ncx, ncz, p
                     bpos[b, k] += 0.5 * dt * bvel[b, k]
                     bvel[b, k] += 0.5 * dt * bacc[b, k]
         predictor(F, I, A, Q, nact, dt, rho0, bb, c0, gamma, ldh, lv, bpos, bvel)
-        dtc = _interact_dt(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, par, bpos, bforce, red)
+        e, flag = list_drift(F, I, ref, nfl, nact, 0.0, gx0, gz0, inv_cs, ncx, ncz, bpos, bvel, red)
+        use_list = e < half_skin
+        if not use_list:
+            nfall += 1
+            fresh = True
+        dtc = _interact_dt(F, I, Q, A, cell_start, ncx, ncz, nbr, nnf, nn, use_list, nfl, nact,
+                           par, bpos, bforce, red)
         if nb > 0:
             _body_acc(bforce, bmass, binertia, bdof, g, bacc)
             for b in range(nb):
@@ -755,7 +1078,7 @@ def run_steps(F, I, A, Q, cell_start, cursor, dest, fscr, iscr, red, ncx, ncz, p
             ld[l] = d1[l] if last else d0[l] + lv[l] * (t + dt - t0)
         span = t_end - t0
         s_rel = (t + dt - t0) / span if span > 0.0 else 1.0
-        corrector(F, I, A, nact, dt, rho0, bb, c0, gamma, ld, lv, bpos, bvel, damping,
+        corrector(F, I, A, Q, nact, dt, rho0, bb, c0, gamma, ld, lv, bpos, bvel, damping,
                   par[P_RHOMIN], par[P_RHOMAX], rlx, rgrid, 1.0 if last else s_rel)
         dt_next = min(dtp, dtc)
         dt_last = dt
@@ -764,6 +1087,9 @@ def run_steps(F, I, A, Q, cell_start, cursor, dest, fscr, iscr, red, ncx, ncz, p
     tt[T_NOW] = t
     tt[T_DTNEXT] = dt_next
     tt[T_DTLAST] = dt_last
+    tt[T_NBUILD] += nbuild
+    tt[T_NFALL] += nfall
+    tt[T_LIST] = 0.0 if fresh else 1.0
     return n, nfl, nact
 
 

@@ -30,7 +30,7 @@ from .geometry import (BodySpec, bed_particles, depth_function, fluid_lattice, l
 
 __all__ = ["NearField"]
 
-_VERSION = 2
+_VERSION = 3
 
 
 def _surface_offset(h, dp, limit):
@@ -97,6 +97,12 @@ class NearField:
     motion at the downstream layers reflects; the zones make both ends follow the far field
     smoothly (relaxation zones for SPH wave generation/absorption: Altomare et al. 2017,
     Coast. Eng. 127).
+    ``neighbour_skin`` (in units of h, default 0.1): the neighbour list's skin s (kernels.run_steps):
+    the list holds the pairs within 2h + s, from cells of size h + s/2, and is rebuilt (with a sort)
+    when a particle could drift s/2 from where it was built; a numerical choice, not physics (the
+    pairs within 2h are the same; only the order of the sums changes).  Measured at 54 556 particles,
+    1 thread: a list build with its sort costs ~14 ms, each interaction pass over the list ~19 ms, of
+    which the ~10 % of entries in the skin cost ~2 ms.
     """
 
     def __init__(self, *, x0, x1, dp, depth=None, bathymetry=None, z_top=None, wave_height=0.0,
@@ -104,7 +110,7 @@ class NearField:
                  h_factor=1.2 * math.sqrt(2.0), gamma=7, rho0=1000.0, g=9.81, damping=None,
                  threads=None, fill_x=None, surface=None, bed_extension=None,
                  gauge_mass_limit=0.4, rho_out=(700.0, 1300.0), grid_top=None, body_inset=1.0,
-                 relax_length=0.0, relax_rate=10.0, visco_bound_factor=1.0):
+                 relax_length=0.0, relax_rate=10.0, visco_bound_factor=1.0, neighbour_skin=0.1):
         if not x1 > x0:
             raise ValueError(f"x1 = {x1} must exceed x0 = {x0}")
         if not dp > 0:
@@ -125,13 +131,16 @@ class NearField:
                   rho_out=[float(rho_out[0]), float(rho_out[1])],
                   grid_top=None if grid_top is None else float(grid_top),
                   body_inset=float(body_inset), relax_length=float(relax_length),
-                  relax_rate=float(relax_rate), visco_bound_factor=float(visco_bound_factor))
+                  relax_rate=float(relax_rate), visco_bound_factor=float(visco_bound_factor),
+                  neighbour_skin=float(neighbour_skin))
         if not (0.0 <= kw["relax_length"] <= 0.5 * (kw["x1"] - kw["x0"])):
             raise ValueError(f"relax_length = {relax_length} m must lie in [0, (x1 - x0)/2 = "
                              f"{0.5 * (kw['x1'] - kw['x0']):g}] m")
         if not kw["visco_bound_factor"] >= 0.0:
             raise ValueError(f"visco_bound_factor = {visco_bound_factor} must be >= 0 (1 = the fluid's "
                              f"artificial viscosity against walls, layers and bodies; 0 = free slip)")
+        if not kw["neighbour_skin"] >= 0.0:
+            raise ValueError(f"neighbour_skin = {neighbour_skin} (in units of h) must be >= 0")
         if not kw["relax_rate"] >= 0.0:
             raise ValueError(f"relax_rate = {relax_rate} 1/s must be >= 0")
         self._params(kw)
@@ -184,7 +193,9 @@ class NearField:
         self._rgrid = np.zeros((2, 4, 2, 2))
         self._gauge_limit = kw["gauge_mass_limit"] / (self.dp * self.dp)
         self._gauge_offset = _surface_offset(self.h, self.dp, kw["gauge_mass_limit"])
-        self.cs = self.h  # neighbour cells of size h, 5 x 5 gather
+        # neighbour list radius 2h + skin from 5 x 5 cells of size h + skin/2 (kernels.run_steps)
+        self.skin = kw.get("neighbour_skin", 0.1) * self.h
+        self.cs = self.h + 0.5 * self.skin
 
     def _build(self, bodies):
         dp, x0, x1 = self.dp, self.x0, self.x1
@@ -295,6 +306,8 @@ class NearField:
         F[K.IR] = 1.0 / F[K.RHO]
         self._substeps = 0
         self._compute_s = 0.0
+        self._list_builds = 0
+        self._list_fallbacks = 0
         self._dt_last = 0.0
 
     def _alloc(self):
@@ -308,6 +321,7 @@ class NearField:
         self._iscr = np.zeros((K.NI, N), dtype=np.int64)
         self.Q = np.zeros((N, K.NQ), dtype=np.float32)
         self._red = np.zeros((64, 3))
+        self._alloc_list(self._LIST0)
         self._inv_cs = 1.0 / self.cs
         self._nact = 0
         self._nfl = 0
@@ -319,12 +333,38 @@ class NearField:
         par[K.P_RHOMIN], par[K.P_RHOMAX] = self._kw["rho_out"]
         par[K.P_GX0], par[K.P_GZ0], par[K.P_INVCS] = self.gx0, self.gz0, self._inv_cs
         par[K.P_ALPHAB] = self.alpha * self._kw.get("visco_bound_factor", 1.0)
+        par[K.P_SKIN] = self.skin
         self._par = par
-        self._tt = np.zeros(5)
+        self._tt = np.zeros(K.NTT)
         nb = self._bpos.shape[0]
         self._bacc = np.zeros((nb, 3))
         self._bpos0 = np.zeros((nb, 3))
         self._bvel0 = np.zeros((nb, 3))
+
+    # a neighbour list row: ~40 entries in a uniform lattice (pi (2.1 h)^2 / dp^2 with
+    # h = 1.2 sqrt(2) dp); grown by run_steps' overflow report when a row needs more
+    _LIST0 = 64
+
+    def _alloc_list(self, cap):
+        N = self.N
+        self._nbr = np.zeros((N, int(cap)), dtype=np.int32)
+        self._nnf = np.zeros(N, dtype=np.int32)
+        self._nn = np.zeros(N, dtype=np.int32)
+        self._ref = np.zeros((2, N))
+        self._lmax = np.zeros(K.NLANE, dtype=np.int64)
+
+    def _rebuild_list(self):
+        """Rebuild the neighbour list at its own positions ``_ref`` (after a restore)."""
+        r2list = 4.0 / (self._inv_cs * self._inv_cs)  # as run_steps forms it
+        xr, zr = self._ref[0].copy(), self._ref[1].copy()
+        while True:
+            m = K.build_list(xr, zr, self.I, self._cell_start,
+                             self.ncx, self.ncz, self._nfl, self._nact, r2list, self._nbr,
+                             self._nnf, self._nn, self._ref, self._lmax)
+            if m <= self._nbr.shape[1]:
+                break
+            self._alloc_list(8 * math.ceil(1.25 * m / 8))
+        self._tt[K.T_LIST] = 1.0
 
     # ------------------------------------------------------------ stepping
     def _sort(self):
@@ -412,14 +452,27 @@ class NearField:
         tt = self._tt
         tt[K.T_START], tt[K.T_NOW], tt[K.T_END] = t0, t0, float(t_end)
         tt[K.T_DTNEXT], tt[K.T_DTLAST] = self._dt_next, self._dt_last
-        n, nfl, nact = K.run_steps(self.F, self.I, self.A, self.Q, self._cell_start, self._cursor,
-                                   self._dest, self._fscr, self._iscr, self._red, self.ncx, self.ncz,
-                                   self._par, tt, d0, d1, self._lv, self._ld, ldh, self._bpos,
-                                   self._bvel, self._bforce, self._bpos0, self._bvel0, self._bacc,
-                                   self._bmass, self._binertia, self._bdof, self._damp, self._rlx,
-                                   self._rgrid)
+        n = 0
+        while True:
+            ns, nfl, nact = K.run_steps(self.F, self.I, self.A, self.Q, self._cell_start,
+                                        self._cursor, self._dest, self._fscr, self._iscr, self._red,
+                                        self.ncx, self.ncz, self._par, tt, d0, d1, self._lv, self._ld,
+                                        ldh, self._bpos, self._bvel, self._bforce, self._bpos0,
+                                        self._bvel0, self._bacc, self._bmass, self._binertia,
+                                        self._bdof, self._damp, self._rlx, self._rgrid, self._nbr,
+                                        self._nnf, self._nn, self._ref, self._lmax, self._nfl,
+                                        self._nact)
+            n += ns
+            if ns:
+                self._nfl, self._nact = int(nfl), int(nact)
+            if tt[K.T_NEED] <= self._nbr.shape[1]:
+                break
+            # a neighbour list row overflowed at the start of a step: grow, go on from there
+            self._alloc_list(8 * math.ceil(1.25 * tt[K.T_NEED] / 8))
+        self._list_builds += int(tt[K.T_NBUILD])
+        self._list_fallbacks += int(tt[K.T_NFALL])
+        tt[K.T_NBUILD] = tt[K.T_NFALL] = 0.0
         if n:
-            self._nfl, self._nact = int(nfl), int(nact)
             self._dt_next, self._dt_last = float(tt[K.T_DTNEXT]), float(tt[K.T_DTLAST])
             self._substeps += int(n)
         self.t = float(t_end)
@@ -551,6 +604,7 @@ class NearField:
         fl = kind == K.FLUID
         return dict(particles=int(self.N), fluid_particles=int(fl.sum()),
                     substeps=int(self._substeps), compute_s=float(self._compute_s),
+                    list_builds=int(self._list_builds), list_fallbacks=int(self._list_fallbacks),
                     dt_last=float(self._dt_last),
                     fluid_volume=self.fluid_volume(),
                     lost_particles=int(np.count_nonzero(kind == K.LOST)))
@@ -562,12 +616,15 @@ class NearField:
         group.attrs["kwargs"] = json.dumps(self._kw)
         meta = dict(t=self.t, dt_next=self._dt_next, dt_last=self._dt_last,
                     substeps=self._substeps, compute_s=self._compute_s, nact=self._nact,
+                    list_builds=self._list_builds, list_fallbacks=self._list_fallbacks,
+                    list_valid=bool(self._tt[K.T_LIST]),
                     nfl=self._nfl,
                     gx0=self.gx0, gz0=self.gz0, ncx=self.ncx, ncz=self.ncz,
                     layer_slice=self.layer_slice, bed_extension=self.bed_extension,
                     n_fluid0=self.n_fluid0, threads=self.threads)
         group.attrs["meta"] = json.dumps(meta)
         for name, arr in (("F", self.F), ("I", self.I), ("cell_start", self._cell_start),
+                          ("list_ref", self._ref),
                           ("layer_d", self._ld), ("layer_v", self._lv), ("bpos", self._bpos),
                           ("bvel", self._bvel), ("bforce", self._bforce), ("bmass", self._bmass),
                           ("binertia", self._binertia), ("bdof", self._bdof),
@@ -584,7 +641,7 @@ class NearField:
         ver = int(group.attrs.get("nearfield_version", 1))
         if ver != _VERSION:
             raise ValueError(f"near-field checkpoint version {ver}, this code reads {_VERSION} "
-                             "(version 2: neighbour cells of size h, fluid/boundary blocks)")
+                             "(version 3: neighbour cells of size h + skin/2 for the neighbour list)")
         kw = json.loads(group.attrs["kwargs"])
         meta = json.loads(group.attrs["meta"])
         self = cls.__new__(cls)
@@ -621,4 +678,11 @@ class NearField:
         self._dt_last = meta["dt_last"]
         self._substeps = meta["substeps"]
         self._compute_s = meta["compute_s"]
+        self._list_builds = meta.get("list_builds", 0)
+        self._list_fallbacks = meta.get("list_fallbacks", 0)
+        if meta["list_valid"]:
+            # the uninterrupted run goes on with its neighbour list: rebuild the same list (same
+            # order, cells and positions) from where it was built
+            self._ref[:] = np.array(group["list_ref"])
+            self._rebuild_list()
         return self
