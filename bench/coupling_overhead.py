@@ -30,6 +30,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from schemas.scene import validate_scene  # noqa: E402
 from services.broker.fakes import tiny_scene  # noqa: E402
+from services.broker.results import writer_kind  # noqa: E402
 from services.broker.run import run_scene  # noqa: E402
 
 FAKES = {"farfield": "services.broker.fakes:farfield", "nearfield": "services.broker.fakes:nearfield"}
@@ -49,8 +50,7 @@ def one(steps: int, zones: int, mode: str, out: Path) -> dict:
         br = f["timing/broker_s"][:]
         wr = f["timing/write_s"][:]
     nfmax = nf.max(axis=1) if nf.shape[1] else np.zeros_like(wall)
-    how = os.environ.get("WAVECOUPLE_RESULTS_WRITER", "sync" if os.environ.get("WAVECOUPLE_RESULTS_SYNC") == "1"
-                         else "process")
+    how = writer_kind()
     sync = how == "sync"
     # wall_s stops before the results append; a synchronous append is on the critical path too
     over = wall - ff - nfmax + (wr if sync else 0.0)

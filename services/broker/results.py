@@ -54,8 +54,12 @@ from __future__ import annotations
 import json
 import os
 import queue
+import signal
+import subprocess
+import sys
 import threading
 import time
+from multiprocessing.connection import Connection
 from pathlib import Path
 
 import h5py
@@ -280,9 +284,6 @@ VANISHED = "failed: the broker vanished (its results pipe closed before the run 
 
 def _serve(recv_fd: int, send_fd: int) -> None:
     """Child process: a synchronous :class:`ResultsWriter` fed through two pipes (:class:`ResultsProcess`)."""
-    import signal
-    from multiprocessing.connection import Connection
-
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the broker's to handle; it then calls finish
     inbox, outbox = Connection(recv_fd, writable=False), Connection(send_fd, readable=False)
     try:
@@ -325,10 +326,6 @@ class ResultsProcess:
     """
 
     def __init__(self, path: Path, *, start_timeout_s: float = 120.0, **kwargs):
-        import subprocess
-        import sys
-        from multiprocessing.connection import Connection
-
         self.path = Path(path)
         to_child_r, to_child_w = os.pipe()
         from_child_r, from_child_w = os.pipe()
@@ -406,12 +403,17 @@ class ResultsProcess:
 WRITERS = ("process", "thread", "sync")
 
 
+def writer_kind() -> str:
+    """The results writer the environment asks for (see :func:`open_results`)."""
+    return os.environ.get("WAVECOUPLE_RESULTS_WRITER",
+                          "sync" if os.environ.get("WAVECOUPLE_RESULTS_SYNC") == "1" else "process")
+
+
 def open_results(path: Path, **kwargs):
     """The broker's results writer: ``WAVECOUPLE_RESULTS_WRITER`` = ``process`` (default: a child
     process, :class:`ResultsProcess`), ``thread`` (a writer thread) or ``sync`` (on the broker's
     critical path; ``WAVECOUPLE_RESULTS_SYNC=1`` is the same).  Raises OSError / ValueError."""
-    how = os.environ.get("WAVECOUPLE_RESULTS_WRITER", "sync" if os.environ.get("WAVECOUPLE_RESULTS_SYNC") == "1"
-                         else "process")
+    how = writer_kind()
     if how not in WRITERS:
         raise ValueError(f"WAVECOUPLE_RESULTS_WRITER={how!r} is not one of {', '.join(WRITERS)}: "
                          "unset it for the default (process)")
