@@ -4,7 +4,7 @@
     wavecouple serve {broker,farfield,nearfield} [--zone NAME] --connect/--listen ENDPOINT [--zenoh-config FILE]
     wavecouple check SCENE.toml [--set key=value ...]
     wavecouple case {still-water,dam-break,piston,decay} [--set key=value ...] --out DIR
-    wavecouple validate [--preset quick|paper] [--cases I,II,III,IV,WEC] --out DIR
+    wavecouple validate [--preset quick|fine|paper] [--cases I,II,III,IV,WEC] [--reuse] --out DIR
     wavecouple bench [--out FILE]
 
 Exit codes: 0 success, 1 the run or check failed, 2 bad input (scene, options),
@@ -113,7 +113,7 @@ def cmd_case(a) -> int:
 def cmd_validate(a) -> int:
     validate = _need("services.broker.validate", "run_validation", "the validation campaign (issue 6)")
     cases = [c.strip() for c in a.cases.split(",")] if a.cases else None
-    return int(validate(preset=a.preset, cases=cases, out_dir=Path(a.out)))
+    return int(validate(preset=a.preset, cases=cases, out_dir=Path(a.out), reuse=a.reuse))
 
 
 def cmd_bench(a) -> int:
@@ -166,9 +166,12 @@ def build_parser() -> argparse.ArgumentParser:
     sp.set_defaults(func=cmd_case)
 
     sp = sub.add_parser("validate", help="the accuracy campaign (paper's Table III, WEC, reflection)")
-    sp.add_argument("--preset", choices=["quick", "paper"], default="quick")
+    sp.add_argument("--preset", choices=["quick", "fine", "paper"], default="quick",
+                    help="quick: CI-sized; fine: the finest SPH dp that fits 2 cores; paper: Table II's dp")
     sp.add_argument("--cases", help="comma-separated subset of I,II,III,IV,WEC")
     sp.add_argument("--out", required=True)
+    sp.add_argument("--reuse", action="store_true",
+                    help="keep the finished runs of exactly the same scenes already in --out (re-analyse only)")
     sp.set_defaults(func=cmd_validate)
 
     sp = sub.add_parser("bench", help="the speed campaign")

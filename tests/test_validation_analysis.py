@@ -118,7 +118,7 @@ def test_heave_amplitude_of_a_sine():
     assert n >= 3   # whole cycles between up-crossings inside a 5-period window
 
 
-@pytest.mark.parametrize("preset", ["quick", "paper"])
+@pytest.mark.parametrize("preset", ["quick", "fine", "paper"])
 def test_preset_scenes_validate_and_carry_the_gauges(preset):
     for c in V.ALL_CASES:
         scene, data = V.preset_scene(c, preset)
@@ -166,3 +166,11 @@ def test_same_scene_tolerates_only_fields_added_at_default():
     assert f({"farfield": {"dx": 0.1, "generation_target": None}}, {"farfield": {"dx": 0.1, "generation_target": "theory"}})
     assert not f({"farfield": {"dx": 0.1}}, {"farfield": {"dx": 0.05}})
     assert not f({"zones": [{"dp": 0.05}]}, {"zones": [{"dp": 0.025}]})
+
+
+def test_fine_preset_is_finer_than_quick():
+    """fine = the shipped quick scenes at their own dp: finer than quick's, coarser than Table II's."""
+    for c in V.ALL_CASES:
+        fine = V.preset_scene(c, "fine")[1]["zones"][0]["dp"]
+        assert fine < V.preset_scene(c, "quick")[1]["zones"][0]["dp"]
+        assert fine >= V.preset_scene(c, "paper")[1]["zones"][0]["dp"]

@@ -1,7 +1,7 @@
 """The validation campaign (issue 6): the paper's Table III, the WEC case, and the
 reflection of the coupling zone.
 
-``wavecouple validate [--preset quick|paper] [--cases I,II,III,IV,WEC] --out DIR``
+``wavecouple validate [--preset quick|fine|paper] [--cases I,II,III,IV,WEC] [--reuse] --out DIR``
 calls :func:`run_validation`, which writes ``DIR/validation.md`` and
 ``DIR/validation.json`` (+ ``DIR/fig8.png``, the paper's Fig. 8, and one run
 folder per case with its own ``report.md``).
@@ -132,7 +132,13 @@ QUICK_OVERRIDES: dict[str, list[str]] = {
     "IV": ["zones.0.dp=0.03", "run.duration=18"] + _ONE_THREAD,
     "WEC": ["zones.0.dp=0.04", "run.duration=16"] + _ONE_THREAD,
 }
+# fine: the shipped *_quick scenes at their own dp (I 0.02, II/III 0.025, IV 0.015, WEC 0.03 m), twice
+# as fine as quick and the finest that fits this machine (the paper's Table II dp does not: see
+# bench/validation_paper_cost.py); records as quick.  About 20–45 min per wave on one core.
+FINE_OVERRIDES: dict[str, list[str]] = {
+    c: [f"run.duration={16 if c == 'WEC' else 18}"] + _ONE_THREAD for c in ALL_CASES}
 PAPER_OVERRIDES: dict[str, list[str]] = {c: [] for c in ALL_CASES}
+PRESETS: dict[str, dict[str, list[str]]] = dict(quick=QUICK_OVERRIDES, fine=FINE_OVERRIDES, paper=PAPER_OVERRIDES)
 QUICK_NOTES = ("quick preset: the shipped scenes/*_quick.toml — the paper's domain (50 m flume, "
                "generation 0–20 m, zone 20–25 m, absorption 30–50 m) and far field (dx 0.1 m, 10 σ levels, "
                "6th order, dt 0.05 s), but coarse SPH dp (I 0.04, II 0.05, III 0.05, IV 0.03, WEC 0.04 m instead "
@@ -141,6 +147,15 @@ QUICK_NOTES = ("quick preset: the shipped scenes/*_quick.toml — the paper's do
                "(WEC 3.2 s) and 18 s records (WEC 16 s) instead of 40 s (the shipped quick scenes' 12 s end "
                "before the wave is steady at the zone centre), so the steady window holds the last 3 waves, "
                "and the absorber's reflection does not come back to the zone within the record.")
+FINE_NOTES = ("fine preset: the shipped scenes/*_quick.toml at their own SPH dp (I 0.02, II 0.025, III 0.025, "
+              "IV 0.015, WEC 0.03 m: twice as fine as the quick preset, 2–10× coarser than Table II's "
+              "0.002/0.01/0.01/0.005/0.01, the finest that fits this machine; the paper preset's measured cost "
+              "is in bench/validation_paper_cost.json), in the paper's domain (50 m flume, generation 0–20 m, "
+              "zone 20–25 m, absorption 30–50 m) and far field (dx 0.1 m, 10 σ levels, 6th order, dt 0.05 s); "
+              "coefsound 10 instead of 20, a 2 s ramp (WEC 3.2 s) and 18 s records (WEC 16 s) instead of 40 s, "
+              "so the steady window holds the last 3 waves and the absorber's reflection does not come back "
+              "to the zone within the record.")
+NOTES = dict(quick=QUICK_NOTES, fine=FINE_NOTES)
 
 
 # --------------------------------------------------------------------------- small helpers
@@ -215,13 +230,13 @@ def preset_scene(case: str, preset: str, extra: list[str] | None = None) -> tupl
     zone-centre gauge added to ``run.gauges``; ``extra``: further "key=value" overrides."""
     from schemas.scene import apply_overrides, parse_set, read_scene_dict, validate_scene
 
-    if preset not in ("quick", "paper"):
-        raise ValueError(f"unknown preset {preset!r}: expected 'quick' or 'paper'")
-    name = SHIPPED[case] + ("_quick" if preset == "quick" else "")
+    if preset not in PRESETS:
+        raise ValueError(f"unknown preset {preset!r}: expected one of {', '.join(PRESETS)}")
+    name = SHIPPED[case] + ("" if preset == "paper" else "_quick")
     own = SCENES / "validation" / f"{name}.toml"
     path = own if own.exists() else SCENES / f"{name}.toml"
     data = read_scene_dict(path)
-    ovr = (QUICK_OVERRIDES if preset == "quick" else PAPER_OVERRIDES).get(case, [])
+    ovr = PRESETS[preset].get(case, [])
     data = apply_overrides(data, parse_set(list(ovr) + list(extra or [])))
     if data.get("zones"):
         z = data["zones"][0]
@@ -840,8 +855,7 @@ def run_wave_case(case: str, preset: str, out_dir: Path, extra: list[str] | None
     d_ref = {**json.loads(json.dumps(data)), "coupling": {**data.get("coupling", {}), "mode": "none"}}
     ref_scene, _ = validate_scene(d_ref, src)
     cdir = out_dir / case
-    info: dict[str, Any] = dict(scene_file=src, overrides=list((QUICK_OVERRIDES if preset == "quick" else
-                                                                PAPER_OVERRIDES).get(case, [])) + list(extra or []),
+    info: dict[str, Any] = dict(scene_file=src, overrides=list(PRESETS[preset].get(case, [])) + list(extra or []),
                                 duration=float(data["run"]["duration"]))
     log(f"case {case}: {src} {' '.join(info['overrides'])}")
     rc_r, wall_r, why_r = _run_scene(ref_scene, cdir / "reference", log, reuse)
@@ -874,8 +888,7 @@ def run_wec_case(preset: str, out_dir: Path, extra: list[str] | None = None, log
     src = data.pop("_source")
     cdir = out_dir / "WEC"
     info: dict[str, Any] = dict(scene_file=src, duration=float(data["run"]["duration"]),
-                                overrides=list((QUICK_OVERRIDES if preset == "quick" else
-                                                PAPER_OVERRIDES).get("WEC", [])) + list(extra or []))
+                                overrides=list(PRESETS[preset].get("WEC", [])) + list(extra or []))
     log(f"case WEC: {src} {' '.join(info['overrides'])}")
     rc, wall, why = _run_scene(scene, cdir / "coupled", log, reuse)
     info.update(rc_coupled=rc, wall_coupled_s=wall, error_coupled=why)
@@ -1024,8 +1037,8 @@ def render_markdown(preset: str, results: dict, meta: dict) -> str:
           f"Wall time: {meta.get('runs_wall_s', meta.get('wall_s', 0)):.0f} s, the sum over every run of the campaign "
           f"(reused runs count at their original wall time; this invocation took {meta.get('wall_s', 0):.0f} s). "
           "Machine:", "", "```", meta.get("machine", "?"), "```", ""]
-    if preset == "quick":
-        L += [QUICK_NOTES, ""]
+    if preset in NOTES:
+        L += [NOTES[preset], ""]
     L += ["Method: crest and trough are the means over the steady window (services.broker.accuracy."
           "steady_window: ramp + travel from the generation zone's edge at c_g + 2 periods of zone start-up; "
           "the last 5 periods when the record allows) of the SPH surface η_SPH at the x_req nearest the zone "
@@ -1142,8 +1155,8 @@ def run_validation(preset: str = "quick", cases: list[str] | None = None, out_di
     for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(k, "1")   # children inherit: no BLAS oversubscription on shared cores
     out_dir = Path(out_dir)
-    if preset not in ("quick", "paper"):
-        log(f"validate: unknown preset {preset!r} (quick or paper)")
+    if preset not in PRESETS:
+        log(f"validate: unknown preset {preset!r} ({', '.join(PRESETS)})")
         return 2
     cases = list(cases) if cases else list(ALL_CASES)
     bad = [c for c in cases if c not in ALL_CASES]
