@@ -120,9 +120,9 @@ SHIPPED = {"I": "wave1_airy", "II": "wave2_stokes2", "III": "wave3_stokes3", "IV
 # zones.0.sph.threads=1: numba's parallel kernels slow down ~8x when the 2 cores are shared
 # (measured: dp 0.08 zone, 1.6 ms/step on 1 thread vs 13.9 ms on 2 under load 5)
 _ONE_THREAD = ["zones.0.sph.threads=1"]
-# dp: coarser than the shipped quick scenes (I 0.02, II/III 0.025, IV 0.015, WEC 0.03), whose
-# cost on 1 core (≈ 96, 49, 34, 68 and 20 s per simulated s, plus 2.3x that for the WEC's
-# stand-alone flume) does not fit the campaign's time on 2 shared cores.
+# dp: the scenes' own (I 0.04, II/III 0.05, IV 0.03, WEC 0.04); at the fine preset's dp (I 0.02,
+# II/III 0.025, IV 0.015, WEC 0.03) the cost on 1 core (≈ 96, 49, 34, 68 and 20 s per simulated s
+# with the session-4 SPH, plus 2.3x that for the WEC's stand-alone flume) does not fit CI.
 # run.duration: the shipped 12 s end before the wave train is steady at the zone centre
 # (effective_source + travel + start-up ≈ 10.7–11.9 s): 18 s leaves 3 whole periods.
 QUICK_OVERRIDES: dict[str, list[str]] = {
@@ -132,23 +132,23 @@ QUICK_OVERRIDES: dict[str, list[str]] = {
     "IV": ["zones.0.dp=0.03", "run.duration=18"] + _ONE_THREAD,
     "WEC": ["zones.0.dp=0.04", "run.duration=16"] + _ONE_THREAD,
 }
-# fine: the shipped *_quick scenes at their own dp (I 0.02, II/III 0.025, IV 0.015, WEC 0.03 m), twice
-# as fine as quick and the finest that fits this machine (the paper's Table II dp does not: see
-# bench/validation_paper_cost.py); records as quick.  About 20–45 min per wave on one core.
+# fine: the quick scenes at half their SPH dp (WEC 3/4 of it: its stand-alone flume costs 2.3x the coupled
+# run), the finest that fits this machine (the paper's Table II dp does not: see
+# bench/validation_paper_cost.py); records as quick.  About 15–45 min per case on one core.
+FINE_DP = {"I": 0.02, "II": 0.025, "III": 0.025, "IV": 0.015, "WEC": 0.03}
 FINE_OVERRIDES: dict[str, list[str]] = {
-    c: [f"run.duration={16 if c == 'WEC' else 18}"] + _ONE_THREAD for c in ALL_CASES}
+    c: [f"zones.0.dp={FINE_DP[c]}", f"run.duration={16 if c == 'WEC' else 18}"] + _ONE_THREAD for c in ALL_CASES}
 PAPER_OVERRIDES: dict[str, list[str]] = {c: [] for c in ALL_CASES}
 PRESETS: dict[str, dict[str, list[str]]] = dict(quick=QUICK_OVERRIDES, fine=FINE_OVERRIDES, paper=PAPER_OVERRIDES)
 QUICK_NOTES = ("quick preset: the shipped scenes/*_quick.toml — the paper's domain (50 m flume, "
                "generation 0–20 m, zone 20–25 m, absorption 30–50 m) and far field (dx 0.1 m, 10 σ levels, "
                "6th order, dt 0.05 s), but coarse SPH dp (I 0.04, II 0.05, III 0.05, IV 0.03, WEC 0.04 m instead "
-               "of Table II's 0.002/0.01/0.01/0.005/0.01, and coarser than the shipped quick scenes' "
-               "0.02/0.025/0.025/0.015/0.03, for time on 2 shared cores), coefsound 10 instead of 20, a 2 s ramp "
+               "of Table II's 0.002/0.01/0.01/0.005/0.01, for time on 2 shared cores; the fine preset halves them), coefsound 10 instead of 20, a 2 s ramp "
                "(WEC 3.2 s) and 18 s records (WEC 16 s) instead of 40 s (the shipped quick scenes' 12 s end "
                "before the wave is steady at the zone centre), so the steady window holds the last 3 waves, "
                "and the absorber's reflection does not come back to the zone within the record.")
-FINE_NOTES = ("fine preset: the shipped scenes/*_quick.toml at their own SPH dp (I 0.02, II 0.025, III 0.025, "
-              "IV 0.015, WEC 0.03 m: twice as fine as the quick preset, 2–10× coarser than Table II's "
+FINE_NOTES = ("fine preset: the shipped scenes/*_quick.toml at SPH dp I 0.02, II 0.025, III 0.025, "
+              "IV 0.015, WEC 0.03 m (twice as fine as the quick preset, the WEC 4/3; 2–10× coarser than Table II's "
               "0.002/0.01/0.01/0.005/0.01, the finest that fits this machine; the paper preset's measured cost "
               "is in bench/validation_paper_cost.json), in the paper's domain (50 m flume, generation 0–20 m, "
               "zone 20–25 m, absorption 30–50 m) and far field (dx 0.1 m, 10 σ levels, 6th order, dt 0.05 s); "
