@@ -21,6 +21,7 @@ from typing import Any
 
 import msgpack
 import numpy as np
+from pydantic import BaseModel
 
 NDARRAY_EXT = 1
 
@@ -52,7 +53,7 @@ class ContractError(ValueError):
 
 _ALLOWED_DT = {np.dtype(k): v for k, v in _ALLOWED.items()}  # native dtypes: no dtype.name string per call
 _WIRE_DT = {w: np.dtype(w) for w in _WIRE_OK}                     # wire string -> dtype (built once, not per array)
-_NATIVE_DT = {w: d.newbyteorder("=") for w, d in _WIRE_DT.items()}
+_NATIVE_DT = {w: d.newbyteorder("=") for w, d in _WIRE_DT.items()}  # == the wire dtype on a little-endian host
 _PACK_ARRAY_HEADER = msgpack.Packer(use_bin_type=True)
 
 
@@ -78,7 +79,7 @@ def _unpack_array(data: bytes) -> np.ndarray:
     if not isinstance(dt, str) or dt not in _WIRE_OK:
         raise ContractError("", f"array dtype {dt!r} is not allowed (allowed: {sorted(_WIRE_OK)})")
     if (not isinstance(shape, list) or len(shape) > MAX_NDIM
-            or not all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in shape)):
+            or not all(type(s) is int and s >= 0 for s in shape)):  # (type: a bool is not a dimension)
         raise ContractError("", f"array shape {shape!r} must be a list of at most {MAX_NDIM} non-negative ints")
     if not isinstance(buf, (bytes, bytearray)):
         raise ContractError("", "array data must be bytes")
@@ -88,13 +89,19 @@ def _unpack_array(data: bytes) -> np.ndarray:
         n *= s
     if n * dtype.itemsize != len(buf):
         raise ContractError("", f"array of shape {shape} and dtype {dt} needs {n * dtype.itemsize} bytes, got {len(buf)}")
-    arr = np.frombuffer(buf, dtype=dtype).reshape(shape)
-    return arr.astype(_NATIVE_DT[dt], copy=True)  # writable, native byte order
+    # writable and native byte order; a bytearray copy + frombuffer costs less than frombuffer + astype
+    native = _NATIVE_DT[dt]
+    arr = np.frombuffer(bytearray(buf), dtype=dtype) if native == dtype else np.frombuffer(buf, dtype=dtype).astype(native)
+    return arr if len(shape) == 1 else arr.reshape(shape)
 
 
 def _default(obj: Any):
     if isinstance(obj, np.ndarray):
         return _pack_array(obj)
+    if isinstance(obj, BaseModel):
+        # a message model: its fields, in declaration order (what model_dump gives, without its
+        # copy of every nested model; extra fields are forbidden, so __dict__ holds just the fields)
+        return obj.__dict__
     if isinstance(obj, np.bool_):
         return bool(obj)
     if isinstance(obj, np.integer):
@@ -132,7 +139,7 @@ def unpackb(data: bytes) -> Any:
 
 def encode_message(msg) -> bytes:
     """A :class:`schemas.messages.Message` → bytes (its fields, arrays as ext type)."""
-    return packb(msg.model_dump(mode="python"))
+    return packb(msg)
 
 
 def decode_message(data: bytes, expect: type | tuple[type, ...] | None = None):

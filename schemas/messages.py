@@ -44,10 +44,12 @@ def _array_validator(kind: str, ndim: int, finite: bool):
     allowed = {"float": ("float64", "float32"), "int": ("int64", "int32"), "bool": ("bool",)}[kind]
     allowed_dt = frozenset(np.dtype(a) for a in allowed)  # dtype.name builds a string each call: slow
     target = {"float": np.float64, "int": np.int64, "bool": np.bool_}[kind]
+    target_dt = np.dtype(target)  # compared by identity first (``a.dtype != np.float64`` costs more)
+    check_finite = finite and kind == "float"
 
     def validate(v: Any) -> np.ndarray:
         if isinstance(v, np.ndarray):
-            if v.dtype not in allowed_dt and v.dtype.name not in allowed:  # (the name: other byte orders)
+            if v.dtype is not target_dt and v.dtype not in allowed_dt and v.dtype.name not in allowed:
                 raise ValueError(f"array dtype {v.dtype} where {kind} ({'/'.join(allowed)}) is required")
             a = v
         elif isinstance(v, (list, tuple)):
@@ -68,13 +70,16 @@ def _array_validator(kind: str, ndim: int, finite: bool):
             raise ValueError(f"expected an array of {kind}, got {type(v).__name__}")
         if a.ndim != ndim:
             raise ValueError(f"expected a {ndim}-D array, got shape {list(a.shape)}")
-        if a.dtype != target:
+        if a.dtype is not target_dt and a.dtype != target_dt:
             a = a.astype(target)
-        # the sum is finite when every value is (~1 µs against ~2 µs for isfinite().all() on a
-        # small array); a non-finite sum is then checked element by element (it may be an overflow)
-        if finite and kind == "float" and a.size and not math.isfinite(a.sum()) and not np.isfinite(a).all():
-            bad = int(np.flatnonzero(~np.isfinite(a.ravel()))[0])
-            raise ValueError(f"non-finite value {a.ravel()[bad]} at flat index {bad} (must be finite)")
+        # Σ a² is finite when every value is (NaN and ±inf survive squaring and a sum of non-negative
+        # terms; one BLAS call, ~1 µs against ~3 µs for isfinite().all() on a small array); a
+        # non-finite result is then checked element by element (it may be an overflow)
+        if check_finite and a.size:
+            r = a.ravel()
+            if not math.isfinite(r.dot(r)) and not np.isfinite(r).all():
+                bad = int(np.flatnonzero(~np.isfinite(r))[0])
+                raise ValueError(f"non-finite value {r[bad]} at flat index {bad} (must be finite)")
         return a
 
     return validate

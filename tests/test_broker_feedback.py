@@ -68,3 +68,22 @@ def test_gap_under_a_body_is_bridged():
                               filter=False, feedback="eta")
     assert np.array_equal(e2[end], eta_ff[end]) and np.abs(e2[~end] - eta_sph[~end]).max() < 1e-12
     assert np.array_equal(p2, phi_ff)
+
+
+@pytest.mark.parametrize("dp", [0.05, 0.1])  # 0.1: h = 0.17 m > dx, the filter acts (7 points)
+def test_returned_surface_is_the_interface_maths(dp):
+    """The broker's cached operators (ZonePlan.weights / surface_filter / potential_ops) give what the
+    interface functions give called one by one: savgol_surface, relax_surface (eq. 5), surface_potential (eq. 4)."""
+    from services.broker.interface import relax_surface, savgol_surface, smoothing_length, surface_potential
+    rng = np.random.default_rng(3)
+    x = np.arange(20.0, 25.0 + 1e-9, 0.1)
+    zp = ZonePlan(name="z", x0=20.0, x1=25.0, relaxation=1.5, dp=dp, x_req=x, layer_z={}, layer_x_rest={},
+                  nbodies=0, particles=0)
+    eta_sph, u, w, eta_ff, phi_ff = (0.01 * rng.standard_normal(x.size) for _ in range(5))
+    e, p = returned_surface(zp, eta_sph, u, w, eta_ff, phi_ff, filter=True)
+    e_ref = relax_surface(x, 20.0, 25.0, 1.5, savgol_surface(x, eta_sph, smoothing_length(dp)), eta_ff)
+    p_ref = relax_surface(x, 20.0, 25.0, 1.5, surface_potential(x, u, w, e_ref, phi_ff[0]), phi_ff)
+    np.testing.assert_allclose(e, e_ref, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(p, p_ref, rtol=0, atol=1e-15)
+    if dp == 0.1:
+        assert np.abs(e_ref - relax_surface(x, 20.0, 25.0, 1.5, eta_sph, eta_ff)).max() > 1e-3  # the filter did act

@@ -139,17 +139,31 @@ def savgol_surface(x_req, eta, h: float, polyorder: int = 2) -> np.ndarray:
     fewer points than the window needs.  ``eta`` may have a leading time axis; the
     filter acts along the last (x) axis.
     """
-    x = np.asarray(x_req, dtype=float)
     eta = np.asarray(eta, dtype=float)
+    S = savgol_operator(x_req, h, polyorder)
+    if eta.shape[-1] != S.shape[0]:
+        raise ValueError(f"savgol_surface: eta has {eta.shape[-1]} points along x, x_req has {S.shape[0]}")
+    return eta @ S.T
+
+
+def savgol_operator(x_req, h: float, polyorder: int = 2) -> np.ndarray:
+    """The filter of :func:`savgol_surface` on the grid ``x_req`` as a matrix S (η_f = S·η; read-only,
+    cached per grid; the identity where the filter is a no-op)."""
+    x = np.asarray(x_req, dtype=float)
     dx = _uniform_spacing(x, "savgol_surface")
-    if eta.shape[-1] != x.size:
-        raise ValueError(f"savgol_surface: eta has {eta.shape[-1]} points along x, x_req has {x.size}")
     n = savgol_window(dx, h, polyorder)
     if n > x.size:  # zone too short for the whole window: the largest odd window that fits
         n = x.size - (x.size + 1) % 2
     if n < polyorder + 2:
-        return eta.copy()
-    return eta @ _savgol_matrix(x.size, n, polyorder).T
+        return _identity(x.size)
+    return _savgol_matrix(x.size, n, polyorder)
+
+
+@lru_cache(maxsize=64)
+def _identity(n: int) -> np.ndarray:
+    m = np.eye(n)
+    m.setflags(write=False)
+    return m
 
 
 @lru_cache(maxsize=64)
@@ -203,9 +217,16 @@ def surface_potential(x_req, u_s, w_s, eta, phi_upstream: float) -> np.ndarray:
         f = u + w * eta_x
         inc = np.concatenate(([0.0], np.cumsum(0.5 * (f[1:] + f[:-1]) * np.diff(x))))
         return float(phi_upstream) + inc
-    D, Q = _spline_operators(x.tobytes())
+    D, Q = potential_operators(x)
     f = u + w * (D @ e)
     return float(phi_upstream) + Q @ f
+
+
+def potential_operators(x_req) -> tuple[np.ndarray, np.ndarray]:
+    """(D, Q) of :func:`surface_potential` on ``x_req`` (≥ 4 strictly increasing points; cached per
+    grid): η_x = D·η at the nodes, and Φ̃ = Φ̃(x_req[0]) + Q·(u_s + w_s η_x)."""
+    x = np.asarray(x_req, dtype=float)
+    return _spline_operators(x.tobytes())
 
 
 @lru_cache(maxsize=64)

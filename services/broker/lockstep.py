@@ -28,6 +28,8 @@ LAYER_METHOD = {"euler": "euler", "heun": "ab2", "ab2": "ab2"}  # 'heun' (older 
 
 @dataclass
 class ZonePlan:
+    """One zone as the broker sees it, fixed once the run has formed (its operators are cached on
+    first use: build a new ZonePlan rather than change one)."""
     name: str
     x0: float
     x1: float
@@ -50,6 +52,42 @@ class ZonePlan:
             X, Z = np.meshgrid(xs, zs)
             out[f"relax_{side}"] = Points(x=X.ravel(), z=Z.ravel())
         return out
+
+    # the interface maths' linear operators on x_req, fixed for the run (services.broker.interface)
+    @cached_property
+    def weights(self) -> np.ndarray:
+        """Eq. 5's w on x_req (1: the SPH surface, 0: the far field's)."""
+        from services.broker.interface import relax_weights
+        return relax_weights(self.x_req, self.x0, self.x1, self.relaxation)
+
+    @cached_property
+    def surface_filter(self) -> np.ndarray | None:
+        """The Savitzky–Golay filter of features shorter than h as a matrix; None where it is a no-op."""
+        from services.broker.interface import savgol_operator, smoothing_length
+        S = savgol_operator(self.x_req, smoothing_length(self.dp))
+        return None if np.array_equal(S, np.eye(len(self.x_req))) else S
+
+    @cached_property
+    def potential_ops(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """(D, Q) of eq. 4's integral on x_req; None with fewer than 4 points (the trapezoid rule)."""
+        from services.broker.interface import potential_operators
+        return potential_operators(self.x_req) if len(self.x_req) >= 4 else None
+
+    @cached_property
+    def _ff_weights(self) -> np.ndarray:
+        return 1.0 - self.weights
+
+    def relax(self, sph, ff) -> np.ndarray:
+        """Eq. 5: w·sph + (1 − w)·ff on x_req (interface.relax_surface, weights cached)."""
+        return self.weights * sph + self._ff_weights * ff
+
+    def potential(self, u_s, w_s, eta, phi_upstream: float) -> np.ndarray:
+        """Eq. 4: Φ̃ on x_req from the surface velocities (interface.surface_potential, operators cached)."""
+        if self.potential_ops is None:
+            from services.broker.interface import surface_potential
+            return surface_potential(self.x_req, u_s, w_s, eta, phi_upstream)
+        D, Q = self.potential_ops
+        return phi_upstream + Q @ (u_s + w_s * (D @ eta))
 
 
 @dataclass
@@ -232,22 +270,26 @@ def returned_surface(zp: ZonePlan, eta_sph, u_s, w_s, eta_ff, phi_ff, *, filter:
     gap that reaches an end of the zone takes the far field's surface.  With η-only feedback and
     ``filter``, the far field's Φ̃ in the zone also loses its grid-scale modes (5-point Savitzky–Golay):
     under the imposed η its kinematic condition no longer damps them."""
-    from services.broker.interface import (relax_surface, relax_weights, savgol_surface, smoothing_length,
-                                           surface_potential)
+    from services.broker.interface import savgol_surface
 
     x = zp.x_req
     eta_sph = np.asarray(eta_sph, float)
+    eta_ff = np.asarray(eta_ff, float)
     gap = ~np.isfinite(eta_sph)
-    eta_in = np.where(gap, eta_ff, eta_sph)
     inner = np.zeros_like(gap)
-    if gap.any() and (~gap).sum() >= 2:
-        have = np.flatnonzero(~gap)
-        inner = gap & (x > x[have[0]]) & (x < x[have[-1]])
-        eta_in[inner] = np.interp(x[inner], x[have], eta_sph[have])
-    eta_f = savgol_surface(x, eta_in, smoothing_length(zp.dp)) if filter else eta_in
-    eta = relax_surface(x, zp.x0, zp.x1, zp.relaxation, eta_f, eta_ff)
+    if gap.any():
+        eta_in = np.where(gap, eta_ff, eta_sph)
+        if (~gap).sum() >= 2:
+            have = np.flatnonzero(~gap)
+            inner = gap & (x > x[have[0]]) & (x < x[have[-1]])
+            eta_in[inner] = np.interp(x[inner], x[have], eta_sph[have])
+    else:
+        eta_in = eta_sph
+    eta_f = zp.surface_filter @ eta_in if (filter and zp.surface_filter is not None) else eta_in
+    eta = zp.relax(eta_f, eta_ff)
 
     def fill(v):
+        v = np.asarray(v, float)
         ok = np.isfinite(v)
         if ok.all():
             return v
@@ -260,13 +302,14 @@ def returned_surface(zp: ZonePlan, eta_sph, u_s, w_s, eta_ff, phi_ff, *, filter:
         if filter:
             # under an imposed η the far field's kinematic condition no longer damps its Φ̃: remove the
             # grid-scale modes (5-point quadratic Savitzky–Golay, ±2 dx; a 4 m wave changes by ~1e-4)
-            phi = relax_surface(x, zp.x0, zp.x1, zp.relaxation, savgol_surface(x, phi, 2.0 * (x[1] - x[0])), phi)
+            phi = zp.relax(savgol_surface(x, phi, 2.0 * (x[1] - x[0])), phi)
         return eta, phi
-    phi_sph = surface_potential(x, fill(u_s), fill(w_s), eta, float(phi_ff[0]))
+    phi_ff = np.asarray(phi_ff, float)
+    phi_sph = zp.potential(fill(u_s), fill(w_s), eta, float(phi_ff[0]))
     if feedback == "eta-phi-fit":
         # eq. 4 fixes Φ̃ only up to a constant: take the one that best meets the far field's own Φ̃ where
         # the far field keeps its solution (weight 1 − w of eq. 5, both ends), not its value at one point
-        wgt = 1.0 - relax_weights(x, zp.x0, zp.x1, zp.relaxation)
+        wgt = zp._ff_weights.copy()
         if not wgt.sum() > 0:  # no relaxation length: the two edge points
             wgt = np.zeros_like(x)
             wgt[[0, -1]] = 1.0
@@ -274,7 +317,7 @@ def returned_surface(zp: ZonePlan, eta_sph, u_s, w_s, eta_ff, phi_ff, *, filter:
     if feedback == "eta-phi-matched":
         # remove the integral's linear drift so that Φ̃ also meets the far field at the downstream edge
         phi_sph = phi_sph - (phi_sph[-1] - float(phi_ff[-1])) * (x - x[0]) / (x[-1] - x[0])
-    phi = relax_surface(x, zp.x0, zp.x1, zp.relaxation, phi_sph, phi_ff)
+    phi = zp.relax(phi_sph, phi_ff)
     return eta, phi
 
 
