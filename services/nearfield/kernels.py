@@ -36,11 +36,22 @@ Measured (bench/nearfield_speed.py, 1 thread, 54 556 particles, CPU time):
 54 ms/step for the 5 x 5 cell gather in both passes; 44 ms/step with the
 list built at the start of every 10-step advance; 42 ms/step with the list
 carried over and the masked distance test.  A piston-driven wave (4 m
-flume, depth 0.5 m, dp 0.02 m, |u| up to 0.9 m/s) rebuilt every 23 steps.  The counting sort keys fluid
-particles first (block [0, nfl)) and boundary particles after them (block
-[nfl, nact)), each block sorted by cell; lost particles go to the end.  So
-fluid-fluid, fluid-boundary and boundary-fluid pairs are separate loops
-with no kind test inside, and boundary-boundary pairs are never visited.
+flume, depth 0.5 m, dp 0.02 m, |u| up to 0.9 m/s) rebuilt every 23 steps.
+The counting sort keys fluid particles first (block [0, nfl)) and boundary
+particles after them (block [nfl, nact)), each block sorted by cell
+(column-major); lost particles go to the end.  So fluid-fluid,
+fluid-boundary and boundary-fluid pairs are separate loops with no kind
+test inside, and boundary-boundary pairs are never visited.
+
+The list is a half list: each fluid-fluid pair once (j > i), its terms
+added to both particles (``interact_list``, race-free by two phases of
+alternating two-column chunks, no atomics, every sum in one fixed order, so
+1 and 2 threads agree bit for bit).  Measured against the full list (both
+sides of every pair), in one process, 1 thread, 54 556 particles, CPU time
+of one pass on a shared 2-core machine: 19.1-21.8 ms -> 14.0-15.9 ms
+(half list, column-major cells; the scatter's viscous-dt max written as a
+select, not a branch: 20.9 ms with the branch); 13.3 ms with list rows of
+48 entries instead of 64; list build 11.3 -> 7.6 ms.
 
 Units are SI; the model is 2D x-z with gravity along -z, so masses are per
 unit width (kg/m) and densities kg/m^3.
@@ -186,13 +197,14 @@ def pressure_term(p_i, p_j, rho_i, rho_j):
 # ---------------------------------------------------------------------------
 @njit(parallel=True, cache=True)
 def sort_by_cell(F, I, Q, gx0, gz0, inv_cs, ncx, ncz, rho0, cell_start, cursor, dest, fscr, iscr):
-    """Cell of every particle (cell size h, row-major, x fastest), a stable
-    counting sort on the key cell (fluid) / ncell + cell (boundary) /
+    """Cell of every particle (column-major, z fastest: c = ix ncz + iz), a
+    stable counting sort on the key cell (fluid) / ncell + cell (boundary) /
     2 ncell (outside the grid or LOST), the physical reorder of rows X..RZ
     and KIND..CELL, and the float32 pair-loop copy ``Q``.  So fluid particles
     occupy [0, nfl) and boundary particles [nfl, nact), each by cell, and
-    each row of five neighbouring cells is one contiguous index range of
-    each block.  Fluid outside the grid becomes LOST.  ``fscr`` (NF_SORT, N)
+    each column of five neighbouring cells is one contiguous index range of
+    each block (in a flume, longer than deep, a short one: a fluid particle's
+    neighbours lie within a few hundred indices of it).  Fluid outside the grid becomes LOST.  ``fscr`` (NF_SORT, N)
     and ``iscr`` (NI, N) are preallocated scratch.  Returns (nfl, nact)."""
     n = F.shape[1]
     ncell = ncx * ncz
@@ -208,7 +220,7 @@ def sort_by_cell(F, I, Q, gx0, gz0, inv_cs, ncx, ncz, rho0, cell_start, cursor, 
             fx = (x[i] - gx0) * inv_cs
             fz = (z[i] - gz0) * inv_cs
             if fx >= 0.0 and fz >= 0.0 and fx < ncx and fz < ncz:
-                c = int(fz) * ncx + int(fx)
+                c = int(fx) * ncz + int(fz)
             elif k == FLUID:
                 kind[i] = LOST
         cell[i] = c
@@ -261,14 +273,14 @@ def _write_q(F, Q, i, rho0):
 # the fused interaction pass: pair terms, neighbour list, the passes
 # ---------------------------------------------------------------------------
 @njit(cache=True, fastmath=True, inline="always")
-def _pair_consts(h, alpha, ddtgz, rho0, inv_gamma, alpha_bound):
+def _pair_consts(h, alpha, ddtgz, rho0, inv_gamma, alpha_bound, ddt_coef):
     """float32 constants of the pair terms: eta^2, 1, 1/(2h), the Wendland C2 2D
     gradient factor, the two rho^H Taylor coefficients, alpha h (fluid-fluid and
-    fluid-boundary), 2 rho0, 0."""
+    fluid-boundary), 2 rho0, 0, delta 2h c0."""
     f4 = np.float32
     return (f4(0.01 * h * h), f4(1.0), f4(0.5 / h), f4(-35.0 / (4.0 * math.pi * h * h * h * h)),
             f4(ddtgz * rho0 * inv_gamma), f4(0.5 * ddtgz * ddtgz * rho0 * inv_gamma * (inv_gamma - 1.0)),
-            f4(alpha * h), f4(alpha_bound * h), f4(2.0 * rho0), f4(0.0))
+            f4(alpha * h), f4(alpha_bound * h), f4(2.0 * rho0), f4(0.0), f4(ddt_coef))
 
 
 @njit(cache=True, fastmath=True, inline="always")
@@ -280,7 +292,7 @@ def _pair_ff(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, uj, wj, rdj, irj, pj, cj, 
     Not ``inside`` (r2d outside [1e-18, 4h^2)): all contributions 0 (a select,
     not a branch: in the list pass ~10 % of the entries lie in the skin, at
     random, and the masked loop measured 19.1 against 20.0 ms for the branch)."""
-    eta2, one, half_inv_h, kfac, ddt_a, ddt_b, alpha_h, _ab, rho0x2, zero = k
+    eta2, one, half_inv_h, kfac, ddt_a, ddt_b, alpha_h, _ab, rho0x2, zero, _ddt = k
     dx = np.float32(dxd)
     dz = np.float32(dzd)
     r2 = np.float32(r2d)
@@ -304,7 +316,7 @@ def _pair_ff(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, uj, wj, rdj, irj, pj, cj, 
 def _pair_fb(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, uj, wj, rdj, irj, pj, cj, k, inside):
     """Fluid i, boundary j: as :func:`_pair_ff` without diffusion and with
     alpha_bound."""
-    eta2, one, half_inv_h, kfac, _a, _b, _ah, alpha_bh, rho0x2, zero = k
+    eta2, one, half_inv_h, kfac, _a, _b, _ah, alpha_bh, rho0x2, zero, _ddt = k
     dx = np.float32(dxd)
     dz = np.float32(dzd)
     r2 = np.float32(r2d)
@@ -326,7 +338,7 @@ def _pair_fb(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, uj, wj, rdj, irj, pj, cj, 
 def _pair_bf(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, uj, wj, rdj, irj, pj, cj, k, body):
     """Boundary i, fluid j: continuity; for a BODY particle also the momentum
     terms (its share of the fluid's force), else 0."""
-    eta2, one, half_inv_h, kfac, _a, _b, _ah, alpha_bh, rho0x2, zero = k
+    eta2, one, half_inv_h, kfac, _a, _b, _ah, alpha_bh, rho0x2, zero, _ddt = k
     dx = np.float32(dxd)
     dz = np.float32(dzd)
     r2 = np.float32(r2d)
@@ -369,16 +381,18 @@ def interact(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, h, mass, alpha, ddt_co
     accumulators give the float64 result (1.6 %) at 10 % more time than
     float32 ones and 2.5x less than all-float64.
 
-    The stepping uses :func:`interact_list` (the same sums over the neighbour
-    list, in the same order); this cell pass is its fallback for a second
-    pass whose positions have drifted beyond the list's skin."""
+    The stepping uses :func:`interact_list` (the same pair terms over the half
+    neighbour list, each fluid-fluid pair once); this cell pass, which
+    evaluates every pair from both sides, is its fallback for a second pass
+    whose positions have drifted beyond the list's skin (so it agrees with
+    the list pass to float32 rounding, not bit for bit)."""
     x = F[X]
     z = F[Z]
     kind = I[KIND]
     cell = I[CELL]
     ncell = ncx * ncz
     h2x4 = 4.0 * h * h
-    k = _pair_consts(h, alpha, ddtgz, rho0, inv_gamma, alpha_bound)
+    k = _pair_consts(h, alpha, ddtgz, rho0, inv_gamma, alpha_bound, ddt_coef)
     nblk = (nact + BLK - 1) // BLK
     for lane in prange(NLANE):
         for blk in range(lane, nblk, NLANE):
@@ -398,16 +412,16 @@ def interact(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, h, mass, alpha, ddt_co
                 ddi = 0.0
                 visc = np.float32(0.0)
                 ci_cell = cell[i]
-                iz = ci_cell // ncx
-                ix = ci_cell - iz * ncx
+                ix = ci_cell // ncz
+                iz = ci_cell - ix * ncz
                 jz0 = iz - 2 if iz > 1 else 0
                 jz1 = iz + 2 if iz < ncz - 2 else ncz - 1
                 jx0 = ix - 2 if ix > 1 else 0
                 jx1 = ix + 2 if ix < ncx - 2 else ncx - 1
                 if ki == FLUID:
-                    for jz in range(jz0, jz1 + 1):
-                        row = jz * ncx
-                        for j in range(cell_start[row + jx0], cell_start[row + jx1 + 1]):
+                    for jx in range(jx0, jx1 + 1):
+                        col = jx * ncz
+                        for j in range(cell_start[col + jz0], cell_start[col + jz1 + 1]):
                             dxd = xi - x[j]
                             dzd = zi - z[j]
                             r2d = dxd * dxd + dzd * dzd
@@ -421,9 +435,9 @@ def interact(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, h, mass, alpha, ddt_co
                                 visc = c
                             axi -= px
                             azi -= pz
-                    for jz in range(jz0, jz1 + 1):
-                        row = ncell + jz * ncx
-                        for j in range(cell_start[row + jx0], cell_start[row + jx1 + 1]):
+                    for jx in range(jx0, jx1 + 1):
+                        col = ncell + jx * ncz
+                        for j in range(cell_start[col + jz0], cell_start[col + jz1 + 1]):
                             dxd = xi - x[j]
                             dzd = zi - z[j]
                             r2d = dxd * dxd + dzd * dzd
@@ -438,9 +452,9 @@ def interact(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, h, mass, alpha, ddt_co
                             azi -= pz
                 else:
                     body = ki == BODY
-                    for jz in range(jz0, jz1 + 1):
-                        row = jz * ncx
-                        for j in range(cell_start[row + jx0], cell_start[row + jx1 + 1]):
+                    for jx in range(jx0, jx1 + 1):
+                        col = jx * ncz
+                        for j in range(cell_start[col + jz0], cell_start[col + jz1 + 1]):
                             dxd = xi - x[j]
                             dzd = zi - z[j]
                             r2d = dxd * dxd + dzd * dzd
@@ -462,18 +476,19 @@ def interact(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, h, mass, alpha, ddt_co
 # ---------------------------------------------------------------------------
 @njit(parallel=True, fastmath=True, cache=True, boundscheck=False)
 def build_list(x, z, I, cell_start, ncx, ncz, nfl, nact, r2list, nbr, nnf, nn, ref, lmax):
-    """Neighbour list of every active particle at positions (x, z) from the 5x5
-    cells of size cs (just after :func:`sort_by_cell`; a restored checkpoint
-    rebuilds it from ``ref``): every j != i with |r_i - r_j| < 2 cs,
-    ``r2list`` = (2 cs)^2, in the order of the cell pass (fluid block, then for a
-    fluid particle the boundary block), so that :func:`interact_list` sums in
-    the same order as :func:`interact`.  nbr[i, :nnf[i]] are fluid neighbours,
-    nbr[i, nnf[i]:nn[i]] boundary ones (none for a boundary particle).
-    ``ref`` (2, N) keeps the positions the list was built at.  A row holds
-    nbr.shape[1] entries; the counts are the true ones, so the caller sees an
-    overflow as a count beyond that.  ``lmax`` (NLANE,) is scratch.  Returns
-    the largest count."""
-    kind = I[KIND]
+    """Half neighbour list of every active particle at positions (x, z) from the
+    5x5 cells of size cs (just after :func:`sort_by_cell`; a restored checkpoint
+    rebuilds it from ``ref``), pairs within 2 cs (``r2list`` = (2 cs)^2), for
+    the symmetric pass :func:`interact_list`: a fluid particle i (i < nfl) lists
+    the fluid j > i (nbr[i, :nnf[i]]; in column-major cells they lie in its own
+    column after it and the two columns to its right) and then every boundary
+    neighbour (nbr[i, nnf[i]:nn[i]]); a boundary particle lists every fluid
+    neighbour (nbr[i, :nnf[i]], nn[i] = nnf[i]).  So each fluid-fluid pair is
+    listed once, each fluid-boundary pair from both sides, and no
+    boundary-boundary pair.  ``ref`` (2, N) keeps the positions the list was
+    built at.  A row holds nbr.shape[1] entries; the counts are the true ones,
+    so the caller sees an overflow as a count beyond that.  ``lmax`` (NLANE,)
+    is scratch.  Returns the largest count."""
     cell = I[CELL]
     ncell = ncx * ncz
     cap = nbr.shape[1]
@@ -487,27 +502,31 @@ def build_list(x, z, I, cell_start, ncx, ncz, nfl, nact, r2list, nbr, nnf, nn, r
                 ref[0, i] = xi
                 ref[1, i] = zi
                 ci_cell = cell[i]
-                iz = ci_cell // ncx
-                ix = ci_cell - iz * ncx
+                ix = ci_cell // ncz
+                iz = ci_cell - ix * ncz
                 jz0 = iz - 2 if iz > 1 else 0
                 jz1 = iz + 2 if iz < ncz - 2 else ncz - 1
                 jx0 = ix - 2 if ix > 1 else 0
                 jx1 = ix + 2 if ix < ncx - 2 else ncx - 1
+                fluid = i < nfl
                 cnt = 0
-                for jz in range(jz0, jz1 + 1):
-                    row = jz * ncx
-                    for j in range(cell_start[row + jx0], cell_start[row + jx1 + 1]):
+                for jx in range(ix if fluid else jx0, jx1 + 1):
+                    col = jx * ncz
+                    j0 = cell_start[col + jz0]
+                    if fluid and jx == ix:
+                        j0 = i + 1
+                    for j in range(j0, cell_start[col + jz1 + 1]):
                         dx = xi - x[j]
                         dz = zi - z[j]
-                        if dx * dx + dz * dz < r2list and j != i:
+                        if dx * dx + dz * dz < r2list:
                             if cnt < cap:
                                 nbr[i, cnt] = j
                             cnt += 1
                 nnf[i] = cnt
-                if kind[i] == FLUID:
-                    for jz in range(jz0, jz1 + 1):
-                        row = ncell + jz * ncx
-                        for j in range(cell_start[row + jx0], cell_start[row + jx1 + 1]):
+                if fluid:
+                    for jx in range(jx0, jx1 + 1):
+                        col = ncell + jx * ncz
+                        for j in range(cell_start[col + jz0], cell_start[col + jz1 + 1]):
                             dx = xi - x[j]
                             dz = zi - z[j]
                             if dx * dx + dz * dz < r2list:
@@ -533,85 +552,210 @@ def refresh_q(F, Q, nact, rho0):
         _write_q(F, Q, i, rho0)
 
 
+@njit(cache=True, fastmath=True, inline="always")
+def _pair_ff_sym(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, uj, wj, rdj, irj, pj, cj, k, inside):
+    """Fluid i, fluid j, both sides of :func:`_pair_ff` at once (r_ji = -r_ij):
+    the (m-free) density rates of i and of j (continuity plus delta 2h c0 times
+    the diffusion term; the continuity and pressure-viscosity terms are
+    symmetric, the diffusion term is not: rho^H_ji = -rho^H_ij + 2 ddt_b dz^2
+    in the Taylor form), v_ij.r_ij/(r^2+eta^2) (the same for both) and the
+    pressure-viscosity force times r_ij (-dv_i/dt, +dv_j/dt), float32."""
+    eta2, one, half_inv_h, kfac, ddt_a, ddt_b, alpha_h, _ab, rho0x2, zero, ddt = k
+    dx = np.float32(dxd)
+    dz = np.float32(dzd)
+    r2 = np.float32(r2d)
+    t = one - half_inv_h * math.sqrt(r2)
+    fac = kfac * t * t * t
+    fac = fac if inside else zero
+    dot_vr = (ui - uj) * dx + (wi - wj) * dz
+    inv_r2e = one / (r2 + eta2)
+    con = fac * dot_vr
+    s = (rdj - rdi) - ddt_a * dz
+    q = ddt_b * dz * dz
+    gd = ddt * fac * r2 * inv_r2e
+    dri = con - (s - q) * gd * irj
+    drj = con + (s + q) * gd * iri
+    dvr = dot_vr * inv_r2e
+    dvr = dvr if inside else zero
+    pv = (pi + pj) * iri * irj
+    if dot_vr < zero:
+        pv -= alpha_h * (ci + cj) * dvr / (rho0x2 + rdi + rdj)
+    pf = pv * fac
+    return dri, drj, dvr, pf * dx, pf * dz
+
+
+@njit(cache=True, inline="always")
+def _lane_first(lane):
+    """The first task of a lane: the lane's bit-reversed number (NLANE a power
+    of two), so that the lanes with one task more than the others (the first
+    ntask mod NLANE of them) fall on every thread alike (static prange)."""
+    r = 0
+    b = 1
+    while b < NLANE:
+        r = 2 * r + (1 if lane & b else 0)
+        b *= 2
+    return r
+
+
+@njit(cache=True, inline="always")
+def _chunk(cell_start, g, ncx, ncz):
+    """Fluid index range [lo, hi) of chunk g: the fluid in cell columns 2g, 2g + 1
+    (empty for g < 0 or beyond the grid)."""
+    if g < 0:
+        return 0, 0
+    c0 = min(2 * g, ncx) * ncz
+    c1 = min(2 * g + 2, ncx) * ncz
+    return cell_start[c0], cell_start[c1]
+
+
+@njit(cache=True, fastmath=True, inline="always", boundscheck=False)
+def _fluid_row(i, x, z, Q, A, nbr, nnf, nn, h2x4, k):
+    """The pairs of fluid particle i in the half list: each fluid j > i once,
+    its share added to A[:, j] at once (AX, AZ: the force times r_ij, DRHO: the
+    density rate, VISC: the max), i's own sums added to A[:, i] after its row;
+    the fluid-boundary pairs (i's side only: the boundary particle gathers its
+    own in :func:`_boundary_row`).  A holds m-free sums until :func:`_finish`."""
+    xi = x[i]
+    zi = z[i]
+    ui = Q[i, QU]
+    wi = Q[i, QW]
+    rdi = Q[i, QRD]
+    iri = Q[i, QIR]
+    pi = Q[i, QP]
+    ci = Q[i, QC]
+    axi = 0.0
+    azi = 0.0
+    dri = 0.0
+    visc = np.float32(0.0)
+    n1 = nnf[i]
+    for q in range(n1):
+        j = nbr[i, q]
+        dxd = xi - x[j]
+        dzd = zi - z[j]
+        r2d = dxd * dxd + dzd * dzd
+        inside = r2d < h2x4 and r2d >= 1e-18
+        a, b, c, px, pz = _pair_ff_sym(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q[j, QU], Q[j, QW],
+                                       Q[j, QRD], Q[j, QIR], Q[j, QP], Q[j, QC], k, inside)
+        dri += a
+        visc = c if c > visc else visc
+        axi -= px
+        azi -= pz
+        A[AX, j] += px
+        A[AZ, j] += pz
+        A[DRHO, j] += b
+        vj = A[VISC, j]
+        A[VISC, j] = c if c > vj else vj
+    for q in range(n1, nn[i]):
+        j = nbr[i, q]
+        dxd = xi - x[j]
+        dzd = zi - z[j]
+        r2d = dxd * dxd + dzd * dzd
+        inside = r2d < h2x4 and r2d >= 1e-18
+        a, px, pz, c = _pair_fb(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q[j, QU], Q[j, QW],
+                                Q[j, QRD], Q[j, QIR], Q[j, QP], Q[j, QC], k, inside)
+        dri += a
+        visc = c if c > visc else visc
+        axi -= px
+        azi -= pz
+    A[AX, i] += axi
+    A[AZ, i] += azi
+    A[DRHO, i] += dri
+    if visc > A[VISC, i]:
+        A[VISC, i] = visc
+
+
+@njit(cache=True, fastmath=True, inline="always", boundscheck=False)
+def _boundary_row(i, ki, x, z, Q, A, nbr, nnf, mass, h2x4, k):
+    """Boundary particle i gathers its pairs with its fluid neighbours
+    (:func:`_pair_bf`) and writes A[:, i]."""
+    xi = x[i]
+    zi = z[i]
+    ui = Q[i, QU]
+    wi = Q[i, QW]
+    rdi = Q[i, QRD]
+    iri = Q[i, QIR]
+    pi = Q[i, QP]
+    ci = Q[i, QC]
+    axi = 0.0
+    azi = 0.0
+    dri = 0.0
+    body = ki == BODY
+    for q in range(nnf[i]):
+        j = nbr[i, q]
+        dxd = xi - x[j]
+        dzd = zi - z[j]
+        r2d = dxd * dxd + dzd * dzd
+        if r2d >= h2x4 or r2d < 1e-18:
+            continue
+        a, px, pz = _pair_bf(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q[j, QU], Q[j, QW],
+                             Q[j, QRD], Q[j, QIR], Q[j, QP], Q[j, QC], k, body)
+        dri += a
+        axi -= px
+        azi -= pz
+    A[AX, i] = mass * axi
+    A[AZ, i] = mass * azi
+    A[DRHO, i] = mass * dri
+    A[VISC, i] = 0.0
+
+
 @njit(parallel=True, fastmath=True, cache=True, boundscheck=False, error_model="numpy")
-def interact_list(F, I, Q, A, nbr, nnf, nn, nact, h, mass, alpha, ddt_coef, ddtgz,
-                  rho0, inv_gamma, gravity, alpha_bound):
-    """:func:`interact` over the neighbour list of :func:`build_list`: the same
-    pair terms, summed in the same order; valid while no particle has moved
-    more than skin/2 from where the list was built (every pair within 2h is
-    then in the list).  The candidate test of the cell pass (~72 candidates
-    for ~36 neighbours, ~9 of its 22 ms at 54 556 particles) is paid once per
-    list build instead of twice per step."""
+def interact_list(F, I, Q, A, cell_start, ncx, ncz, nbr, nnf, nn, nfl, nact, h, mass, alpha,
+                  ddt_coef, ddtgz, rho0, inv_gamma, gravity, alpha_bound):
+    """:func:`interact` over the half neighbour list of :func:`build_list`, each
+    fluid-fluid pair evaluated once and added to both particles (the same pair
+    terms; valid while no particle has moved more than skin/2 from where the
+    list was built, every pair within 2h is then in the list).
+
+    Race-free scatter without atomics: the fluid block is cut into chunks of
+    two cell columns (:func:`_chunk`); the pairs of a chunk's particles write
+    only to that chunk and the next (j > i lies at most two columns to the
+    right).  Phase 0 runs the even chunks (each first zeroes A over itself
+    and the next), phase 1 the odd ones (each then scales its chunk and the
+    next, now complete, by m and adds gravity: :func:`_finish`); the chunks
+    of a phase write disjoint particles, so every particle's sum is taken in
+    one fixed order whatever the thread count.  Boundary particles gather
+    (:func:`_boundary_row`) in phase 0.  Chunks go to NLANE lanes
+    (:func:`_lane_first`), a static prange over lanes.
+
+    Measured (bench/nearfield_speed.py, 54 556 particles, CPU time per step):
+    see the module docstring."""
     x = F[X]
     z = F[Z]
     kind = I[KIND]
     h2x4 = 4.0 * h * h
-    k = _pair_consts(h, alpha, ddtgz, rho0, inv_gamma, alpha_bound)
-    nblk = (nact + BLK - 1) // BLK
+    k = _pair_consts(h, alpha, ddtgz, rho0, inv_gamma, alpha_bound, ddt_coef)
+    nch = (ncx + 1) // 2
+    nt0 = (nch + 1) // 2
+    nt1 = nch // 2 + 1
+    nbblk = (nact - nfl + BLK - 1) // BLK
     for lane in prange(NLANE):
-        for blk in range(lane, nblk, NLANE):
-            for i in range(blk * BLK, min(nact, (blk + 1) * BLK)):
-                ki = kind[i]
-                xi = x[i]
-                zi = z[i]
-                ui = Q[i, QU]
-                wi = Q[i, QW]
-                rdi = Q[i, QRD]
-                iri = Q[i, QIR]
-                pi = Q[i, QP]
-                ci = Q[i, QC]
-                axi = 0.0
-                azi = 0.0
-                dri = 0.0
-                ddi = 0.0
-                visc = np.float32(0.0)
-                n1 = nnf[i]
-                if ki == FLUID:
-                    for q in range(n1):
-                        j = nbr[i, q]
-                        dxd = xi - x[j]
-                        dzd = zi - z[j]
-                        r2d = dxd * dxd + dzd * dzd
-                        inside = r2d < h2x4 and r2d >= 1e-18
-                        a, b, c, px, pz = _pair_ff(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q[j, QU], Q[j, QW],
-                                                   Q[j, QRD], Q[j, QIR], Q[j, QP], Q[j, QC], k, inside)
-                        dri += a
-                        ddi -= b
-                        if c > visc:
-                            visc = c
-                        axi -= px
-                        azi -= pz
-                    for q in range(n1, nn[i]):
-                        j = nbr[i, q]
-                        dxd = xi - x[j]
-                        dzd = zi - z[j]
-                        r2d = dxd * dxd + dzd * dzd
-                        inside = r2d < h2x4 and r2d >= 1e-18
-                        a, px, pz, c = _pair_fb(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q[j, QU], Q[j, QW],
-                                                Q[j, QRD], Q[j, QIR], Q[j, QP], Q[j, QC], k, inside)
-                        dri += a
-                        if c > visc:
-                            visc = c
-                        axi -= px
-                        azi -= pz
-                else:
-                    body = ki == BODY
-                    for q in range(n1):
-                        j = nbr[i, q]
-                        dxd = xi - x[j]
-                        dzd = zi - z[j]
-                        r2d = dxd * dxd + dzd * dzd
-                        if r2d >= h2x4 or r2d < 1e-18:
-                            continue
-                        a, px, pz = _pair_bf(dxd, dzd, r2d, ui, wi, rdi, iri, pi, ci, Q[j, QU], Q[j, QW],
-                                             Q[j, QRD], Q[j, QIR], Q[j, QP], Q[j, QC], k, body)
-                        dri += a
-                        axi -= px
-                        azi -= pz
-                A[AX, i] = mass * axi
-                A[AZ, i] = mass * azi - (gravity if ki == FLUID else 0.0)
-                A[DRHO, i] = mass * (dri + ddt_coef * ddi)
-                A[VISC, i] = visc
+        for m in range(_lane_first(lane), nt0, NLANE):
+            lo, mid = _chunk(cell_start, 2 * m, ncx, ncz)
+            _mid, hi = _chunk(cell_start, 2 * m + 1, ncx, ncz)
+            for r in range(4):
+                for i in range(lo, hi):
+                    A[r, i] = 0.0
+            for i in range(lo, mid):
+                _fluid_row(i, x, z, Q, A, nbr, nnf, nn, h2x4, k)
+        for blk in range(_lane_first(lane), nbblk, NLANE):
+            for i in range(nfl + blk * BLK, min(nact, nfl + (blk + 1) * BLK)):
+                _boundary_row(i, kind[i], x, z, Q, A, nbr, nnf, mass, h2x4, k)
+    for lane in prange(NLANE):
+        for m in range(_lane_first(lane), nt1, NLANE):
+            lo, mid = _chunk(cell_start, 2 * m - 1, ncx, ncz)
+            _mid, hi = _chunk(cell_start, 2 * m, ncx, ncz)
+            for i in range(lo, mid):
+                _fluid_row(i, x, z, Q, A, nbr, nnf, nn, h2x4, k)
+            _finish(A, lo, hi, mass, gravity)
+
+
+@njit(cache=True, inline="always")
+def _finish(A, lo, hi, mass, gravity):
+    """Fluid rows [lo, hi) of A from m-free sums to rates: times m, gravity."""
+    for i in range(lo, hi):
+        A[AX, i] = mass * A[AX, i]
+        A[AZ, i] = mass * A[AZ, i] - gravity
+        A[DRHO, i] = mass * A[DRHO, i]
 
 
 @njit(parallel=True, cache=True)
@@ -942,8 +1086,8 @@ def _interact_dt(F, I, Q, A, cell_start, ncx, ncz, nbr, nnf, nn, use_list, nfl, 
     CFL min(dt_f, dt_cv), dt_f = sqrt(h/|a|max), dt_cv = h/(c_max + h visc_max)."""
     h = par[P_H]
     if use_list:
-        interact_list(F, I, Q, A, nbr, nnf, nn, nact, h, par[P_MASS], par[P_ALPHA],
-                      par[P_DDT], par[P_DDTGZ], par[P_RHO0], par[P_INVG], par[P_G], par[P_ALPHAB])
+        interact_list(F, I, Q, A, cell_start, ncx, ncz, nbr, nnf, nn, nfl, nact, h, par[P_MASS],
+                      par[P_ALPHA], par[P_DDT], par[P_DDTGZ], par[P_RHO0], par[P_INVG], par[P_G], par[P_ALPHAB])
     else:
         interact(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, h, par[P_MASS], par[P_ALPHA],
                  par[P_DDT], par[P_DDTGZ], par[P_RHO0], par[P_INVG], par[P_G], par[P_ALPHAB])
@@ -1116,8 +1260,8 @@ def _sum_at(F, I, cell_start, gx0, gz0, inv_cs, ncx, ncz, h, px, pz, mode):
     jz1 = iz + 2 if iz < ncz - 2 else ncz - 1
     jx0 = ix - 2 if ix > 1 else 0
     jx1 = ix + 2 if ix < ncx - 2 else ncx - 1
-    for jz in range(jz0, jz1 + 1):
-        for j in range(cell_start[jz * ncx + jx0], cell_start[jz * ncx + jx1 + 1]):
+    for jx in range(jx0, jx1 + 1):
+        for j in range(cell_start[jx * ncz + jz0], cell_start[jx * ncz + jz1 + 1]):
             if I[KIND, j] != FLUID:
                 continue
             dx = px - F[X, j]

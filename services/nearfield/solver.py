@@ -30,7 +30,7 @@ from .geometry import (BodySpec, bed_particles, depth_function, fluid_lattice, l
 
 __all__ = ["NearField"]
 
-_VERSION = 3
+_VERSION = 4
 
 
 def _surface_offset(h, dp, limit):
@@ -341,9 +341,10 @@ class NearField:
         self._bpos0 = np.zeros((nb, 3))
         self._bvel0 = np.zeros((nb, 3))
 
-    # a neighbour list row: ~40 entries in a uniform lattice (pi (2.1 h)^2 / dp^2 with
-    # h = 1.2 sqrt(2) dp); grown by run_steps' overflow report when a row needs more
-    _LIST0 = 64
+    # a half neighbour list row (K.build_list): ~20 fluid entries in a uniform lattice (half of
+    # pi (2.1 h)^2 / dp^2 with h = 1.2 sqrt(2) dp), up to ~36 next to the bed; grown by
+    # run_steps' overflow report when a row needs more
+    _LIST0 = 48
 
     def _alloc_list(self, cap):
         N = self.N
@@ -641,7 +642,7 @@ class NearField:
         ver = int(group.attrs.get("nearfield_version", 1))
         if ver != _VERSION:
             raise ValueError(f"near-field checkpoint version {ver}, this code reads {_VERSION} "
-                             "(version 3: neighbour cells of size h + skin/2 for the neighbour list)")
+                             "(version 4: column-major neighbour cells and a half neighbour list)")
         kw = json.loads(group.attrs["kwargs"])
         meta = json.loads(group.attrs["meta"])
         self = cls.__new__(cls)
