@@ -79,8 +79,9 @@ AX, AZ, DRHO, VISC = range(4)
 FLUID, FIXED, LAYER, BODY, LOST = 0, 1, 2, 3, 4
 # fast-math flags without nnan/ninf (the corrector tests rho for nan)
 FM = {'nsz', 'arcp', 'contract', 'afn', 'reassoc'}
-# load balance: the interaction pass runs NLANE interleaved lanes of BLK-particle
-# blocks (static prange over lanes), so each thread gets fluid and boundary alike
+# load balance: the list build and the boundary rows run NLANE interleaved lanes of
+# BLK-particle blocks, the fluid rows NLANE lanes of interleaved two-column chunks
+# (static prange over lanes), so each thread gets fluid and boundary alike
 NLANE = 32
 BLK = 64
 
@@ -717,8 +718,7 @@ def interact_list(F, I, Q, A, cell_start, ncx, ncz, nbr, nnf, nn, nfl, nact, h, 
     (:func:`_boundary_row`) in phase 0.  Chunks go to NLANE lanes
     (:func:`_lane_first`), a static prange over lanes.
 
-    Measured (bench/nearfield_speed.py, 54 556 particles, CPU time per step):
-    see the module docstring."""
+    Measured: see the module docstring."""
     x = F[X]
     z = F[Z]
     kind = I[KIND]
