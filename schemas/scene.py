@@ -162,10 +162,10 @@ class Zone(_Strict):
         default=None, ge=0,
         description="length inside each end of the zone where the SPH velocity is relaxed toward the far field's "
                     "(coupled modes), m; 0 = off (the moving layers alone generate and absorb, and reflect any "
-                    "mismatch); default 0.3 of the zone length (measured on waves II and III: VALIDATION.md)")
+                    "mismatch); default 0.3 of the zone length (measured on waves II and III: bench/VALIDATION_HISTORY.md)")
     velocity_relaxation_rate: float = Field(
         default=200.0, gt=0, description="relaxation rate at the layers, 1/s, ramped as f² from 0 at the inner edge "
-                                         "(200: measured on waves II and III, VALIDATION.md addendum 3)")
+                                         "(200: measured on waves II and III, bench/VALIDATION_HISTORY.md addendum 3)")
 
     def sph_relaxation_length(self) -> float:
         """The SPH velocity-relaxation length in use (m): the field, or 0.3 of the zone."""
@@ -195,7 +195,7 @@ class Coupling(_Strict):
     feedback: Literal["eta-phi", "eta-phi-matched", "eta-phi-fit", "eta"] = Field(
         default="eta", description="what two-way mode sends back: η only, the far field evolving its own Φ̃ under "
         "it (eta, the default: measured on wave III quick it transmits 92–96 % of the wave past the zone against "
-        "72–84 % for the Φ̃ options, VALIDATION.md), or η and Φ̃ from eq. 4 integrated from the upstream edge "
+        "72–84 % for the Φ̃ options, bench/VALIDATION_HISTORY.md), or η and Φ̃ from eq. 4 integrated from the upstream edge "
         "(eta-phi), the same with the integral's drift removed so Φ̃ meets the far field at both edges "
         "(eta-phi-matched), or with the constant of integration fitted to the far field over both relaxation "
         "lengths (eta-phi-fit)")

@@ -117,7 +117,7 @@ def test_zone_reflection_below_10_percent(campaign, case):
 # within 3 % of the far-field-alone run.  Measured for II: crest −2.0 %, trough −2.5 % with the quick scenes'
 # 2.0 m relaxations (session 5; with 1.5 m −3.4 / −4.0 %, with 1.0 m −5.9 / −5.6 %): the far field downstream
 # carries the wave the SPH zone transmits, and the free SPH wave at this dp loses ~1.5 % of its height per
-# metre, so the free stretch between the relaxations sets the margin (VALIDATION.md, addendum 5).
+# metre, so the free stretch between the relaxations sets the margin (bench/VALIDATION_HISTORY.md, addendum 5).
 def test_far_field_5m_downstream_of_the_zone_within_3_percent_of_far_field_alone(campaign, campaign_dir):
     """Crest and trough of the far-field gauge at x = 30 m (5 m downstream of the zone [20, 25] m), averaged
     over the steady window, coupled two-way against the far-field-alone run of the same scene."""

@@ -607,8 +607,9 @@ def _body_dict(b: dict, **upd) -> dict:
     return out
 
 
-# zone keys that only the coupling reads (the stand-alone SPH runs do not depend on them)
-_COUPLING_ONLY_ZONE_KEYS = ("relaxation", "velocity_relaxation", "velocity_relaxation_rate")
+# zone keys that only the coupling reads (the stand-alone SPH runs do not depend on them: their flumes
+# have their own extent, and the body's position in them is their own)
+_COUPLING_ONLY_ZONE_KEYS = ("x", "relaxation", "velocity_relaxation", "velocity_relaxation_rate")
 
 
 def _standalone_key(key: dict) -> str:
@@ -939,6 +940,12 @@ def run_wec_case(preset: str, out_dir: Path, extra: list[str] | None = None, log
     if c and s:
         info["heave_diff_percent"] = 100.0 * (c["heave_amp"] - s["heave_amp"]) / s["heave_amp"]
         info["cost_ratio"] = info["wall_coupled_s"] / s["wall_s"] * (s["t_end"] / info["duration"])
+        # the SPH work (particles x sub-steps per simulated s): the share of the cost that does not depend
+        # on how loaded the machine was when each run was timed (the far field's ~1 s/s is not in it)
+        za = (cpl.zones.get(zone["name"]) or {}).get("attrs", {})
+        if za.get("particles") and za.get("substeps") and s.get("particles") and s.get("substeps"):
+            info["work_ratio"] = (za["particles"] * za["substeps"] / info["duration"]) / (
+                s["particles"] * s["substeps"] / s["t_end"])
     info["ok"] = bool(c) and bool(s) and rc == 0
     return info
 
@@ -1114,7 +1121,9 @@ def render_markdown(preset: str, results: dict, meta: dict) -> str:
               f"{_f(p['heave_amp'] / p['incident_amp'] if p.get('incident_amp') and p.get('heave_amp') else None, '.3f')} | |",
               f"| wall time (s) / simulated (s) | {_f(r.get('wall_coupled_s'), '.0f')} / {r.get('duration')} | "
               f"{_f(p.get('wall_s'), '.0f')} / {_f(p.get('t_end'), '.1f')} | cost ratio "
-              f"(coupled / stand-alone, per simulated s) {_f(r.get('cost_ratio'), '.2f')} |", ""]
+              f"(coupled / stand-alone, per simulated s) {_f(r.get('cost_ratio'), '.2f')} |",
+              f"| SPH work (particles × sub-steps per simulated s) | | | ratio {_f(r.get('work_ratio'), '.2f')} (does not "
+              "depend on the machine's load when each run was timed) |", ""]
         if p:
             L += [f"Stand-alone flume: {p.get('length', 0):.2f} m long, piston (linear Biesel, stroke "
                   f"{p.get('stroke', 0) * 1000:.1f} mm) at x = 0, body at x = {p.get('x_body')} m, damping zone from "
