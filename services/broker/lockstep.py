@@ -74,12 +74,13 @@ class ZonePlan:
         return potential_operators(self.x_req) if len(self.x_req) >= 4 else None
 
     @cached_property
-    def _ff_weights(self) -> np.ndarray:
+    def ff_weights(self) -> np.ndarray:
+        """1 − w: the far field's share of the returned surface."""
         return 1.0 - self.weights
 
     def relax(self, sph, ff) -> np.ndarray:
         """Eq. 5: w·sph + (1 − w)·ff on x_req (interface.relax_surface, weights cached)."""
-        return self.weights * sph + self._ff_weights * ff
+        return self.weights * sph + self.ff_weights * ff
 
     def potential(self, u_s, w_s, eta, phi_upstream: float) -> np.ndarray:
         """Eq. 4: Φ̃ on x_req from the surface velocities (interface.surface_potential, operators cached)."""
@@ -309,7 +310,7 @@ def returned_surface(zp: ZonePlan, eta_sph, u_s, w_s, eta_ff, phi_ff, *, filter:
     if feedback == "eta-phi-fit":
         # eq. 4 fixes Φ̃ only up to a constant: take the one that best meets the far field's own Φ̃ where
         # the far field keeps its solution (weight 1 − w of eq. 5, both ends), not its value at one point
-        wgt = zp._ff_weights.copy()
+        wgt = zp.ff_weights.copy()
         if not wgt.sum() > 0:  # no relaxation length: the two edge points
             wgt = np.zeros_like(x)
             wgt[[0, -1]] = 1.0
