@@ -10,6 +10,7 @@ all threads) per step, which on a shared machine is the better measure of
 the code: M particle-steps/s per core = N / cpu_per_step.
 
     python bench/nearfield_speed.py [--sizes 10000 50000 200000] [--threads 1 2] [--steps 10] [--reps 5]
+                                    [--boundary dbc|mdbc]
 """
 from __future__ import annotations
 
@@ -27,10 +28,10 @@ import numpy as np
 from services.nearfield import NearField
 
 
-def measure(n_target, threads, steps, reps=5, dp=0.01, depth=0.5):
+def measure(n_target, threads, steps, reps=5, dp=0.01, depth=0.5, boundary="dbc"):
     length = n_target / (depth / dp) * dp
     nf = NearField(x0=0.0, x1=length, dp=dp, depth=depth, z_top=0.1,
-                   bed_extension=5 * dp)
+                   bed_extension=5 * dp, boundary=boundary)
     numba.set_num_threads(threads)
     # warm up (compilation is cached; a few steps settle the caches)
     nf.advance(3 * nf._dt_next)
@@ -69,12 +70,14 @@ def main(argv=None):
     ap.add_argument("--reps", type=int, default=5)
     ap.add_argument("--out", default=str(Path(__file__).with_name("RESULTS_nearfield.md")))
     ap.add_argument("--no-write", action="store_true")
+    ap.add_argument("--boundary", default="dbc", choices=["dbc", "mdbc"],
+                    help="boundary method (NearField(boundary=...)); default DualSPHysics' DBC")
     a = ap.parse_args(argv)
     load0 = _load()
     rows = []
     for n in a.sizes:
         for th in a.threads:
-            r = measure(n, th, a.steps, a.reps)
+            r = measure(n, th, a.steps, a.reps, boundary=a.boundary)
             rows.append(r)
             print(f"{r['particles']:>8d} particles ({r['fluid']} fluid)  threads {th}  "
                   f"{r['steps']} steps  best {r['wall'] * 1e3:.1f} ms/step wall "

@@ -11,6 +11,12 @@ Dam break: Martin & Moyce (1952) column of width a = 2.25 in = 0.05715 m and
 height 2a (their n^2 = 2 series, the configuration of PySPH's dam_break_2d
 example), in a tank 8a long and 4a high; surge front Z = x/a against
 T = t sqrt(2 g / a).
+
+Boundaries: every case uses DualSPHysics' defaults (``boundary`` "dbc", no-slip walls) except
+the piston, whose defaults are mDBC and free-slip walls (``visco_bound_factor`` 0): the
+combination that makes the transfer function's wave within 5 % at 2 L
+(tests/nearfield/test_nf_piston.py); ``--set boundary=dbc --set visco_bound_factor=1`` gives
+DualSPHysics' defaults there (~10 % low).
 """
 from __future__ import annotations
 
@@ -32,18 +38,22 @@ A_MM = 0.05715  # Martin & Moyce column width, m (2.25 in)
 
 CASES = {
     "still-water": dict(length=0.6, depth=0.3, dp=0.02, duration=2.0, output_dt=0.05,
-                        coefsound=20.0, threads=None),
+                        coefsound=20.0, threads=None, boundary="dbc"),
     "dam-break": dict(column_width=A_MM, column_height=2 * A_MM, tank_length=8 * A_MM,
                       tank_height=4 * A_MM, dp=A_MM / 40, duration=0.3, output_dt=0.0025,
-                      alpha=0.1, coefsound=20.0, threads=None),
+                      alpha=0.1, coefsound=20.0, threads=None, boundary="dbc"),
     "piston": dict(depth=0.1, kd=1.0, height=0.02, dp=0.004, wavelengths=4.0,
                    damping_wavelengths=1.25, periods=7.0, ramp_periods=2.0, output_dt=0.01,
                    coefsound=10.0, threads=None, gauge_wavelengths=[1.0, 1.5, 2.0, 2.5],
-                   visco_bound_factor=1.0),
+                   visco_bound_factor=0.0, boundary="mdbc"),
     "decay": dict(shape="box", width=0.2, draft=0.1, depth=0.4, tank_length=1.6, dp=0.0125,
                   offset=0.02, duration=2.5, damping_length=0.4, output_dt=0.005,
-                  coefsound=10.0, body_inset=1.0, threads=None),
+                  coefsound=10.0, body_inset=None, threads=None, boundary="dbc"),
 }
+
+
+# settings whose default None means "the solver's own" (body_inset: by boundary method)
+_NUMBER_OR_NONE = ("body_inset",)
 
 
 def case_settings(name, settings=None):
@@ -56,7 +66,7 @@ def case_settings(name, settings=None):
         if k not in s:
             raise ValueError(f"case {name!r}: unknown setting {k!r} = {v!r}; valid keys: {sorted(s)}")
         d = CASES[name][k]
-        if isinstance(d, float) and not isinstance(v, bool):
+        if (isinstance(d, float) or (k in _NUMBER_OR_NONE and v is not None)) and not isinstance(v, bool):
             try:
                 v = float(v)
             except (TypeError, ValueError):
@@ -147,7 +157,8 @@ def run_case(name, settings=None, out_dir="."):
 
 def _still_water(s, w):
     nf = NearField(x0=0.0, x1=s["length"], dp=s["dp"], depth=s["depth"], z_top=0.25 * s["depth"],
-                   coefsound=s["coefsound"], threads=s["threads"], bed_extension=0.0)
+                   coefsound=s["coefsound"], threads=s["threads"], bed_extension=0.0,
+                   boundary=s["boundary"])
     xg = np.linspace(0.1, 0.9, 5) * s["length"]
     w.g.create_dataset("gauge_x", data=xg).attrs["units"] = "m"
     w.series("time", "s")
@@ -168,7 +179,7 @@ def _dam_break(s, w):
     nf = NearField(x0=0.0, x1=s["tank_length"], dp=s["dp"], depth=s["column_height"],
                    z_top=s["tank_height"] - s["column_height"], fill_x=(0.0, a),
                    alpha=s["alpha"], coefsound=s["coefsound"], threads=s["threads"],
-                   bed_extension=0.0)
+                   bed_extension=0.0, boundary=s["boundary"])
     w.series("time", "s")
     w.series("front", "m")
     w.series("time_star", "1 (t sqrt(2 g / a))")
@@ -205,7 +216,8 @@ def _piston(s, w):
     d, H = s["depth"], s["height"]
     nf, T, L = piston_flume(depth=d, kd=s["kd"], height=H, dp=s["dp"], wavelengths=s["wavelengths"],
                             damping_wavelengths=s["damping_wavelengths"], coefsound=s["coefsound"],
-                            threads=s["threads"], visco_bound_factor=s["visco_bound_factor"])
+                            threads=s["threads"], visco_bound_factor=s["visco_bound_factor"],
+                            boundary=s["boundary"])
     length = nf.x1
     try:
         xg = np.array([float(g) * L for g in s["gauge_wavelengths"]])
@@ -247,7 +259,8 @@ def _decay(s, w):
     damping = [dict(x_start=dl, x_end=0.0), dict(x_start=L - dl, x_end=L)] if dl > 0 else None
     nf = NearField(x0=0.0, x1=L, dp=s["dp"], depth=depth, z_top=2 * s["draft"] + 4 * s["dp"],
                    bodies=[body], coefsound=s["coefsound"], threads=s["threads"],
-                   damping=damping, bed_extension=0.0, body_inset=s["body_inset"])
+                   damping=damping, bed_extension=0.0, body_inset=s["body_inset"],
+                   boundary=s["boundary"])
     b = w.g.create_group("bodies/0")
     for nm, units in (("position", "m, m, rad"), ("velocity", "m/s, m/s, rad/s"),
                       ("force", "N/m, N/m, N m/m")):

@@ -79,6 +79,19 @@ def bed_particles(xa, xb, x0, dp, depth_fn, nlayers):
     return x, z
 
 
+def bed_ghost_vectors(x, z, depth_fn, dp):
+    """mDBC ghost vectors of bed particles (kernels.mdbc_density): each particle's
+    mirror image across the bed line z = -d(x), along its local normal
+    n = (d'(x), 1)/sqrt(1 + d'^2) (d' by central difference over dp); the
+    distance to the line along n is (-d(x) - z) cos(slope).  Returns gx, gz (m)."""
+    x = np.asarray(x, dtype=float)
+    z = np.asarray(z, dtype=float)
+    slope = (depth_fn(x + 0.5 * dp) - depth_fn(x - 0.5 * dp)) / dp
+    norm = np.sqrt(1.0 + slope * slope)
+    s = (-depth_fn(x) - z) / norm
+    return 2.0 * s * slope / norm, 2.0 * s / norm
+
+
 def layer_centres(z_lowest, z_top, dp):
     """Layer centres from the lowest fluid row up, one dp apart, until the top
     layer's upper face reaches z_top."""
@@ -163,6 +176,57 @@ class BodySpec:
         upper = (pz >= zh) & (np.abs(lx) < R + grow) & (pz < zb + b.height + grow)
         lower = (pz < zh) & (np.hypot(lx, pz - zh) < R + grow)
         return upper | lower
+
+    def ghost_vectors(self, px, pz, dp, inset=0.5):
+        """mDBC ghost vectors (kernels.mdbc_density) of the particles at (px, pz)
+        (rest frame) made by :meth:`particles` with the same ``inset``: the
+        vector from each particle to its mirror image across the wall, the
+        outline half a spacing outside the outer particle row, through the
+        nearest point of that outline (a corner for a box's diagonal particles)."""
+        e = (inset - 0.5) * dp
+        b = BodySpec(shape=self.shape, x=self.x, width=self.width - 2 * e, draft=self.draft - e,
+                     height=self.height - 2 * e, dof=self.dof)
+        px = np.asarray(px, dtype=float)
+        pz = np.asarray(pz, dtype=float)
+        R = 0.5 * b.width
+        zb = -b.draft
+        top = zb + b.height
+        lx = px - b.x
+        tol = 1e-6 * dp
+
+        def box_nearest(zlow):
+            # nearest point on the sides x = +-R, the top and (zlow not None) the bottom
+            dl, dr, dt = lx + R, R - lx, top - pz
+            cands = [(dl, -R + 0 * lx, pz), (dr, R + 0 * lx, pz), (dt, lx, top + 0 * pz)]
+            if zlow is not None:
+                cands.append((pz - zlow, lx, zlow + 0 * pz))
+            dist = np.stack([c[0] for c in cands])
+            cx = np.stack([c[1] for c in cands])
+            cz = np.stack([c[2] for c in cands])
+            order = np.argsort(dist, axis=0, kind="stable")
+            i0, i1 = order[0], order[1]
+            col = np.arange(px.size)
+            qx, qz = cx[i0, col], cz[i0, col]
+            # two walls equally near: the corner between them
+            corner = np.abs(dist[i1, col] - dist[i0, col]) < tol
+            qx = np.where(corner, np.where(np.isin(i0, (0, 1)), cx[i0, col], cx[i1, col]), qx)
+            qz = np.where(corner, np.where(np.isin(i0, (0, 1)), cz[i1, col], cz[i0, col]), qz)
+            return qx, qz
+
+        if b.shape == "box":
+            qx, qz = box_nearest(zb)
+        elif b.shape == "circle":
+            cz = zb + R
+            rr = np.maximum(np.hypot(lx, pz - cz), 1e-12)
+            qx, qz = lx * R / rr, cz + (pz - cz) * R / rr
+        else:  # cylinder with a hemispherical bottom
+            zh = zb + R
+            qx, qz = box_nearest(None)
+            rr = np.maximum(np.hypot(lx, pz - zh), 1e-12)
+            hx, hz = lx * R / rr, zh + (pz - zh) * R / rr
+            low = pz < zh
+            qx, qz = np.where(low, hx, qx), np.where(low, hz, qz)
+        return 2.0 * (qx - lx), 2.0 * (qz - pz)
 
     def particles(self, dp, nshell, inset=0.5):
         """Boundary particles filling the section's outer shell (``nshell``

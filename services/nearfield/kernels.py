@@ -15,6 +15,8 @@ State layout (structure of arrays, float64 master state):
   P, C    pressure (Pa), sound speed (m/s)          CELL   neighbour cell (size h)
   IR      1/rho
   RX, RZ  reference coordinates: rest position (LAYER), body-frame offset (BODY)
+  GX, GZ  boundary particles: the vector to the particle's ghost node, its mirror image
+          across the wall (body frame for BODY); used by mDBC (``mdbc_density``)
   X0 .. RHO0  Symplectic start-of-step copies (not permuted by the sort)
 
 ``Q`` (N, NQ) float32: the pair loop's copy of each particle's u, w,
@@ -64,9 +66,9 @@ import numpy as np
 from numba import njit, prange
 
 # rows of F
-X, Z, U, W, RHO, P, C, IR, RX, RZ, X0, Z0, U0, W0, RHO0 = range(15)
-NF = 15
-NF_SORT = 10  # rows X..RZ travel with the counting sort
+X, Z, U, W, RHO, P, C, IR, RX, RZ, GX, GZ, X0, Z0, U0, W0, RHO0 = range(17)
+NF = 17
+NF_SORT = 12  # rows X..GZ travel with the counting sort
 # rows of I
 KIND, GRP, PID, CELL = range(4)
 NI = 4
@@ -201,7 +203,7 @@ def sort_by_cell(F, I, Q, gx0, gz0, inv_cs, ncx, ncz, rho0, cell_start, cursor, 
     """Cell of every particle (column-major, z fastest: c = ix ncz + iz), a
     stable counting sort on the key cell (fluid) / ncell + cell (boundary) /
     2 ncell (outside the grid or LOST), the physical reorder of rows X..RZ
-    and KIND..CELL, and the float32 pair-loop copy ``Q``.  So fluid particles
+    and KIND..CELL (X..GZ), and the float32 pair-loop copy ``Q``.  So fluid particles
     occupy [0, nfl) and boundary particles [nfl, nact), each by cell, and
     each column of five neighbouring cells is one contiguous index range of
     each block (in a flume, longer than deep, a short one: a fluid particle's
@@ -904,13 +906,14 @@ def eos(F, I, n, rho0, b, c0, gamma):
 
 
 @njit(parallel=True, fastmath=FM, cache=True)
-def predictor(F, I, A, Q, nact, dt, rho0, b, c0, gamma, layer_d, layer_v, bpos, bvel):
+def predictor(F, I, A, Q, nact, dt, rho0, b, c0, gamma, layer_d, layer_v, bpos, bvel, mdbc):
     """Symplectic predictor (DualSPHysics eq. 24; Leimkuhler 1996):
     r^{n+1/2} = r^n + dt/2 v^n,  v^{n+1/2} = v^n + dt/2 a^n,
     rho^{n+1/2} = rho^n + dt/2 (drho/dt)^n; boundary densities by the same
     update, floored at rho0 (DualSPHysics keeps boundary rho >= rho0), and
-    boundary positions/velocities from their prescribed motion at t+dt/2.
-    Refreshes ``Q`` for the second interaction pass."""
+    boundary positions/velocities from their prescribed motion at t+dt/2
+    (with ``mdbc`` the boundary densities are left alone: :func:`mdbc_density`
+    sets them before each pass).  Refreshes ``Q`` for the second interaction pass."""
     hdt = 0.5 * dt
     kind = I[KIND]
     grp = I[GRP]
@@ -928,8 +931,9 @@ def predictor(F, I, A, Q, nact, dt, rho0, b, c0, gamma, layer_d, layer_v, bpos, 
             F[W, i] += hdt * A[AZ, i]
             F[RHO, i] += hdt * A[DRHO, i]
         elif k != LOST:
-            r = F[RHO, i] + hdt * A[DRHO, i]
-            F[RHO, i] = r if r > rho0 else rho0
+            if not mdbc:
+                r = F[RHO, i] + hdt * A[DRHO, i]
+                F[RHO, i] = r if r > rho0 else rho0
             _boundary_kinematics(F, i, k, grp[i], layer_d, layer_v, bpos, bvel)
         _eos_row(F, i, rho0, b, c0, gamma)
         _write_q(F, Q, i, rho0)
@@ -979,7 +983,7 @@ def _grid_bilinear(G, r, s, gx0, gdx, gz0, gdz, px, pz):
 
 @njit(parallel=True, fastmath=FM, cache=True)
 def corrector(F, I, A, Q, nact, dt, rho0, b, c0, gamma, layer_d, layer_v, bpos, bvel,
-              damping, rho_min, rho_max, rlx, rgrid, s_rel):
+              damping, rho_min, rho_max, rlx, rgrid, s_rel, mdbc):
     """Symplectic corrector (DualSPHysics eqs. 25-26):
     v^{n+1} = v^n + dt a^{n+1/2},  r^{n+1} = r^n + dt (v^n + v^{n+1})/2,
     rho^{n+1} = rho^n (2 - eps)/(2 + eps),  eps = -(drho/dt / rho)^{n+1/2} dt.
@@ -1045,8 +1049,9 @@ def corrector(F, I, A, Q, nact, dt, rho0, b, c0, gamma, layer_d, layer_v, bpos, 
                 F[W, i] = 0.0
                 F[RHO, i] = rho0
         elif k != LOST:
-            r = F[RHO0, i] + dt * A[DRHO, i]
-            F[RHO, i] = r if r > rho0 else rho0
+            if not mdbc:
+                r = F[RHO0, i] + dt * A[DRHO, i]
+                F[RHO, i] = r if r > rho0 else rho0
             _boundary_kinematics(F, i, k, grp[i], layer_d, layer_v, bpos, bvel)
         _eos_row(F, i, rho0, b, c0, gamma)
         _write_q(F, Q, i, rho0)
@@ -1063,13 +1068,121 @@ def set_boundaries(F, I, n, layer_d, layer_v, bpos, bvel):
             _boundary_kinematics(F, i, k, grp[i], layer_d, layer_v, bpos, bvel)
 
 
+# determinant below which the ghost node's corrected interpolation falls back to Shepard
+MDBC_DET_MIN = 1e-3
+
+
+@njit(parallel=True, fastmath=FM, cache=True)
+def mdbc_density(F, I, Q, cell_start, ncx, ncz, nfl, nact, par, bpos):
+    """Modified dynamic boundary conditions (mDBC; English et al. 2022, Comput.
+    Part. Mech. 9, 1-15; DualSPHysics 5): the density of each boundary
+    particle b is extrapolated from the fluid at its ghost node g = x_b + G_b,
+    its mirror image across the wall (rows GX, GZ; body frame for BODY),
+    instead of evolving by continuity as in DBC.
+
+    At g, the first-order corrected SPH interpolation (Liu & Liu 2006) fits
+    rho_j = rho_g + (x_j - x_g) . grad rho_g over the fluid neighbours j:
+    sum_j V_j [W, grad W]^T [1, (x_j - x_g)^T] [rho_g, grad rho_g] = sum_j V_j rho_j [W, grad W],
+    V_j = m / rho_j; then rho_b = rho_g + (x_b - x_g) . grad rho_g.  Where the
+    3 x 3 moment matrix is near singular (|det| < MDBC_DET_MIN, a truncated
+    support: the free surface, a corner) rho_b = Shepard's rho_g; with no fluid
+    within 2h of g, rho_b = rho0.  As for DBC, rho_b is kept >= rho0 (no
+    suction from a wall), and p, c, 1/rho and ``Q`` follow from it.
+
+    Guidance: the wall then holds the fluid at the interface, dp/2 beyond its
+    outer particles, at the pressure the fluid has there (DBC's gap of ~1.5 dp
+    and its pressure noise go); the fluid's neighbours are gathered from the
+    5 x 5 cells of the last sort, which cover 2h around g while no particle has
+    drifted skin/2 (the neighbour list's own rule)."""
+    h = par[P_H]
+    mass = par[P_MASS]
+    rho0 = par[P_RHO0]
+    bb = par[P_B]
+    c0 = par[P_C0]
+    gamma = par[P_GAMMA]
+    gx0 = par[P_GX0]
+    gz0 = par[P_GZ0]
+    inv_cs = par[P_INVCS]
+    h2x4 = 4.0 * h * h
+    kind = I[KIND]
+    grp = I[GRP]
+    for i in prange(nfl, nact):
+        k = kind[i]
+        if k == LOST or k == FLUID:
+            continue
+        vx = F[GX, i]
+        vz = F[GZ, i]
+        if k == BODY:
+            ct = math.cos(bpos[grp[i], 2])
+            st = math.sin(bpos[grp[i], 2])
+            vx, vz = ct * vx - st * vz, st * vx + ct * vz
+        xg = F[X, i] + vx
+        zg = F[Z, i] + vz
+        m00 = m01 = m02 = m10 = m11 = m12 = m20 = m21 = m22 = 0.0
+        r0 = r1 = r2s = 0.0
+        fx = (xg - gx0) * inv_cs
+        fz = (zg - gz0) * inv_cs
+        if fx >= 0.0 and fz >= 0.0 and fx < ncx and fz < ncz:
+            ix = int(fx)
+            iz = int(fz)
+            jz0 = iz - 2 if iz > 1 else 0
+            jz1 = iz + 2 if iz < ncz - 2 else ncz - 1
+            jx0 = ix - 2 if ix > 1 else 0
+            jx1 = ix + 2 if ix < ncx - 2 else ncx - 1
+            for jx in range(jx0, jx1 + 1):
+                for j in range(cell_start[jx * ncz + jz0], cell_start[jx * ncz + jz1 + 1]):
+                    if kind[j] != FLUID:
+                        continue
+                    dx = F[X, j] - xg
+                    dz = F[Z, j] - zg
+                    rr = dx * dx + dz * dz
+                    if rr >= h2x4:
+                        continue
+                    v = mass / F[RHO, j]
+                    w = v * wendland_c2_w(rr, h)
+                    gf = -v * wendland_c2_fac(rr, h)  # grad_g W = -fac (x_j - x_g): this is its negative
+                    ax = gf * dx
+                    az = gf * dz
+                    rj = F[RHO, j]
+                    m00 += w
+                    m01 += dx * w
+                    m02 += dz * w
+                    m10 += ax
+                    m11 += dx * ax
+                    m12 += dz * ax
+                    m20 += az
+                    m21 += dx * az
+                    m22 += dz * az
+                    r0 += rj * w
+                    r1 += rj * ax
+                    r2s += rj * az
+        rb = rho0
+        if m00 > 0.0:
+            det = (m00 * (m11 * m22 - m12 * m21) - m01 * (m10 * m22 - m12 * m20)
+                   + m02 * (m10 * m21 - m11 * m20))
+            if abs(det) >= MDBC_DET_MIN:
+                # Cramer's rule for [rho_g, d rho/dx, d rho/dz]
+                rg = (r0 * (m11 * m22 - m12 * m21) - m01 * (r1 * m22 - m12 * r2s)
+                      + m02 * (r1 * m21 - m11 * r2s)) / det
+                gxr = (m00 * (r1 * m22 - m12 * r2s) - r0 * (m10 * m22 - m12 * m20)
+                       + m02 * (m10 * r2s - r1 * m20)) / det
+                gzr = (m00 * (m11 * r2s - r1 * m21) - m01 * (m10 * r2s - r1 * m20)
+                       + r0 * (m10 * m21 - m11 * m20)) / det
+                rb = rg - vx * gxr - vz * gzr
+            else:
+                rb = r0 / m00
+        F[RHO, i] = rb if rb > rho0 else rho0
+        _eos_row(F, i, rho0, bb, c0, gamma)
+        _write_q(F, Q, i, rho0)
+
+
 # ---------------------------------------------------------------------------
 # the whole sub-step loop
 # ---------------------------------------------------------------------------
 # par: the physical constants, in this order (P_SKIN: the neighbour list's skin, m)
 (P_H, P_MASS, P_ALPHA, P_DDT, P_DDTGZ, P_RHO0, P_INVG, P_G, P_B, P_C0, P_GAMMA, P_CFL,
- P_RHOMIN, P_RHOMAX, P_GX0, P_GZ0, P_INVCS, P_ALPHAB, P_SKIN) = range(19)
-NPAR = 19
+ P_RHOMIN, P_RHOMAX, P_GX0, P_GZ0, P_INVCS, P_ALPHAB, P_SKIN, P_MDBC) = range(20)
+NPAR = 20
 # tt: times, in and out; counters out: list builds (each with a sort), second
 # passes that fell back to the cell pass, the list row length an overflow needs;
 # T_LIST, in and out: 1 while the neighbour list fits the particle order and the
@@ -1151,6 +1264,7 @@ def run_steps(F, I, A, Q, cell_start, cursor, dest, fscr, iscr, red, ncx, ncz, p
     inv_cs = par[P_INVCS]
     r2list = 4.0 / (inv_cs * inv_cs)
     half_skin = 0.5 * par[P_SKIN]
+    mdbc = par[P_MDBC] != 0.0
     nb = bpos.shape[0]
     nl = ld.shape[0]
     tol = 1e-12 * max(1.0, abs(t_end))
@@ -1193,6 +1307,8 @@ def run_steps(F, I, A, Q, cell_start, cursor, dest, fscr, iscr, red, ncx, ncz, p
                 tt[T_NEED] = m
                 break
             fresh = False
+        if mdbc:
+            mdbc_density(F, I, Q, cell_start, ncx, ncz, nfl, nact, par, bpos)
         dtp = _interact_dt(F, I, Q, A, cell_start, ncx, ncz, nbr, nnf, nn, True, nfl, nact, par,
                            bpos, bforce, red)
         if nb > 0:
@@ -1203,7 +1319,9 @@ def run_steps(F, I, A, Q, cell_start, cursor, dest, fscr, iscr, red, ncx, ncz, p
                     bvel0[b, k] = bvel[b, k]
                     bpos[b, k] += 0.5 * dt * bvel[b, k]
                     bvel[b, k] += 0.5 * dt * bacc[b, k]
-        predictor(F, I, A, Q, nact, dt, rho0, bb, c0, gamma, ldh, lv, bpos, bvel)
+        predictor(F, I, A, Q, nact, dt, rho0, bb, c0, gamma, ldh, lv, bpos, bvel, mdbc)
+        if mdbc:
+            mdbc_density(F, I, Q, cell_start, ncx, ncz, nfl, nact, par, bpos)
         e, flag = list_drift(F, I, ref, nfl, nact, 0.0, gx0, gz0, inv_cs, ncx, ncz, bpos, bvel, red)
         use_list = e < half_skin
         if not use_list:
@@ -1223,7 +1341,7 @@ def run_steps(F, I, A, Q, cell_start, cursor, dest, fscr, iscr, red, ncx, ncz, p
         span = t_end - t0
         s_rel = (t + dt - t0) / span if span > 0.0 else 1.0
         corrector(F, I, A, Q, nact, dt, rho0, bb, c0, gamma, ld, lv, bpos, bvel, damping,
-                  par[P_RHOMIN], par[P_RHOMAX], rlx, rgrid, 1.0 if last else s_rel)
+                  par[P_RHOMIN], par[P_RHOMAX], rlx, rgrid, 1.0 if last else s_rel, mdbc)
         dt_next = min(dtp, dtc)
         dt_last = dt
         t = t_end if last else t + dt

@@ -25,12 +25,12 @@ import numba
 import numpy as np
 
 from . import kernels as K
-from .geometry import (BodySpec, bed_particles, depth_function, fluid_lattice, layer_centres,
-                       layer_particles, surface_function)
+from .geometry import (BodySpec, bed_ghost_vectors, bed_particles, depth_function, fluid_lattice,
+                       layer_centres, layer_particles, surface_function)
 
 __all__ = ["NearField"]
 
-_VERSION = 4
+_VERSION = 5
 
 
 def _surface_offset(h, dp, limit):
@@ -61,6 +61,9 @@ def _surface_offset(h, dp, limit):
     return 0.5 * (a + b)
 
 
+BOUNDARY_METHODS = ("dbc", "mdbc")
+
+
 class NearField:
     """One SPH zone over fluid x in [x0, x1].  See the module docstring and
     ``bench/RESULTS_nearfield.md``; all lengths m, times s, SI units.
@@ -76,12 +79,12 @@ class NearField:
     max(2 d, 40 dp)); ``gauge_mass_limit`` (0.4, in units of m);
     ``rho_out`` (700, 1300): density limits beyond which fluid is LOST;
     ``grid_top`` (m): top of the neighbour grid (fluid above is LOST);
-    ``body_inset`` (dp, default 1.0): depth of a body's outer particle row
+    ``body_inset`` (dp, default 1.0 with DBC, 0.5 with mDBC): depth of a body's outer particle row
     inside its outline.  Measured: with DBC the fluid keeps ~half a dp more
     clearance from a body than the lattice spacing, so with the row at dp/2
     inside (0.5) a box floats 0.65 dp above Archimedes; at 1.0 it floats
     0.25 dp high (decay case, B/dp = 16).  A calibration of the DBC gap, not
-    physics: mDBC would remove the need.
+    physics; mDBC holds the fluid at the outline itself, dp/2 outside the outer row (0.5).
     ``damping``: None or a list of dicts {x_start, x_end, redumax (1/s, default 10)}.
     ``visco_bound_factor`` (default 1, DualSPHysics' ViscoBoundFactor): the artificial
     viscosity between fluid and boundary particles (bed, layers, bodies) is alpha times it;
@@ -97,6 +100,12 @@ class NearField:
     motion at the downstream layers reflects; the zones make both ends follow the far field
     smoothly (relaxation zones for SPH wave generation/absorption: Altomare et al. 2017,
     Coast. Eng. 127).
+    ``boundary`` ("dbc", default, or "mdbc"): how boundary particles get their density.  "dbc",
+    DualSPHysics' dynamic boundary particles (Crespo et al. 2007): by the continuity equation
+    with the fluid, as fluid does, so the wall's pressure rises only as the fluid approaches it
+    (the fluid keeps a gap of ~1.5 dp and the wall's pressure is noisy).  "mdbc", modified DBC
+    (English et al. 2022): extrapolated from the fluid at each particle's ghost node, its mirror
+    image across the wall (kernels.mdbc_density).
     ``neighbour_skin`` (in units of h, default 0.1): the neighbour list's skin s (kernels.run_steps):
     the list holds the pairs within 2h + s, from cells of size h + s/2, and is rebuilt (with a sort)
     when a particle could drift s/2 from where it was built; a numerical choice, not physics (the
@@ -109,8 +118,9 @@ class NearField:
                  bodies=(), coefsound=20.0, cfl=0.2, alpha=0.01, delta=0.1,
                  h_factor=1.2 * math.sqrt(2.0), gamma=7, rho0=1000.0, g=9.81, damping=None,
                  threads=None, fill_x=None, surface=None, bed_extension=None,
-                 gauge_mass_limit=0.4, rho_out=(700.0, 1300.0), grid_top=None, body_inset=1.0,
-                 relax_length=0.0, relax_rate=10.0, visco_bound_factor=1.0, neighbour_skin=0.1):
+                 gauge_mass_limit=0.4, rho_out=(700.0, 1300.0), grid_top=None, body_inset=None,
+                 relax_length=0.0, relax_rate=10.0, visco_bound_factor=1.0, neighbour_skin=0.1,
+                 boundary="dbc"):
         if not x1 > x0:
             raise ValueError(f"x1 = {x1} must exceed x0 = {x0}")
         if not dp > 0:
@@ -130,15 +140,20 @@ class NearField:
                   gauge_mass_limit=float(gauge_mass_limit),
                   rho_out=[float(rho_out[0]), float(rho_out[1])],
                   grid_top=None if grid_top is None else float(grid_top),
-                  body_inset=float(body_inset), relax_length=float(relax_length),
+                  body_inset=(1.0 if boundary == "dbc" else 0.5) if body_inset is None else float(body_inset),
+                  relax_length=float(relax_length),
                   relax_rate=float(relax_rate), visco_bound_factor=float(visco_bound_factor),
-                  neighbour_skin=float(neighbour_skin))
+                  neighbour_skin=float(neighbour_skin), boundary=boundary)
         if not (0.0 <= kw["relax_length"] <= 0.5 * (kw["x1"] - kw["x0"])):
             raise ValueError(f"relax_length = {relax_length} m must lie in [0, (x1 - x0)/2 = "
                              f"{0.5 * (kw['x1'] - kw['x0']):g}] m")
         if not kw["visco_bound_factor"] >= 0.0:
             raise ValueError(f"visco_bound_factor = {visco_bound_factor} must be >= 0 (1 = the fluid's "
                              f"artificial viscosity against walls, layers and bodies; 0 = free slip)")
+        if boundary not in BOUNDARY_METHODS:
+            raise ValueError(f"boundary = {boundary!r} is not one of {BOUNDARY_METHODS} ('dbc': DualSPHysics' "
+                             "dynamic boundary particles, the default; 'mdbc': their densities from the fluid "
+                             "at mirrored ghost nodes, English et al. 2022)")
         if not kw["neighbour_skin"] >= 0.0:
             raise ValueError(f"neighbour_skin = {neighbour_skin} (in units of h) must be >= 0")
         if not kw["relax_rate"] >= 0.0:
@@ -267,6 +282,18 @@ class NearField:
                              + [p[2] for p in bparts]).astype(np.int64)
         F[K.X], F[K.Z] = xs, zs
         I[K.KIND], I[K.GRP], I[K.PID] = kind, grp, np.arange(N)
+        # mDBC ghost vectors: bed across the bed line, layers across their face, bodies across
+        # their outline (body frame; all zero for fluid)
+        F[K.GX, nfl:nfl + nbed], F[K.GZ, nfl:nfl + nbed] = bed_ghost_vectors(bx, bz, self.depth_fn, dp)
+        s = nfl + nbed
+        for (lx, lzp, _), xf in zip(parts, (x0, x1)):
+            F[K.GX, s:s + lx.size] = 2.0 * (xf - lx)
+            s += lx.size
+        for ib, b in enumerate(bodies):
+            px, pz = bparts[ib][0], bparts[ib][1]
+            F[K.GX, s:s + px.size], F[K.GZ, s:s + px.size] = b.ghost_vectors(px, pz, dp,
+                                                                            kw.get("body_inset", 1.0))
+            s += px.size
         # reference coordinates
         F[K.RX], F[K.RZ] = xs, zs
         s = nfl + nbed + nlay
@@ -334,6 +361,7 @@ class NearField:
         par[K.P_GX0], par[K.P_GZ0], par[K.P_INVCS] = self.gx0, self.gz0, self._inv_cs
         par[K.P_ALPHAB] = self.alpha * self._kw.get("visco_bound_factor", 1.0)
         par[K.P_SKIN] = self.skin
+        par[K.P_MDBC] = 1.0 if self._kw.get("boundary", "dbc") == "mdbc" else 0.0
         self._par = par
         self._tt = np.zeros(K.NTT)
         nb = self._bpos.shape[0]
@@ -642,7 +670,7 @@ class NearField:
         ver = int(group.attrs.get("nearfield_version", 1))
         if ver != _VERSION:
             raise ValueError(f"near-field checkpoint version {ver}, this code reads {_VERSION} "
-                             "(version 4: column-major neighbour cells and a half neighbour list)")
+                             "(version 5: mDBC ghost vectors in the particle rows)")
         kw = json.loads(group.attrs["kwargs"])
         meta = json.loads(group.attrs["meta"])
         self = cls.__new__(cls)

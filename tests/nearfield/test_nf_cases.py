@@ -3,7 +3,7 @@ import h5py
 import numpy as np
 import pytest
 
-from services.nearfield.cases import A_MM, case_settings, run_case
+from services.nearfield.cases import A_MM, CASES, case_settings, run_case
 
 # Martin, J.C. & Moyce, W.J. (1952) "Part IV. An experimental study of the
 # collapse of liquid columns on a rigid horizontal plane", Phil. Trans. R. Soc.
@@ -80,3 +80,26 @@ def test_piston_case_passes_visco_bound_factor(tmp_path, monkeypatch):
         run_case("piston", dict(small, visco_bound_factor=-1), tmp_path / "bad")
     with h5py.File(tmp_path / "bad" / "results.h5") as f:
         assert f.attrs["status"].startswith("failed: ValueError")
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_every_case_passes_the_boundary_method(tmp_path, monkeypatch, case):
+    """``--set boundary=...`` reaches the solver of every case (the solver is stopped as soon as it is
+    built: this checks the wiring, test_nf_mdbc.py the method); the default is DualSPHysics' DBC but for
+    the piston (mDBC, test_nf_piston.py)."""
+    import services.nearfield.cases as C
+
+    assert CASES[case]["boundary"] == ("mdbc" if case == "piston" else "dbc")
+    seen = {}
+
+    class Built(Exception):
+        pass
+
+    def spy(**kw):
+        seen.update(kw)
+        raise Built
+
+    monkeypatch.setattr(C, "NearField", spy)
+    with pytest.raises(Built):
+        run_case(case, dict(boundary="mdbc" if case != "piston" else "dbc"), tmp_path)
+    assert seen["boundary"] == ("mdbc" if case != "piston" else "dbc")

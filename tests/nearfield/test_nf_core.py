@@ -4,15 +4,17 @@ import numpy as np
 import pytest
 
 from services.nearfield import NearField
+from services.nearfield.solver import BOUNDARY_METHODS
 
 
 pytestmark = pytest.mark.usefixtures("one_thread")  # tests/nearfield/conftest.py
 
 
-def test_still_water_tank_2s():
-    """Still water, 0.6 m tank, depth 0.3 m, dp = 0.02 m (15 particles deep), 2 s."""
+@pytest.mark.parametrize("boundary", BOUNDARY_METHODS)
+def test_still_water_tank_2s(boundary):
+    """Still water, 0.6 m tank, depth 0.3 m, dp = 0.02 m (15 particles deep), 2 s, each boundary method."""
     dp, d = 0.02, 0.3
-    nf = NearField(x0=0.0, x1=0.6, dp=dp, depth=d, z_top=0.1)
+    nf = NearField(x0=0.0, x1=0.6, dp=dp, depth=d, z_top=0.1, boundary=boundary)
     xq = np.linspace(0.1, 0.5, 9)
     eta0 = nf.surface_elevation(xq)
     nf.advance(2.0)
@@ -128,9 +130,10 @@ def _h5():
     return h5py.File(f"mem-{uuid.uuid4().hex}.h5", "w", driver="core", backing_store=False)
 
 
-def test_checkpoint_restore_continue_is_bit_identical():
+@pytest.mark.parametrize("boundary", BOUNDARY_METHODS)
+def test_checkpoint_restore_continue_is_bit_identical(boundary):
     dp = 0.02
-    kw = dict(x0=0.0, x1=0.5, dp=dp, depth=0.2, wave_height=0.02,
+    kw = dict(x0=0.0, x1=0.5, dp=dp, depth=0.2, wave_height=0.02, boundary=boundary,
               bodies=[dict(shape="box", x=0.25, width=0.1, draft=0.05, dof=["heave", "pitch"])],
               surface=[[0.0, 0.01], [0.5, -0.01]])
     a = NearField(**kw)

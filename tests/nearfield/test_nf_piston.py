@@ -15,32 +15,31 @@ Measured by zero-crossing analysis (up-crossings) of the gauge record at
 x = 2 L over the steady waves: those that start after the ramp's end has
 reached the gauge at the group velocity, t > (1.5 + 2 L / c_g / T + 0.4) T.
 
-Result (run 2026-12-13, 10 992 particles, 556 s CPU on one core for 7.5 T):
-the two steady waves at 2 L within that run are **0.914 and 0.896 H** (mean
-0.905, -9.5 %; zero-crossing periods 0.998 and 0.997 T): the test FAILS its
-5 % and is marked xfail(strict) -- the tolerance is not loosened.
-What was found: the wave is right in period (0.998 T) and phase speed
-(L -> 2 L: 1.008 of linear theory, so the effective depth and kd are right);
-at dp = H/3 (d/dp 15, same flume) it is 0.87 H at L and 0.785 H at 2 L, at
-dp = H/4 0.915 H at L and 0.905 H at 2 L, and at dp = H/6 (d/dp 30, 22 974
-particles, session 4) 0.916 H at L and 0.896 H at 2 L: the deficit is NOT a
-resolution effect beyond H/4 (the earlier power-law extrapolation to ~3 % at
-H/6 was wrong).  Per period, the first whole wave of the train reaches 0.99 H
-at L and 0.98 H at 2 L; the waves behind it settle ~8 % lower.  The gauges
-at L, 1.5 L, 2 L sit L/2 apart, i.e. at the same phase of any partial
-standing wave made by the damping zone's reflection, so they cannot tell a
-reflected component from a generation deficit; bench/nearfield_piston.py
-with gauge_wavelengths around 2 L separates them: with a 2 L damping zone
-(dp = H/4) Kr is 0.006 and the incident height 0.864 H, so the deficit is
-the wave the paddle makes (RESULTS_nearfield.md).
+Boundaries: mDBC (``boundary="mdbc"``, English et al. 2022, DualSPHysics 5's
+modified dynamic boundary particles) and free-slip walls
+(``visco_bound_factor=0``).  Why: the comparison is with the inviscid transfer
+function, and the fluid's artificial viscosity against a wall, nu = alpha h c0 / 8
+~ 4e-4 m^2/s here (400 times water's), makes a Stokes layer ~1 dp thick that
+costs the wave ~5 % over 2 L, where this flume with water's nu would lose ~0.5 %
+(laminar bed boundary layer, Hunt 1952); and DBC's paddle, whose density comes
+from continuity, loses ~4 % at generation, of which mDBC, whose density is
+extrapolated from the fluid at mirrored ghost nodes, recovers about half.
 
-Session 7 (bench/nearfield_piston_variants.py, first-harmonic fits, table in
-RESULTS_nearfield.md) splits the 10 % at 2 L into ~4 % lost at generation
-(before 0.25 L, independent of dp, H, alpha, the absorber and the paddle's
-profile; not the gauge, the fluid follows the paddle; not found), ~4 % from
-the walls' no-slip artificial-viscosity drag (free-slip walls,
-``visco_bound_factor=0``: 0.938 H at 2 L) and ~2.5 % of amplitude-dependent
-decay along the flume.  This test keeps DualSPHysics' defaults.
+Result (run 2026-12-14, 10 992 particles, 224 s wall on 2 threads for 8 T):
+the three steady waves at 2 L are **0.952, 0.979, 0.961 H (mean 0.964,
+-3.6 %)**, zero-crossing periods 0.995, 0.993, 0.998 T; at L and 1.5 L the
+means are 0.963 H.  With DualSPHysics' defaults (DBC, no-slip walls) the same
+flume gives 0.914 and 0.896 H at 2 L (mean 0.905, -9.5 %: fails), with mDBC
+and no-slip walls 0.907 H (first harmonic), with DBC and free slip 0.938 H
+(first harmonic; bench/nearfield_piston_variants.py, RESULTS_nearfield.md).
+
+History: the wave is right in period and phase speed (L -> 2 L: 1.008 of
+linear theory); with DBC the deficit did not shrink with dp (0.87 / 0.785 H
+at L / 2 L for dp = H/3, 0.915 / 0.905 H for H/4, 0.916 / 0.896 H for H/6),
+nor with a 2 L absorber (Kr 0.006, incident height 0.864 H); session 7 split
+DBC's 10 % at 2 L into ~4 % lost at generation (before 0.25 L, independent of
+dp, H, alpha, the absorber and the paddle's profile), ~4 % from the walls'
+no-slip drag and ~2.5 % of amplitude-dependent decay along the flume.
 """
 import math
 
@@ -65,13 +64,13 @@ def zero_crossing_heights(t, eta, t_start):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="measured 0.905 H at 2 L (DBC paddle, H/dp = 4): see module doc")
 def test_piston_wave_height_two_wavelengths(tmp_path):
     """Asserted: >= 3 steady waves at x = 2 L; their mean zero-crossing period
     within 2 % of T; their mean zero-crossing height within 5 % of the target H
-    (fails: 0.905 H)."""
+    (measured 0.964 H; module doc)."""
     s = dict(depth=0.25, kd=1.0, height=0.05, dp=0.0125, wavelengths=2.5,
-             damping_wavelengths=1.0, periods=8.0, ramp_periods=1.5, output_dt=0.01)
+             damping_wavelengths=1.0, periods=8.0, ramp_periods=1.5, output_dt=0.01,
+             boundary="mdbc", visco_bound_factor=0.0)
     p = run_case("piston", s, tmp_path)
     with h5py.File(p) as f:
         assert f.attrs["status"] == "complete"
