@@ -1068,12 +1068,30 @@ def set_boundaries(F, I, n, layer_d, layer_v, bpos, bvel):
             _boundary_kinematics(F, i, k, grp[i], layer_d, layer_v, bpos, bvel)
 
 
+@njit(cache=True, inline="always")
+def _window5(px, pz, gx0, gz0, inv_cs, ncx, ncz):
+    """The 5 x 5 cells around the point (px, pz), clipped to the grid, as column range
+    [jx0, jx1] and row range [jz0, jz1]; an empty column range (1, 0) when the point is
+    off the grid."""
+    fx = (px - gx0) * inv_cs
+    fz = (pz - gz0) * inv_cs
+    if not (fx >= 0.0 and fz >= 0.0 and fx < ncx and fz < ncz):
+        return 1, 0, 0, 0
+    ix = int(fx)
+    iz = int(fz)
+    jz0 = iz - 2 if iz > 1 else 0
+    jz1 = iz + 2 if iz < ncz - 2 else ncz - 1
+    jx0 = ix - 2 if ix > 1 else 0
+    jx1 = ix + 2 if ix < ncx - 2 else ncx - 1
+    return jx0, jx1, jz0, jz1
+
+
 # determinant below which the ghost node's corrected interpolation falls back to Shepard
 MDBC_DET_MIN = 1e-3
 
 
 @njit(parallel=True, fastmath=FM, cache=True)
-def mdbc_density(F, I, Q, cell_start, ncx, ncz, nfl, nact, par, bpos):
+def mdbc_density(F, I, Q, cell_start, ncx, ncz, nfl, nact, par, bpos, nnf, skip_dry):
     """Modified dynamic boundary conditions (mDBC; English et al. 2022, Comput.
     Part. Mech. 9, 1-15; DualSPHysics 5): the density of each boundary
     particle b is extrapolated from the fluid at its ghost node g = x_b + G_b,
@@ -1093,7 +1111,10 @@ def mdbc_density(F, I, Q, cell_start, ncx, ncz, nfl, nact, par, bpos):
     outer particles, at the pressure the fluid has there (DBC's gap of ~1.5 dp
     and its pressure noise go); the fluid's neighbours are gathered from the
     5 x 5 cells of the last sort, which cover 2h around g while no particle has
-    drifted skin/2 (the neighbour list's own rule)."""
+    drifted skin/2 (the neighbour list's own rule).  With ``skip_dry`` (the
+    neighbour list is valid) a boundary particle with no fluid in its list row
+    (``nnf``: none within 2h + skin when the list was built, so none within 2h
+    now) is not interpolated: it touches no fluid, and gets rho0."""
     h = par[P_H]
     mass = par[P_MASS]
     rho0 = par[P_RHO0]
@@ -1110,6 +1131,11 @@ def mdbc_density(F, I, Q, cell_start, ncx, ncz, nfl, nact, par, bpos):
         k = kind[i]
         if k == LOST or k == FLUID:
             continue
+        if skip_dry and nnf[i] == 0:
+            F[RHO, i] = rho0
+            _eos_row(F, i, rho0, bb, c0, gamma)
+            _write_q(F, Q, i, rho0)
+            continue
         vx = F[GX, i]
         vz = F[GZ, i]
         if k == BODY:
@@ -1120,42 +1146,34 @@ def mdbc_density(F, I, Q, cell_start, ncx, ncz, nfl, nact, par, bpos):
         zg = F[Z, i] + vz
         m00 = m01 = m02 = m10 = m11 = m12 = m20 = m21 = m22 = 0.0
         r0 = r1 = r2s = 0.0
-        fx = (xg - gx0) * inv_cs
-        fz = (zg - gz0) * inv_cs
-        if fx >= 0.0 and fz >= 0.0 and fx < ncx and fz < ncz:
-            ix = int(fx)
-            iz = int(fz)
-            jz0 = iz - 2 if iz > 1 else 0
-            jz1 = iz + 2 if iz < ncz - 2 else ncz - 1
-            jx0 = ix - 2 if ix > 1 else 0
-            jx1 = ix + 2 if ix < ncx - 2 else ncx - 1
-            for jx in range(jx0, jx1 + 1):
-                for j in range(cell_start[jx * ncz + jz0], cell_start[jx * ncz + jz1 + 1]):
-                    if kind[j] != FLUID:
-                        continue
-                    dx = F[X, j] - xg
-                    dz = F[Z, j] - zg
-                    rr = dx * dx + dz * dz
-                    if rr >= h2x4:
-                        continue
-                    v = mass / F[RHO, j]
-                    w = v * wendland_c2_w(rr, h)
-                    gf = -v * wendland_c2_fac(rr, h)  # grad_g W = -fac (x_j - x_g): this is its negative
-                    ax = gf * dx
-                    az = gf * dz
-                    rj = F[RHO, j]
-                    m00 += w
-                    m01 += dx * w
-                    m02 += dz * w
-                    m10 += ax
-                    m11 += dx * ax
-                    m12 += dz * ax
-                    m20 += az
-                    m21 += dx * az
-                    m22 += dz * az
-                    r0 += rj * w
-                    r1 += rj * ax
-                    r2s += rj * az
+        jx0, jx1, jz0, jz1 = _window5(xg, zg, gx0, gz0, inv_cs, ncx, ncz)
+        for jx in range(jx0, jx1 + 1):
+            for j in range(cell_start[jx * ncz + jz0], cell_start[jx * ncz + jz1 + 1]):
+                if kind[j] != FLUID:
+                    continue
+                dx = F[X, j] - xg
+                dz = F[Z, j] - zg
+                rr = dx * dx + dz * dz
+                if rr >= h2x4:
+                    continue
+                v = mass / F[RHO, j]
+                w = v * wendland_c2_w(rr, h)
+                gf = -v * wendland_c2_fac(rr, h)  # grad_g W = -fac (x_j - x_g): this is its negative
+                ax = gf * dx
+                az = gf * dz
+                rj = F[RHO, j]
+                m00 += w
+                m01 += dx * w
+                m02 += dz * w
+                m10 += ax
+                m11 += dx * ax
+                m12 += dz * ax
+                m20 += az
+                m21 += dx * az
+                m22 += dz * az
+                r0 += rj * w
+                r1 += rj * ax
+                r2s += rj * az
         rb = rho0
         if m00 > 0.0:
             det = (m00 * (m11 * m22 - m12 * m21) - m01 * (m10 * m22 - m12 * m20)
@@ -1308,7 +1326,7 @@ def run_steps(F, I, A, Q, cell_start, cursor, dest, fscr, iscr, red, ncx, ncz, p
                 break
             fresh = False
         if mdbc:
-            mdbc_density(F, I, Q, cell_start, ncx, ncz, nfl, nact, par, bpos)
+            mdbc_density(F, I, Q, cell_start, ncx, ncz, nfl, nact, par, bpos, nnf, True)
         dtp = _interact_dt(F, I, Q, A, cell_start, ncx, ncz, nbr, nnf, nn, True, nfl, nact, par,
                            bpos, bforce, red)
         if nb > 0:
@@ -1320,13 +1338,13 @@ def run_steps(F, I, A, Q, cell_start, cursor, dest, fscr, iscr, red, ncx, ncz, p
                     bpos[b, k] += 0.5 * dt * bvel[b, k]
                     bvel[b, k] += 0.5 * dt * bacc[b, k]
         predictor(F, I, A, Q, nact, dt, rho0, bb, c0, gamma, ldh, lv, bpos, bvel, mdbc)
-        if mdbc:
-            mdbc_density(F, I, Q, cell_start, ncx, ncz, nfl, nact, par, bpos)
         e, flag = list_drift(F, I, ref, nfl, nact, 0.0, gx0, gz0, inv_cs, ncx, ncz, bpos, bvel, red)
         use_list = e < half_skin
         if not use_list:
             nfall += 1
             fresh = True
+        if mdbc:
+            mdbc_density(F, I, Q, cell_start, ncx, ncz, nfl, nact, par, bpos, nnf, use_list)
         dtc = _interact_dt(F, I, Q, A, cell_start, ncx, ncz, nbr, nnf, nn, use_list, nfl, nact,
                            par, bpos, bforce, red)
         if nb > 0:
@@ -1364,20 +1382,11 @@ def _sum_at(F, I, cell_start, gx0, gz0, inv_cs, ncx, ncz, h, px, pz, mode):
     5x5 cells around it).  mode 0: sum_j W_j (times dp^2 m / dp^2 by the
     caller: the kernel-weighted mass); mode 1: Shepard sums (sum V_j W,
     sum V_j u_j W, sum V_j w_j W)."""
-    fx = (px - gx0) * inv_cs
-    fz = (pz - gz0) * inv_cs
     s0 = 0.0
     s1 = 0.0
     s2 = 0.0
-    if not (fx >= 0.0 and fz >= 0.0 and fx < ncx and fz < ncz):
-        return s0, s1, s2
-    ix = int(fx)
-    iz = int(fz)
     h2x4 = 4.0 * h * h
-    jz0 = iz - 2 if iz > 1 else 0
-    jz1 = iz + 2 if iz < ncz - 2 else ncz - 1
-    jx0 = ix - 2 if ix > 1 else 0
-    jx1 = ix + 2 if ix < ncx - 2 else ncx - 1
+    jx0, jx1, jz0, jz1 = _window5(px, pz, gx0, gz0, inv_cs, ncx, ncz)
     for jx in range(jx0, jx1 + 1):
         for j in range(cell_start[jx * ncz + jz0], cell_start[jx * ncz + jz1 + 1]):
             if I[KIND, j] != FLUID:

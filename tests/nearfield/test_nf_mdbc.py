@@ -78,7 +78,8 @@ def test_mdbc_extrapolates_a_linear_density_field_exactly():
         return 1000.0 + 20.0 - 30.0 * z + 4.0 * x
 
     F[K.RHO, fl] = field(F[K.X, fl], F[K.Z, fl])
-    K.mdbc_density(F, I, nf.Q, nf._cell_start, nf.ncx, nf.ncz, nf._nfl, nf._nact, nf._par, nf._bpos)
+    K.mdbc_density(F, I, nf.Q, nf._cell_start, nf.ncx, nf.ncz, nf._nfl, nf._nact, nf._par, nf._bpos, nf._nnf,
+                   False)
     kind, x, z, rho = I[K.KIND], F[K.X], F[K.Z], F[K.RHO]
     bed = (kind == K.FIXED) & (x > 0.1) & (x < 0.5)
     lay = (kind == K.LAYER) & (z < -0.1)
@@ -106,6 +107,26 @@ def test_mdbc_walls_sit_at_the_fluid_pressure_in_still_water():
     assert top.sum() == 20
     np.testing.assert_allclose(ratio, 1.0, atol=0.02)
     assert np.ptp(ratio) < 0.01, np.ptp(ratio)
+
+
+def test_mdbc_skips_only_boundary_particles_that_touch_no_fluid():
+    """In a run the ghost interpolation is skipped for a boundary particle with no fluid in its
+    neighbour-list row (none within 2h + skin when the list was built): it exerts no force, and gets
+    rho0.  Every other boundary particle gets exactly what the full interpolation gives."""
+    nf = _tank()
+    nf.advance(0.05, left=(0.0, 0.002))
+    assert nf._tt[K.T_LIST] == 1.0  # the list carried over, as inside run_steps
+    runs = {}
+    for skip in (True, False):
+        F, Q = nf.F.copy(), nf.Q.copy()
+        K.mdbc_density(F, nf.I, Q, nf._cell_start, nf.ncx, nf.ncz, nf._nfl, nf._nact, nf._par, nf._bpos,
+                       nf._nnf, skip)
+        runs[skip] = F[K.RHO, nf._nfl:nf._nact]
+    dry = nf._nnf[nf._nfl:nf._nact] == 0
+    assert 0 < dry.sum() < dry.size
+    np.testing.assert_array_equal(runs[True][~dry], runs[False][~dry])
+    assert (runs[True][dry] == 1000.0).all()
+    assert (runs[False][dry] > 1000.0).any()  # deep bed rows: their ghosts are in the water
 
 
 def test_boundary_method_is_checked():
