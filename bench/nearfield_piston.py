@@ -6,6 +6,10 @@ damping zone over the last 1.25 wavelengths.  Prints the wave height per
 period at x = L, 1.5 L, 2 L, 2.5 L against the target.
 
     python bench/nearfield_piston.py [--set key=value ...] [--out DIR]
+
+The case's own defaults (services/nearfield/cases.py) are mDBC and free-slip walls since
+session 8; the DBC results in RESULTS_nearfield.md were made with
+``--set boundary=dbc --set visco_bound_factor=1``.  Values are JSON, or plain strings.
 """
 import argparse
 import json
@@ -17,12 +21,19 @@ import numpy as np
 from services.nearfield.cases import run_case
 
 
+def _value(text):
+    try:
+        return json.loads(text)
+    except ValueError:
+        return text  # a plain string (boundary=dbc)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--set", action="append", default=[])
     ap.add_argument("--out", default="piston_out")
     a = ap.parse_args(argv)
-    sett = {k: json.loads(v) for k, v in (s.split("=", 1) for s in a.set)}
+    sett = {k: _value(v) for k, v in (s.split("=", 1) for s in a.set)}
     p = run_case("piston", sett, a.out)
     with h5py.File(p) as f:
         t = f["case/time"][:]
