@@ -47,6 +47,15 @@ COURANT_SAFETY = 0.5
 MIN_POINTS_PER_WAVELENGTH = 30
 MIN_LEVELS = 10
 DP_PER_HEIGHT = 8  # the paper's rule dp ≤ H/8
+# the NearField options a zone's `sph` table may set (services.nearfield.NearField's keywords less those the
+# scene sets itself; tests/test_scene.py checks the two lists agree), and the boundary methods
+SPH_OPTIONS = frozenset({
+    "z_top", "coefsound", "cfl", "alpha", "delta", "h_factor", "gamma", "rho0", "g", "damping", "threads",
+    "fill_x", "surface", "bed_extension", "gauge_mass_limit", "rho_out", "grid_top", "body_inset",
+    "visco_bound_factor", "neighbour_skin", "boundary"})
+SPH_SET_BY_SCENE = {"x0": "zone.x", "x1": "zone.x", "dp": "zone.dp", "depth": "flume.depth",
+                    "bathymetry": "flume.bathymetry", "wave_height": "wave.height", "bodies": "zone.bodies"}
+SPH_BOUNDARY_METHODS = ("dbc", "mdbc")
 
 THEORIES = ("airy", "stokes2", "stokes3", "stokes5", "stream", "jonswap")
 NAME_RE = re.compile(r"^[A-Za-z][A-Za-z0-9_-]{0,31}$")
@@ -333,6 +342,14 @@ def scene_problems(s: Scene) -> tuple[list[str], list[str]]:
                             f"{z.sph_relaxation_length():.4g} m ({key}.velocity_relaxation): the far field then takes "
                             "the SPH surface where it should force the SPH, and the zone reflects more "
                             "(measured on wave III quick: Kr 0.12 at 0.5 m against 0.06 at 1.0 m); set them equal")
+        for k, v in z.sph.items():
+            if k in SPH_SET_BY_SCENE:
+                errors.append(f"{key}.sph.{k} = {v!r} is set by the scene ({SPH_SET_BY_SCENE[k]}): remove it from sph")
+            elif k not in SPH_OPTIONS and k not in ("relax_length", "relax_rate"):
+                errors.append(f"{key}.sph.{k} = {v!r} is not a near-field option: use one of {', '.join(sorted(SPH_OPTIONS))}")
+        if "boundary" in z.sph and z.sph["boundary"] not in SPH_BOUNDARY_METHODS:
+            errors.append(f"{key}.sph.boundary = {z.sph['boundary']!r} is not one of {SPH_BOUNDARY_METHODS}: 'dbc' "
+                          "(DualSPHysics' dynamic boundary particles, the default) or 'mdbc' (modified DBC)")
         for k in ("relax_length", "relax_rate"):
             if k in z.sph:
                 errors.append(f"{key}.sph.{k} is set by the scene: use {key}.velocity_relaxation"

@@ -147,3 +147,27 @@ def test_override_changes_nothing_on_disk():
     before = BASE.read_text()
     load_scene(BASE, ["zones.0.dp=0.02"])
     assert BASE.read_text() == before
+
+
+def test_zone_sph_options_are_checked_at_load():
+    """A zone's `sph` table is checked when the scene loads, before any service starts: an unknown option, an
+    option the scene sets itself and an unknown boundary method are errors naming the key and the value; the
+    boundary methods load."""
+    for method in ("dbc", "mdbc"):
+        load_scene(BASE, [f"zones.0.sph.boundary={method}"])
+    one(["zones.0.sph.boundary=mbdc"], "zones.0.sph.boundary = 'mbdc'", "'dbc'", "'mdbc'")
+    one(["zones.0.sph.cofsound=10"], "zones.0.sph.cofsound = 10", "not a near-field option", "coefsound")
+    one(["zones.0.sph.dp=0.01"], "zones.0.sph.dp = 0.01", "zone.dp")
+
+
+def test_zone_sph_options_match_the_solver():
+    """schemas.scene.SPH_OPTIONS (kept free of the solver's imports) are NearField's keywords less those
+    the scene sets itself (and the relaxation pair, which the zone's velocity_relaxation sets)."""
+    import inspect
+
+    from schemas.scene import SPH_BOUNDARY_METHODS, SPH_OPTIONS, SPH_SET_BY_SCENE
+    from services.nearfield.solver import BOUNDARY_METHODS, NearField
+
+    kw = set(inspect.signature(NearField.__init__).parameters) - {"self"}
+    assert SPH_OPTIONS == kw - set(SPH_SET_BY_SCENE) - {"relax_length", "relax_rate"}
+    assert SPH_BOUNDARY_METHODS == BOUNDARY_METHODS
