@@ -8,7 +8,9 @@ sqrt(g d_max), B = c0^2 rho0 / gamma); Monaghan artificial viscosity (alpha
 delta 2h c0); Symplectic predictor-corrector with variable dt = CFL min(dt_f,
 dt_cv) (DualSPHysics: dt_f = sqrt(h/|a|max), dt_cv = h/(c_max + h max_ij
 v_ij.r_ij/(r^2+eta^2))); dynamic boundary particles (DBC) for bed, layers
-and bodies; rigid floating bodies from the summed boundary-particle forces.
+and bodies, or mDBC (``boundary="mdbc"``: their densities from the fluid at
+mirrored ghost nodes, kernels.mdbc_density); rigid floating bodies from the
+summed boundary-particle forces.
 
 Precision: float64 master state (positions, velocities, densities,
 integration); the pair loop works in float32 on r_ij formed in float64 (see
@@ -28,7 +30,7 @@ from . import kernels as K
 from .geometry import (BodySpec, bed_ghost_vectors, bed_particles, depth_function, fluid_lattice,
                        layer_centres, layer_particles, surface_function)
 
-__all__ = ["NearField"]
+__all__ = ["NearField", "BOUNDARY_METHODS"]
 
 _VERSION = 5
 

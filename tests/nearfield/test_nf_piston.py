@@ -28,7 +28,11 @@ extrapolated from the fluid at mirrored ghost nodes, recovers about half.
 Result (run 2026-12-14, 10 992 particles, 224 s wall on 2 threads for 8 T):
 the three steady waves at 2 L are **0.952, 0.979, 0.961 H (mean 0.964,
 -3.6 %)**, zero-crossing periods 0.995, 0.993, 0.998 T; at L and 1.5 L the
-means are 0.963 H.  With DualSPHysics' defaults (DBC, no-slip walls) the same
+means are 0.963 H.  A 12 T record (the same flume, 1 thread) keeps it: seven
+steady waves at 2 L, 0.939-0.979 H, mean 0.960 H (L: 0.976, 1.5 L: 0.975).
+Finer, dp = H/6, the first harmonic at 2 L over the last two of 8 periods is
+0.939 H (0.962 at H/4): the wave's slow decay along the flume does not
+shrink with dp (RESULTS_nearfield.md).  With DualSPHysics' defaults (DBC, no-slip walls) the same
 flume gives 0.914 and 0.896 H at 2 L (mean 0.905, -9.5 %: fails), with mDBC
 and no-slip walls 0.907 H (first harmonic), with DBC and free slip 0.938 H
 (first harmonic; bench/nearfield_piston_variants.py, RESULTS_nearfield.md).
