@@ -30,9 +30,12 @@ the three steady waves at 2 L are **0.952, 0.979, 0.961 H (mean 0.964,
 -3.6 %)**, zero-crossing periods 0.995, 0.993, 0.998 T; at L and 1.5 L the
 means are 0.963 H.  A 12 T record (the same flume, 1 thread) keeps it: seven
 steady waves at 2 L, 0.939-0.979 H, mean 0.960 H (L: 0.976, 1.5 L: 0.975).
-Finer, dp = H/6, the first harmonic at 2 L over the last two of 8 periods is
-0.939 H (0.962 at H/4): the wave's slow decay along the flume does not
-shrink with dp (RESULTS_nearfield.md).  With DualSPHysics' defaults (DBC, no-slip walls) the same
+Finer, dp = H/6 (12 T, 22 974 particles), it is LOWER: seven waves at 2 L,
+0.938-0.962 H, mean **0.945 H (-5.5 %, just outside the 5 %)**; L 0.966,
+1.5 L 0.957.  So this pass at H/4 is not a converged result: the wave's slow
+decay along the flume (first harmonic 0.980 at 0.25 L to 0.939 at 2 L at
+H/6) does not shrink with dp, with DBC or mDBC (RESULTS_nearfield.md); its
+cause is not known.  With DualSPHysics' defaults (DBC, no-slip walls) the same
 flume gives 0.914 and 0.896 H at 2 L (mean 0.905, -9.5 %: fails), with mDBC
 and no-slip walls 0.907 H (first harmonic), with DBC and free slip 0.938 H
 (first harmonic; bench/nearfield_piston_variants.py, RESULTS_nearfield.md).
