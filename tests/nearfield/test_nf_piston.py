@@ -35,7 +35,9 @@ Finer, dp = H/6 (12 T, 22 974 particles), it is LOWER: seven waves at 2 L,
 1.5 L 0.957.  So this pass at H/4 is not a converged result: the wave's slow
 decay along the flume (first harmonic 0.980 at 0.25 L to 0.939 at 2 L at
 H/6) does not shrink with dp, with DBC or mDBC (RESULTS_nearfield.md); its
-cause is not known.  With DualSPHysics' defaults (DBC, no-slip walls) the same
+cause is not known.  The fully nonlinear far field, given the same wave as
+linear in a relaxation zone (bench/farfield_piston_reference.py), keeps the
+height at 1.007-1.027 H from 0.25 L to 2 L (its first harmonic falls 2 %).  With DualSPHysics' defaults (DBC, no-slip walls) the same
 flume gives 0.914 and 0.896 H at 2 L (mean 0.905, -9.5 %: fails), with mDBC
 and no-slip walls 0.907 H (first harmonic), with DBC and free slip 0.938 H
 (first harmonic; bench/nearfield_piston_variants.py, RESULTS_nearfield.md).
