@@ -177,15 +177,18 @@ class BodySpec:
         lower = (pz < zh) & (np.hypot(lx, pz - zh) < R + grow)
         return upper | lower
 
+    def _shrunk(self, e):
+        """The section with its outline moved ``e`` (m) inwards (rest frame)."""
+        return BodySpec(shape=self.shape, x=self.x, width=self.width - 2 * e, draft=self.draft - e,
+                        height=self.height - 2 * e, dof=self.dof)
+
     def ghost_vectors(self, px, pz, dp, inset=0.5):
         """mDBC ghost vectors (kernels.mdbc_density) of the particles at (px, pz)
         (rest frame) made by :meth:`particles` with the same ``inset``: the
         vector from each particle to its mirror image across the wall, the
         outline half a spacing outside the outer particle row, through the
         nearest point of that outline (a corner for a box's diagonal particles)."""
-        e = (inset - 0.5) * dp
-        b = BodySpec(shape=self.shape, x=self.x, width=self.width - 2 * e, draft=self.draft - e,
-                     height=self.height - 2 * e, dof=self.dof)
+        b = self._shrunk((inset - 0.5) * dp)
         px = np.asarray(px, dtype=float)
         pz = np.asarray(pz, dtype=float)
         R = 0.5 * b.width
@@ -236,9 +239,7 @@ class BodySpec:
         b = self
         e = (inset - 0.5) * dp
         if e != 0.0:
-            inner = BodySpec(shape=b.shape, x=b.x, width=b.width - 2 * e,
-                             draft=b.draft - e, height=b.height - 2 * e, dof=b.dof)
-            return inner.particles(dp, nshell, 0.5)
+            return self._shrunk(e).particles(dp, nshell, 0.5)
         R = 0.5 * b.width
         zb = -b.draft
         if b.shape == "box":
