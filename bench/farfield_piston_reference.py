@@ -14,7 +14,10 @@ Measured (2026-12-14, dx 0.05 m, 10 levels, dt 0.02 s, 12 T, absorber from 3 m p
 first harmonic 0.997, 0.984, 0.975, 0.977, 0.975 and crest-to-trough 1.017, 1.027, 1.007, 1.007, 1.009 H: the
 first harmonic of the nonlinear wave falls ~2 % over 2 L (energy into the harmonics) while its height stays
 at H.  With the absorber 0.8 m past the last gauge instead the first harmonic reads 0.975-0.995 and the
-height 1.007-1.042 H: the absorber's reflection moves these by 1-2 %.
+height 1.007-1.042 H: the absorber's reflection moves these by 1-2 %.  At dx 0.025 m (`--dx 0.025`, 3 min):
+first harmonic 0.994, 0.988, 0.971, 0.982, 0.968 and crest-to-trough 1.010, 1.010, 1.015, 0.997, 1.022 H (the
+crest/trough split moves with the free second harmonic's beat; the height and first harmonic agree with
+dx 0.05 m to 1-2 %).
 """
 from __future__ import annotations
 
