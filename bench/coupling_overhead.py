@@ -51,9 +51,9 @@ def one(steps: int, zones: int, mode: str, out: Path) -> dict:
         wr = f["timing/write_s"][:]
     nfmax = nf.max(axis=1) if nf.shape[1] else np.zeros_like(wall)
     how = writer_kind()
-    sync = how == "sync"
-    # wall_s stops before the results append; a synchronous append is on the critical path too
-    over = wall - ff - nfmax + (wr if sync else 0.0)
+    # wall_s runs from the previous step's end to this one's: the previous step's recording (the
+    # results hand-over, or the append itself with the sync writer) is inside it
+    over = wall - ff - nfmax
     skip = min(20, len(over) // 10)  # warm-up (first publishes declare the keys, caches fill)
     o, b = over[skip:], br[skip:]
     ms = lambda a, q: 1e3 * float(np.percentile(a, q))  # noqa: E731

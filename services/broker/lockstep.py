@@ -343,86 +343,107 @@ def run_lockstep(bl: BrokerLink, plan: Plan, state: BrokerState, results=None, *
     restoring_s = scene.coupling.layer_restoring_s or 4.0 * scene.wave.period
     nearfields = [f"nearfield/{z}" for z in plan.zones] if plan.coupled else []
     hdr = lambda n, t: dict(run_id=plan.run_id, step=n, t=t, sender="broker")  # noqa: E731
-    wall0 = time.perf_counter()
+    wall0 = t_done = time.perf_counter()
     last = stop_after if stop_after is not None else plan.nsteps
-    for n in range(state.step, min(plan.nsteps, last)):
-        t_n, t_n1 = n * dt, (n + 1) * dt
-        tw = time.perf_counter()
+    finished = None  # the step just done, recorded (results, progress) while the far field computes the next
 
-        # 1. far field: step n → n+1, sampling u at the layers' current positions
-        points = {z.name: {**{s: Points(x=z.layer_x_rest[s] + state.disp(z.name, s), z=z.layer_z[s]) for s in SIDES},
-                           **z.relax_points}
-                  for z in plan.zones.values()} if plan.coupled else {}
-        step = Step(**hdr(n, t_n), dt=dt, points=points)
-        bl.send("farfield", None, step)
-        ff: FarfieldState = bl.wait_for(FarfieldState, ["farfield"], n, "FarfieldState", timeout)["farfield"]
-        try:
-            check_farfield_state(step, ff, {z.name: z.x_req for z in plan.zones.values()} if plan.coupled else {})
-        except ContractError as e:
-            raise RunFailed(f"farfield sent a malformed state at step {n}: {e}") from None
-        tb = time.perf_counter()
-
-        # 2. layer positions at t_{n+1} (eq. 3 or Adams–Bashforth 2), per zone
-        new_disp, used_u = {}, {}
-        for z in (plan.zones.values() if plan.coupled else []):
-            v = ff.velocities[z.name]
-            used_u[z.name] = {s: v[s].u_start for s in SIDES}
-            new_disp[z.name] = {s: update_layers(state.disp(z.name, s), v[s].u_start, dt,
-                                                 u_prev=state.uprev(z.name, s), method=method,
-                                                 restoring_s=restoring_s) for s in SIDES}
-
-        # 3. every near field advances over [t_n, t_{n+1}], all zones in parallel
-        drives = {}
-        for z in (plan.zones.values() if plan.coupled else []):
-            drives[z.name] = Drive(**hdr(n, t_n), zone=z.name, t_end=t_n1,
-                                   left_start=state.disp(z.name, "left"), left_end=new_disp[z.name]["left"],
-                                   right_start=state.disp(z.name, "right"), right_end=new_disp[z.name]["right"],
-                                   x_req=z.x_req, relax=relax_targets(z, ff.velocities[z.name]))
-            bl.send("nearfield", z.name, drives[z.name])
-        tb_nf = time.perf_counter()
-        nfs = bl.wait_for(NearfieldState, nearfields, n, "NearfieldState", timeout) if nearfields else {}
-        tc = time.perf_counter()
-
-        # 4. interface maths: relaxation (eq. 5), filter, surface potential (eq. 4)
-        zones_out, overwrite = {}, {}
-        for z in (plan.zones.values() if plan.coupled else []):
-            ns: NearfieldState = nfs[f"nearfield/{z.name}"]
-            try:
-                check_nearfield_state(drives[z.name], ns, z.nbodies)
-            except ContractError as e:
-                raise RunFailed(f"nearfield/{z.name} sent a malformed state at step {n}: {e}") from None
-            surf = ff.surface[z.name]
-            eta, phi = returned_surface(z, ns.eta_sph, ns.u_s, ns.w_s, surf.eta, surf.phi, filter=scene.coupling.filter,
-                                        feedback=scene.coupling.feedback)
-            overwrite[z.name] = Overwrite(x_lo=z.x0, x_hi=z.x1, x=z.x_req, eta=eta, phi=phi)
-            zones_out[z.name] = dict(eta_sph=ns.eta_sph, eta=eta, eta_ff=surf.eta, phi=phi,
-                                     layer_left=new_disp[z.name]["left"], layer_right=new_disp[z.name]["right"],
-                                     diagnostics=ns.diagnostics.model_dump(),
-                                     bodies=[b.model_dump() for b in ns.bodies])
-
-        # 5. two-way: the far field overwrites η, Φ̃ inside the zones before step n+1
-        if plan.mode == "two-way" and overwrite:
-            bl.send("farfield", None, Feedback(**hdr(n, t_n1), zones=overwrite))
-
-        # 6. the step is done: new broker state, results, progress
-        for zname in new_disp:
-            state.set_layers(zname, new_disp[zname], used_u[zname])
-        state.step, state.t = n + 1, t_n1
-        state.refused = dict(bl.refused)
+    def record(item: dict) -> None:
         if results is not None:
-            t_end = time.perf_counter()
-            nf_s = {zn: nfs[f"nearfield/{zn}"].step_s for zn in zones_out}
-            broker_s = (tb_nf - tb) + (t_end - tc)  # interface maths (the results append is timed as write_s)
-            wall_s = t_end - tw
-            messaging = wall_s - ff.compute_s - max(nf_s.values(), default=0.0) - broker_s
-            results.append(step=n, t=t_n1, gauges_eta=ff.gauges, zones=zones_out,
-                           timing=dict(wall_s=wall_s, farfield_s=ff.compute_s, nearfield_s=nf_s, broker_s=broker_s,
-                                       messaging_s=max(messaging, 0.0)),
-                           wall_time_s=time.perf_counter() - wall0)
+            for zd in item["zones"].values():
+                zd["diagnostics"] = zd["diagnostics"].model_dump()
+                zd["bodies"] = [b.model_dump() for b in zd["bodies"]]
+            results.append(**item, wall_time_s=time.perf_counter() - wall0)
         if progress is not None:
             progress(state, plan)
-        if checkpoint_at and state.step in checkpoint_at:
-            checkpoint(bl, plan, state, checkpoint_at[state.step])
+
+    try:
+        for n in range(state.step, min(plan.nsteps, last)):
+            t_n, t_n1 = n * dt, (n + 1) * dt
+
+            # 1. far field: step n → n+1, sampling u at the layers' current positions
+            points = {z.name: {**{s: Points(x=z.layer_x_rest[s] + state.disp(z.name, s), z=z.layer_z[s]) for s in SIDES},
+                               **z.relax_points}
+                      for z in plan.zones.values()} if plan.coupled else {}
+            step = Step(**hdr(n, t_n), dt=dt, points=points)
+            bl.send("farfield", None, step)
+            if finished is not None:  # the previous step's results go out while the far field computes
+                record(finished)
+                finished = None
+            ff: FarfieldState = bl.wait_for(FarfieldState, ["farfield"], n, "FarfieldState", timeout)["farfield"]
+            try:
+                check_farfield_state(step, ff, {z.name: z.x_req for z in plan.zones.values()} if plan.coupled else {})
+            except ContractError as e:
+                raise RunFailed(f"farfield sent a malformed state at step {n}: {e}") from None
+            tb = time.perf_counter()
+
+            # 2. layer positions at t_{n+1} (eq. 3 or Adams–Bashforth 2), per zone
+            new_disp, used_u = {}, {}
+            for z in (plan.zones.values() if plan.coupled else []):
+                v = ff.velocities[z.name]
+                used_u[z.name] = {s: v[s].u_start for s in SIDES}
+                new_disp[z.name] = {s: update_layers(state.disp(z.name, s), v[s].u_start, dt,
+                                                     u_prev=state.uprev(z.name, s), method=method,
+                                                     restoring_s=restoring_s) for s in SIDES}
+
+            # 3. every near field advances over [t_n, t_{n+1}], all zones in parallel
+            drives = {}
+            for z in (plan.zones.values() if plan.coupled else []):
+                drives[z.name] = Drive(**hdr(n, t_n), zone=z.name, t_end=t_n1,
+                                       left_start=state.disp(z.name, "left"), left_end=new_disp[z.name]["left"],
+                                       right_start=state.disp(z.name, "right"), right_end=new_disp[z.name]["right"],
+                                       x_req=z.x_req, relax=relax_targets(z, ff.velocities[z.name]))
+                bl.send("nearfield", z.name, drives[z.name])
+            tb_nf = time.perf_counter()
+            nfs = bl.wait_for(NearfieldState, nearfields, n, "NearfieldState", timeout) if nearfields else {}
+            tc = time.perf_counter()
+
+            # 4. interface maths: relaxation (eq. 5), filter, surface potential (eq. 4)
+            zones_out, overwrite = {}, {}
+            for z in (plan.zones.values() if plan.coupled else []):
+                ns: NearfieldState = nfs[f"nearfield/{z.name}"]
+                try:
+                    check_nearfield_state(drives[z.name], ns, z.nbodies)
+                except ContractError as e:
+                    raise RunFailed(f"nearfield/{z.name} sent a malformed state at step {n}: {e}") from None
+                surf = ff.surface[z.name]
+                eta, phi = returned_surface(z, ns.eta_sph, ns.u_s, ns.w_s, surf.eta, surf.phi,
+                                            filter=scene.coupling.filter, feedback=scene.coupling.feedback)
+                overwrite[z.name] = Overwrite(x_lo=z.x0, x_hi=z.x1, x=z.x_req, eta=eta, phi=phi)
+                zones_out[z.name] = dict(eta_sph=ns.eta_sph, eta=eta, eta_ff=surf.eta, phi=phi,
+                                         layer_left=new_disp[z.name]["left"], layer_right=new_disp[z.name]["right"],
+                                         diagnostics=ns.diagnostics, bodies=ns.bodies)
+
+            # 5. two-way: the far field overwrites η, Φ̃ inside the zones before step n+1
+            if plan.mode == "two-way" and overwrite:
+                bl.send("farfield", None, Feedback(**hdr(n, t_n1), zones=overwrite))
+
+            # 6. the step is done: new broker state; its results are recorded during the next step
+            for zname in new_disp:
+                state.set_layers(zname, new_disp[zname], used_u[zname])
+            state.step, state.t = n + 1, t_n1
+            state.refused = dict(bl.refused)
+            t_end = time.perf_counter()
+            # wall: from the previous step's end, so the recording of that step (done meanwhile) counts
+            nf_s = {zn: nfs[f"nearfield/{zn}"].step_s for zn in zones_out}
+            broker_s = (tb_nf - tb) + (t_end - tc)  # interface maths (the results append is timed as write_s)
+            wall_s, t_done = t_end - t_done, t_end
+            messaging = wall_s - ff.compute_s - max(nf_s.values(), default=0.0) - broker_s
+            finished = dict(step=n, t=t_n1, gauges_eta=ff.gauges, zones=zones_out,
+                            timing=dict(wall_s=wall_s, farfield_s=ff.compute_s, nearfield_s=nf_s, broker_s=broker_s,
+                                        messaging_s=max(messaging, 0.0)))
+            if checkpoint_at and state.step in checkpoint_at:
+                record(finished)  # the results up to the checkpoint are on disk with it
+                finished = None
+                checkpoint(bl, plan, state, checkpoint_at[state.step])
+    except BaseException:
+        if finished is not None:  # the step finished before the failure is kept
+            try:
+                record(finished)
+            except Exception as e:  # noqa: BLE001 - the failure in flight is the one to report
+                log(f"step {finished['step']} could not be recorded: {type(e).__name__}: {e}")
+        raise
+    if finished is not None:
+        record(finished)
     return state
 
 

@@ -28,10 +28,11 @@ path                                   shape        meaning
 ``/zones/<z>`` attrs ``particles``,                 latest particle count, SPH sub-steps so far,
 ``substeps``, ``compute_s``                         seconds spent stepping so far
 ``/timing/step``                       (nt,)        coupling step index n
-``/timing/wall_s``                     (nt,)        s, wall time of the whole coupling step
+``/timing/wall_s``                     (nt,)        s, wall time of the coupling step: from the previous
+                                                    step's end to this one's (they sum to the loop's time)
 ``/timing/farfield_s``                 (nt,)        s, far-field compute (reported by it)
 ``/timing/nearfield_s``                (nt, nz)     s, near-field advance per zone (attr ``zones``)
-``/timing/broker_s``                   (nt,)        s, broker interface maths + results writing
+``/timing/broker_s``                   (nt,)        s, broker interface maths (layers, Drive, eq. 4–5)
 ``/timing/messaging_s``                (nt,)        s, the rest: wall − far field − slowest zone − broker
 ``/timing/write_s``                    (nt,)        s, appending this step to results.h5 (off the
                                                     critical path: the writer process)
