@@ -25,7 +25,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from typing import Annotated, Any, Literal, Optional, Union
+from typing import Annotated, Any, ClassVar, Literal, Optional, Union
 
 import numpy as np
 from pydantic import (BaseModel, ConfigDict, Field, PlainSerializer, PlainValidator, ValidationError,
@@ -33,7 +33,7 @@ from pydantic import (BaseModel, ConfigDict, Field, PlainSerializer, PlainValida
 
 from schemas.codec import ContractError
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2  # 2: Points, Velocities and RelaxTarget carry their series as one (2|4, n) array
 SIDES = ("left", "right")
 Role = Literal["broker", "farfield", "nearfield"]
 
@@ -101,6 +101,7 @@ def _array_type(kind: str = "float", ndim: int = 1, finite: bool = True, desc: s
 
 
 FArray = _array_type("float")
+FArray2 = _array_type("float", ndim=2)
 FArrayNaN = _array_type("float", finite=False, desc="NaN where no value exists")
 IArray = _array_type("int")
 Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]  # lists: msgpack has no tuples
@@ -248,15 +249,51 @@ class Error(Message):
 # --------------------------------------------------------------------------- lockstep
 
 
+def _rows(names: tuple[str, ...], field: str):
+    """A before-validator that stacks the named 1-D arrays into one (len(names), n) array ``field``:
+    one array on the wire instead of several (each costs ~9 µs to encode and decode), built by keyword
+    as before (``Velocities(u_start=…, w_start=…, u=…, w=…)``)."""
+
+    def gather(cls, data):
+        if isinstance(data, dict) and field not in data and any(k in data for k in names):
+            missing = [k for k in names if k not in data]
+            if missing:
+                raise ValueError(f"{', '.join(missing)} missing (give all of {', '.join(names)}, or {field})")
+            rows = [np.asarray(data[k]) for k in names]
+            if len({r.shape for r in rows}) != 1 or rows[0].ndim != 1:
+                shapes = ", ".join(f"{k} {list(r.shape)}" for k, r in zip(names, rows))
+                raise ValueError(f"{', '.join(names)} must be 1-D arrays of one length (got {shapes})")
+            rest = {k: v for k, v in data.items() if k not in names}
+            return {**rest, field: np.stack(rows)}
+        return data
+
+    return model_validator(mode="before")(classmethod(gather))
+
+
+def _check_rows(a: np.ndarray, names: tuple[str, ...], field: str) -> None:
+    if a.shape[0] != len(names):
+        raise ValueError(f"{field} has {a.shape[0]} rows, needs {len(names)}: {', '.join(names)}")
+
+
 class Points(_Model):
-    x: FArray
-    z: FArray
+    """Sample points (x, z), m, as one (2, n) array on the wire."""
+
+    ROWS: ClassVar[tuple[str, ...]] = ("x", "z")
+    xz: FArray2 = Field(description="rows x, z of the sample points, m")
+    _gather = _rows(ROWS, "xz")
 
     @model_validator(mode="after")
     def _len(self):
-        if len(self.x) != len(self.z):
-            raise ValueError(f"x has {len(self.x)} values but z has {len(self.z)}")
+        _check_rows(self.xz, self.ROWS, "xz")
         return self
+
+    @property
+    def x(self) -> np.ndarray:
+        return self.xz[0]
+
+    @property
+    def z(self) -> np.ndarray:
+        return self.xz[1]
 
 
 SampleSet = Literal["left", "right", "relax_left", "relax_right"]
@@ -273,18 +310,33 @@ class Step(Message):
 
 
 class Velocities(_Model):
-    u_start: FArray = Field(description="u at the points at t_n (before the step), m/s")
-    w_start: FArray = Field(description="w at the points at t_n, m/s")
-    u: FArray = Field(description="u at the points at t_{n+1} (after the step), m/s")
-    w: FArray = Field(description="w at the points at t_{n+1}, m/s")
+    """u, w at a sample set before and after the far field's step, as one (4, n) array on the wire."""
+
+    ROWS: ClassVar[tuple[str, ...]] = ("u_start", "w_start", "u", "w")
+    uw: FArray2 = Field(description="rows u_start (u at the points at t_n, before the step), w_start, u (at t_{n+1}, "
+                                    "after the step), w; m/s")
+    _gather = _rows(ROWS, "uw")
 
     @model_validator(mode="after")
     def _len(self):
-        n = len(self.u)
-        for f in ("w", "u_start", "w_start"):
-            if len(getattr(self, f)) != n:
-                raise ValueError(f"{f} has {len(getattr(self, f))} values but u has {n}")
+        _check_rows(self.uw, self.ROWS, "uw")
         return self
+
+    @property
+    def u_start(self) -> np.ndarray:
+        return self.uw[0]
+
+    @property
+    def w_start(self) -> np.ndarray:
+        return self.uw[1]
+
+    @property
+    def u(self) -> np.ndarray:
+        return self.uw[2]
+
+    @property
+    def w(self) -> np.ndarray:
+        return self.uw[3]
 
 
 class Surface(_Model):
@@ -311,20 +363,36 @@ class FarfieldState(Message):
 class RelaxTarget(_Model):
     """The far-field velocity on a uniform (z, x) grid over one SPH velocity-relaxation zone."""
 
+    ROWS: ClassVar[tuple[str, ...]] = ("u_start", "w_start", "u_end", "w_end")
     x: FArray = Field(description="grid columns, uniform, increasing, m")
     z: FArray = Field(description="grid levels, uniform, increasing, m")
-    u_start: FArray = Field(description="u at the nodes at t_n, z-major (len(z)·len(x)), m/s")
-    w_start: FArray = Field(description="w at the nodes at t_n, m/s")
-    u_end: FArray = Field(description="u at the nodes at t_{n+1}, m/s")
-    w_end: FArray = Field(description="w at the nodes at t_{n+1}, m/s")
+    uw: FArray2 = Field(description="rows u_start (u at the nodes at t_n), w_start, u_end (at t_{n+1}), w_end; "
+                                    "each z-major, len(z)·len(x) values; m/s")
+    _gather = _rows(ROWS, "uw")
 
     @model_validator(mode="after")
     def _len(self):
+        _check_rows(self.uw, self.ROWS, "uw")
         n = len(self.x) * len(self.z)
-        for f in ("u_start", "w_start", "u_end", "w_end"):
-            if len(getattr(self, f)) != n:
-                raise ValueError(f"{f} has {len(getattr(self, f))} values for a {len(self.z)} x {len(self.x)} grid")
+        if self.uw.shape[1] != n:
+            raise ValueError(f"uw has {self.uw.shape[1]} values per row for a {len(self.z)} x {len(self.x)} grid")
         return self
+
+    @property
+    def u_start(self) -> np.ndarray:
+        return self.uw[0]
+
+    @property
+    def w_start(self) -> np.ndarray:
+        return self.uw[1]
+
+    @property
+    def u_end(self) -> np.ndarray:
+        return self.uw[2]
+
+    @property
+    def w_end(self) -> np.ndarray:
+        return self.uw[3]
 
 
 class Drive(Message):
@@ -459,9 +527,9 @@ def check_farfield_state(step: Step, state: FarfieldState, x_req: dict[str, np.n
             v = got.get(side)
             if v is None:
                 raise ContractError(f"velocities.{zone}.{side}", "missing", state.kind)
-            if len(v.u) != len(pts.x):
-                raise ContractError(f"velocities.{zone}.{side}.u",
-                                    f"{len(v.u)} values for {len(pts.x)} sample points", state.kind)
+            if v.uw.shape[1] != len(pts.x):
+                raise ContractError(f"velocities.{zone}.{side}.uw",
+                                    f"{v.uw.shape[1]} values per row for {len(pts.x)} sample points", state.kind)
     for zone, xs in x_req.items():
         s = state.surface.get(zone)
         if s is None:

@@ -10,7 +10,7 @@ from schemas import keys
 from schemas.codec import ContractError, decode_message, encode_message, packb, unpackb
 from schemas.messages import (MESSAGES, SCHEMA_VERSION, Announce, BodyState, Checkpoint, CheckpointDone, Configure,
                               Diagnostics, Drive, Error, FarfieldReady, FarfieldState, Feedback, NearfieldReady,
-                              NearfieldState, Overwrite, Points, Register, Shutdown, Step, Surface, Velocities,
+                              NearfieldState, Overwrite, Points, Register, RelaxTarget, Shutdown, Step, Surface, Velocities,
                               check_farfield_state, check_nearfield_state, scene_hash)
 
 H = dict(run_id="r1", step=3, t=0.15, sender="broker")
@@ -39,7 +39,9 @@ def samples() -> dict[str, object]:
                                         surface={"z1": Surface(eta=np.zeros(3), phi=np.zeros(3))},
                                         gauges=np.zeros(2), compute_s=0.01),
         "drive": Drive(**H, zone="z1", t_end=0.2, left_start=Z, left_end=Z, right_start=Z, right_end=Z,
-                       x_req=np.arange(3.0)),
+                       x_req=np.arange(3.0),
+                       relax={"left": RelaxTarget(x=np.arange(3.0), z=Z[:2], u_start=np.ones(6), w_start=np.zeros(6),
+                                                  u_end=np.ones(6), w_end=np.zeros(6))}),
         "nearfield_state": NearfieldState(**{**H, "sender": "nearfield/z1"}, zone="z1",
                                           eta_sph=np.array([0.0, np.nan, 0.1]), u_s=np.zeros(3), w_s=np.zeros(3),
                                           bodies=[BodyState(position=(1, 2, 3), velocity=(0, 0, 0), force=(0, 1, 0))],
@@ -98,17 +100,21 @@ def _mutated(kind, path, value):
 
 
 @pytest.mark.parametrize("kind, path, value, field", [
-    ("step", ["points", "z1", "left", "z"], np.zeros(4), "points.z1.left"),          # x, z lengths differ
-    ("step", ["points", "z1", "left", "z"], np.array([0.0, np.inf, 0, 0, 0]), "points.z1.left.z"),
-    ("step", ["points", "z1", "left", "z"], np.zeros(5, np.int64), "points.z1.left.z"),  # int where float
-    ("step", ["points", "z1", "left", "z"], np.zeros((5, 1)), "points.z1.left.z"),     # 2-D
-    ("step", ["points", "z1", "left", "z"], "0,0,0", "points.z1.left.z"),
-    ("step", ["points", "z1", "middle"], {"x": np.zeros(1), "z": np.zeros(1)}, "points.z1.middle"),
+    ("step", ["points", "z1", "left", "xz"], np.zeros((3, 5)), "points.z1.left"),        # 3 rows, not x, z
+    ("step", ["points", "z1", "left", "xz"], np.array([[0.0, np.inf], [0, 0]]), "points.z1.left.xz"),
+    ("step", ["points", "z1", "left", "xz"], np.zeros((2, 5), np.int64), "points.z1.left.xz"),  # int where float
+    ("step", ["points", "z1", "left", "xz"], np.zeros(10), "points.z1.left.xz"),         # 1-D
+    ("step", ["points", "z1", "left", "xz"], "0,0,0", "points.z1.left.xz"),
+    ("step", ["points", "z1", "left", "z"], np.zeros(5), "points.z1.left.z"),            # not a wire field
+    ("step", ["points", "z1", "middle"], {"xz": np.zeros((2, 1))}, "points.z1.middle"),
     ("step", ["dt"], -1.0, "dt"),
     ("step", ["t"], float("nan"), "t"),
     ("step", ["step"], "3", "step"),
     ("step", ["surprise"], 1, "surprise"),
-    ("farfield_state", ["velocities", "z1", "left", "w"], np.zeros(4), "velocities.z1.left"),
+    ("farfield_state", ["velocities", "z1", "left", "uw"], np.zeros((3, 5)), "velocities.z1.left"),  # 3 rows, not 4
+    ("farfield_state", ["velocities", "z1", "left", "uw"], np.zeros(20), "velocities.z1.left.uw"),     # 1-D
+    ("farfield_state", ["velocities", "z1", "left", "w"], np.zeros(5), "velocities.z1.left.w"),        # not a wire field
+    ("drive", ["relax", "left", "uw"], np.zeros((4, 5)), "relax.left"),                               # 5 values, 2 x 3 grid
     ("farfield_state", ["gauges"], np.array([np.nan, 0.0]), "gauges"),
     ("nearfield_state", ["u_s"], np.zeros(2), "nearfield_state"),
     ("nearfield_state", ["bodies", 0, "position"], [1.0, 2.0], "bodies.0.position"),
@@ -140,7 +146,7 @@ def test_cross_message_shapes():
     s = samples()
     step, state = s["step"], s["farfield_state"]
     check_farfield_state(step, state, {"z1": np.arange(3.0)})
-    with pytest.raises(ContractError, match=r"velocities.z1.left.u: 5 values for 6 sample points"):
+    with pytest.raises(ContractError, match=r"velocities.z1.left.uw: 5 values per row for 6 sample points"):
         bigger = step.model_copy(update={"points": {"z1": {"left": Points(x=np.zeros(6), z=np.zeros(6))}}})
         check_farfield_state(bigger, state, {})
     with pytest.raises(ContractError, match=r"surface.z1.eta: 3 values for 4 points"):
@@ -185,4 +191,23 @@ def test_json_schema_files_are_fresh():
     from schemas.export import stale
     bad = stale()
     assert not bad, f"stale schemas/json files {bad}: run `python -m schemas.export`"
-    assert SCHEMA_VERSION == 1
+    assert SCHEMA_VERSION == 2
+
+
+def test_packed_series_read_back_by_name():
+    """Velocities and RelaxTarget travel as one (4, n) array; built by keyword, read back by name, and
+    a missing or ragged series is refused naming it."""
+    a = np.arange(4.0)
+    v = decode_message(encode_message(FarfieldState(
+        **{**H, "sender": "farfield"}, velocities={"z1": {"left": Velocities(u_start=a, w_start=a + 1, u=a + 2, w=a + 3)}},
+        gauges=np.zeros(0), compute_s=0.0))).velocities["z1"]["left"]
+    assert v.uw.shape == (4, 4)
+    for k, name in enumerate(Velocities.ROWS):
+        np.testing.assert_array_equal(getattr(v, name), a + k)
+    r = RelaxTarget(x=np.arange(2.0), z=np.arange(3.0), u_start=np.full(6, 1.0), w_start=np.full(6, 2.0),
+                    u_end=np.full(6, 3.0), w_end=np.full(6, 4.0))
+    assert [float(getattr(r, n)[0]) for n in RelaxTarget.ROWS] == [1.0, 2.0, 3.0, 4.0]
+    with pytest.raises(ValueError, match="w missing"):
+        Velocities(u_start=a, w_start=a, u=a)
+    with pytest.raises(ValueError, match=r"one length \(got u_start \[4\], w_start \[4\], u \[4\], w \[3\]\)"):
+        Velocities(u_start=a, w_start=a, u=a, w=a[:3])

@@ -327,7 +327,7 @@ def relax_targets(zp: ZonePlan, vel: dict) -> dict[str, RelaxTarget]:
     out = {}
     for side, (xs, zs) in zp.relax_grid.items():
         v = vel[f"relax_{side}"]
-        out[side] = RelaxTarget(x=xs, z=zs, u_start=v.u_start, w_start=v.w_start, u_end=v.u, w_end=v.w)
+        out[side] = RelaxTarget(x=xs, z=zs, uw=v.uw)  # rows u_start, w_start, u, w = u_start, w_start, u_end, w_end
     return out
 
 

@@ -100,15 +100,14 @@ def _body(link: ServiceLink, cfg: Configure, factory) -> int:
         # every sample set in one call (the velocity field on the grid is built once per call)
         sets = [(z, s, p) for z, sides in msg.points.items() for s, p in sides.items()]
         cuts = np.cumsum([0] + [len(p.x) for _, _, p in sets])
-        px = np.concatenate([np.asarray(p.x, float) for _, _, p in sets]) if sets else np.zeros(0)
-        pz = np.concatenate([np.asarray(p.z, float) for _, _, p in sets]) if sets else np.zeros(0)
+        px, pz = np.concatenate([p.xz for _, _, p in sets], axis=1) if sets else (np.zeros(0), np.zeros(0))
         u0, w0 = ff.velocity(px, pz) if sets else (px, pz)
         ff.step()
         u1, w1 = ff.velocity(px, pz) if sets else (px, pz)
+        uw = np.stack([u0, w0, u1, w1])  # rows as Velocities.ROWS
         vel = {}
         for k, (z, s, _) in enumerate(sets):
-            a, b = cuts[k], cuts[k + 1]
-            vel.setdefault(z, {})[s] = Velocities(u_start=u0[a:b], w_start=w0[a:b], u=u1[a:b], w=w1[a:b])
+            vel.setdefault(z, {})[s] = Velocities(uw=uw[:, cuts[k]:cuts[k + 1]])
         surf = {}
         for z, xs in x_req.items():
             eta, phi = ff.surface(xs)

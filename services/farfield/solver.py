@@ -510,12 +510,14 @@ class FarField:
             return
         xp = np.asarray(x_pts, float).ravel()
         xg = self.x[sel]
+        # the grid points themselves (what the broker sends): taken as they are (one max, not allclose)
+        on_grid = xp.size == xg.size and float(np.abs(xp - xg).max()) <= tol
 
         def resample(v):
             v = np.asarray(v, float).ravel()
             if v.size != xp.size:
                 raise ValueError("x_pts and values differ in length")
-            if xp.size == xg.size and np.allclose(xp, xg, rtol=0, atol=1e-9 * self.dx):
+            if on_grid:
                 return v
             order = np.argsort(xp)
             if xp.size >= 4:
