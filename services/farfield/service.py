@@ -57,6 +57,8 @@ def _body(link: ServiceLink, cfg: Configure, factory) -> int:
     # sends Feedback first, but they travel on different keys, whose relative order is not guaranteed
     # (a checkpoint taken before the overwrite would resume from a state the run never had).
     held: list[Step | Checkpoint] = []
+    feedback: Feedback | None = None  # received, applied before the next Step or Checkpoint
+    overwrite_s = 0.0                 # its time, added to that Step's compute_s
     idle_s = max(3600.0, 10 * scene.coupling.timeout_s)
     while True:
         msg = held.pop(0) if (held and awaiting_feedback is None) else link.recv(timeout=idle_s)
@@ -69,13 +71,18 @@ def _body(link: ServiceLink, cfg: Configure, factory) -> int:
             if msg.step != awaiting_feedback:
                 link.log(f"refused Feedback for step {msg.step} (awaiting {awaiting_feedback})")
                 continue
-            for zone, ow in msg.zones.items():
-                ff.overwrite(ow.x_lo, ow.x_hi, ow.x, ow.eta, ow.phi)
-            awaiting_feedback = None
+            # applied when the next Step or Checkpoint is taken, so that the Step, sent right after it,
+            # is not kept waiting for this thread (its overwrite is far-field work: timed in compute_s)
+            feedback, awaiting_feedback = msg, None
             continue
         if isinstance(msg, (Step, Checkpoint)) and awaiting_feedback is not None:
             held.append(msg)
             continue
+        if isinstance(msg, (Step, Checkpoint)) and feedback is not None:  # the state is t_{n+1}: apply it now
+            tc = time.perf_counter()
+            for ow in feedback.zones.values():
+                ff.overwrite(ow.x_lo, ow.x_hi, ow.x, ow.eta, ow.phi)
+            feedback, overwrite_s = None, time.perf_counter() - tc
         if isinstance(msg, Checkpoint):
             path = Path(msg.path)
             path.mkdir(parents=True, exist_ok=True)
@@ -114,7 +121,8 @@ def _body(link: ServiceLink, cfg: Configure, factory) -> int:
             surf[z] = Surface(eta=eta, phi=phi)
         geta = ff.surface(gauges)[0] if gauges.size else np.zeros(0)
         link.send(FarfieldState(**link.header(msg.step, ff.t), velocities=vel, surface=surf, gauges=geta,
-                                compute_s=time.perf_counter() - tc))
+                                compute_s=time.perf_counter() - tc + overwrite_s))
+        overwrite_s = 0.0
         expect += 1
         if two_way:
             awaiting_feedback = msg.step
