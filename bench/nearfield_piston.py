@@ -7,6 +7,8 @@ period at x = L, 1.5 L, 2 L, 2.5 L against the target.
 
     python bench/nearfield_piston.py [--set key=value ...] [--out DIR]
 
+Without ``--out`` the run goes to a new temporary folder (printed), not the current directory.
+
 The case's own defaults (services/nearfield/cases.py) are mDBC and free-slip walls since
 session 8; the DBC results in RESULTS_nearfield.md were made with
 ``--set boundary=dbc --set visco_bound_factor=1``.  Values are JSON, or plain strings.
@@ -14,6 +16,7 @@ session 8; the DBC results in RESULTS_nearfield.md were made with
 import argparse
 import json
 import sys
+import tempfile
 
 import h5py
 import numpy as np
@@ -31,8 +34,11 @@ def _value(text):
 def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--set", action="append", default=[])
-    ap.add_argument("--out", default="piston_out")
+    ap.add_argument("--out", default=None, help="run folder (default: a new temporary folder)")
     a = ap.parse_args(argv)
+    if a.out is None:
+        a.out = tempfile.mkdtemp(prefix="wc-piston-")
+        print(f"run folder: {a.out}")
     sett = {k: _value(v) for k, v in (s.split("=", 1) for s in a.set)}
     p = run_case("piston", sett, a.out)
     with h5py.File(p) as f:

@@ -68,29 +68,34 @@ def _pack_array(a: np.ndarray) -> msgpack.ExtType:
     return msgpack.ExtType(NDARRAY_EXT, payload)
 
 
-def _unpack_array(data: bytes) -> np.ndarray:
+def _unpack_array(data: bytes, _unpackb=msgpack.unpackb, _wire=_WIRE_DT, _native=_NATIVE_DT) -> np.ndarray:
     try:
-        parts = msgpack.unpackb(data, raw=False, use_list=True)
+        parts = _unpackb(data, raw=False, use_list=True)
     except Exception as e:  # noqa: BLE001 - msgpack raises several types
         raise ContractError("", f"array extension payload is not msgpack: {e}") from None
-    if not (isinstance(parts, list) and len(parts) == 3):
+    if type(parts) is not list or len(parts) != 3:
         raise ContractError("", "array extension payload must be [dtype, shape, bytes]")
     dt, shape, buf = parts
-    if not isinstance(dt, str) or dt not in _WIRE_OK:
+    dtype = _wire.get(dt) if type(dt) is str else None
+    if dtype is None:
         raise ContractError("", f"array dtype {dt!r} is not allowed (allowed: {sorted(_WIRE_OK)})")
-    if (not isinstance(shape, list) or len(shape) > MAX_NDIM
-            or not all(type(s) is int and s >= 0 for s in shape)):  # (type: a bool is not a dimension)
-        raise ContractError("", f"array shape {shape!r} must be a list of at most {MAX_NDIM} non-negative ints")
-    if not isinstance(buf, (bytes, bytearray)):
-        raise ContractError("", "array data must be bytes")
-    dtype = _WIRE_DT[dt]
     n = 1
-    for s in shape:
-        n *= s
+    if type(shape) is list and len(shape) <= MAX_NDIM:
+        for s in shape:
+            if type(s) is not int or s < 0:  # (type: a bool is not a dimension)
+                n = -1
+                break
+            n *= s
+    else:
+        n = -1
+    if n < 0:
+        raise ContractError("", f"array shape {shape!r} must be a list of at most {MAX_NDIM} non-negative ints")
+    if type(buf) is not bytes and not isinstance(buf, (bytes, bytearray)):
+        raise ContractError("", "array data must be bytes")
     if n * dtype.itemsize != len(buf):
         raise ContractError("", f"array of shape {shape} and dtype {dt} needs {n * dtype.itemsize} bytes, got {len(buf)}")
     # writable and native byte order; a bytearray copy + frombuffer costs less than frombuffer + astype
-    native = _NATIVE_DT[dt]
+    native = _native[dt]
     arr = np.frombuffer(bytearray(buf), dtype=dtype) if native == dtype else np.frombuffer(buf, dtype=dtype).astype(native)
     return arr if len(shape) == 1 else arr.reshape(shape)
 

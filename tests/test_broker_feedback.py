@@ -87,3 +87,20 @@ def test_returned_surface_is_the_interface_maths(dp):
     np.testing.assert_allclose(p, p_ref, rtol=0, atol=1e-15)
     if dp == 0.1:
         assert np.abs(e_ref - relax_surface(x, 20.0, 25.0, 1.5, eta_sph, eta_ff)).max() > 1e-3  # the filter did act
+
+
+def test_eta_only_feedback_is_the_interface_maths():
+    """η-only feedback (the shipped scenes): Φ̃ is the far field's, relaxed against its own 5-point
+    Savitzky–Golay filtered copy (ZonePlan.phi_filter, cached) — what savgol_surface(x, Φ̃, 2 dx) gives."""
+    from services.broker.interface import relax_surface, savgol_surface, smoothing_length
+    rng = np.random.default_rng(4)
+    x = np.arange(20.0, 25.0 + 1e-9, 0.1)
+    zp = ZonePlan(name="z", x0=20.0, x1=25.0, relaxation=1.5, dp=0.05, x_req=x, layer_z={}, layer_x_rest={},
+                  nbodies=0, particles=0)
+    eta_sph, u, w, eta_ff, phi_ff = (0.01 * rng.standard_normal(x.size) for _ in range(5))
+    e, p = returned_surface(zp, eta_sph, u, w, eta_ff, phi_ff, filter=True, feedback="eta")
+    e_ref = relax_surface(x, 20.0, 25.0, 1.5, savgol_surface(x, eta_sph, smoothing_length(0.05)), eta_ff)
+    p_ref = relax_surface(x, 20.0, 25.0, 1.5, savgol_surface(x, phi_ff, 0.2), phi_ff)
+    np.testing.assert_allclose(e, e_ref, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(p, p_ref, rtol=0, atol=1e-15)
+    assert np.abs(p_ref - phi_ff).max() > 1e-3  # the Φ̃ filter did act

@@ -68,6 +68,12 @@ class ZonePlan:
         return None if np.array_equal(S, np.eye(len(self.x_req))) else S
 
     @cached_property
+    def phi_filter(self) -> np.ndarray:
+        """The 5-point quadratic Savitzky–Golay filter (±2 dx) of the far field's Φ̃ under η-only feedback."""
+        from services.broker.interface import savgol_operator
+        return savgol_operator(self.x_req, 2.0 * (self.x_req[1] - self.x_req[0]))
+
+    @cached_property
     def potential_ops(self) -> tuple[np.ndarray, np.ndarray] | None:
         """(D, Q) of eq. 4's integral on x_req; None with fewer than 4 points (the trapezoid rule)."""
         from services.broker.interface import potential_operators
@@ -271,8 +277,6 @@ def returned_surface(zp: ZonePlan, eta_sph, u_s, w_s, eta_ff, phi_ff, *, filter:
     gap that reaches an end of the zone takes the far field's surface.  With η-only feedback and
     ``filter``, the far field's Φ̃ in the zone also loses its grid-scale modes (5-point Savitzky–Golay):
     under the imposed η its kinematic condition no longer damps them."""
-    from services.broker.interface import savgol_surface
-
     x = zp.x_req
     eta_sph = np.asarray(eta_sph, float)
     eta_ff = np.asarray(eta_ff, float)
@@ -303,7 +307,7 @@ def returned_surface(zp: ZonePlan, eta_sph, u_s, w_s, eta_ff, phi_ff, *, filter:
         if filter:
             # under an imposed η the far field's kinematic condition no longer damps its Φ̃: remove the
             # grid-scale modes (5-point quadratic Savitzky–Golay, ±2 dx; a 4 m wave changes by ~1e-4)
-            phi = zp.relax(savgol_surface(x, phi, 2.0 * (x[1] - x[0])), phi)
+            phi = zp.relax(zp.phi_filter @ phi, phi)  # = savgol_surface(x, phi, 2 dx), cached
         return eta, phi
     phi_ff = np.asarray(phi_ff, float)
     phi_sph = zp.potential(fill(u_s), fill(w_s), eta, float(phi_ff[0]))
