@@ -338,7 +338,11 @@ def relax_targets(zp: ZonePlan, vel: dict) -> dict[str, RelaxTarget]:
 def run_lockstep(bl: BrokerLink, plan: Plan, state: BrokerState, results=None, *,
                  progress: Callable[[BrokerState, Plan], None] | None = None,
                  checkpoint_at: dict[int, Path] | None = None, stop_after: int | None = None) -> BrokerState:
-    """Drive steps state.step … plan.nsteps−1 in lockstep (DESIGN.md §2).  Raises RunFailed."""
+    """Drive steps state.step … plan.nsteps−1 in lockstep (DESIGN.md §2).  Raises RunFailed.
+
+    Step n is recorded (its results handed to the writer, the progress shown) just after Step n+1 has
+    gone to the far field, so that this work overlaps the far field's compute instead of delaying it;
+    before a checkpoint, at the end and when a step fails, the finished step is recorded at once."""
     from services.broker.interface import update_layers
 
     scene, dt, timeout = plan.scene, plan.dt, plan.scene.coupling.timeout_s

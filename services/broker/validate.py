@@ -644,6 +644,83 @@ def run_wec_standalone(scene: dict, out_dir: Path, *, decay_time: float = 4.0, s
     return res
 
 
+def piston_flume(scene: dict, *, mass: float | None, log=print, extra_gauges: list[float] | None = None) -> dict:
+    """The WEC scene's stand-alone SPH piston flume (module doc): linear Biesel piston at x = 0, the
+    body at x = 6 m (``mass`` per unit width; None: the empty flume, the same wave without the body),
+    damping zone from 1.5 m behind it; run until the paddle's re-reflection would reach the body.
+    Returns the run's record: heave (with the body), the separation of the incident wave at the gauges
+    1.5–2.4 m upstream of the body, and ``extra_gauges`` (m) recorded as ``eta_extra``."""
+    from services.nearfield import NearField
+
+    zone = scene["zones"][0]
+    body = zone["bodies"][0]
+    d = float(scene["flume"]["depth"])
+    w = scene["wave"]
+    H, T, ramp = float(w["height"]), float(w["period"]), float(w.get("ramp", 0.0) or 0.0)
+    base = _nearfield_kwargs(zone, d, H)
+    S, k = piston_stroke(H, T, d)
+    L = 2 * math.pi / k
+    xb = 6.0
+    x1 = xb + 1.5 + max(L, 3.0)
+    gauges = [xb + o for o in (body.get("gauges") or [-1.1, -0.7, -0.35, 1.3])]
+    up, _ = reflection_gauges(L, (xb - 1.5, xb + 1.5), gap_up=0.0)
+    extra = list(extra_gauges or [])
+    cg = group_velocity(T, d)
+    t_end = ramp + 3.0 * xb / cg - 0.5 * T        # before the paddle's re-reflection reaches the body
+    nf = NearField(x0=0.0, x1=x1, bodies=[_body_dict(body, x=xb, mass=mass)] if mass is not None else [],
+                   damping=[dict(x_start=xb + 1.5, x_end=x1)], **base)
+    om = 2 * math.pi / T
+
+    def paddle(t):
+        if t <= 0:
+            return 0.0
+        r = 0.5 * (1 - math.cos(math.pi * t / ramp)) if (ramp > 0 and t < ramp) else 1.0
+        return 0.5 * S * r * math.sin(om * t)
+
+    def heave():
+        return nf.bodies_state()[0]["position"][1] if mass is not None else 0.0
+
+    dt_out = float(scene["farfield"]["dt"])
+    tw = time.perf_counter()
+    tp, zp, eg, eu, ex = [0.0], [heave()], [], [], []
+    eg.append(nf.surface_elevation(gauges))
+    eu.append(nf.surface_elevation(up))
+    ex.append(nf.surface_elevation(extra) if extra else [])
+    n = int(math.ceil(t_end / dt_out))
+    for i in range(1, n + 1):
+        t1 = i * dt_out
+        nf.advance(t1, left=(paddle(t1 - dt_out), paddle(t1)))
+        tp.append(nf.t)
+        zp.append(heave())
+        eg.append(nf.surface_elevation(gauges))
+        eu.append(nf.surface_elevation(up))
+        ex.append(nf.surface_elevation(extra) if extra else [])
+        if i % 50 == 0:
+            log(f"  piston flume t = {nf.t:.2f}/{t_end:.2f} s, {time.perf_counter() - tw:.0f} s wall")
+    pist_wall = time.perf_counter() - tw
+    tp, zp, eg, eu = np.array(tp), np.array(zp), np.array(eg), np.array(eu)
+    diag = nf.diagnostics()
+    win = steady_window(tp, T, ramp, distance=xb, depth=d, n_periods=5)
+    pr = dict(x_body=xb, length=x1, stroke=S, t_end=t_end, window=list(win), wall_s=pist_wall,
+              particles=diag["particles"], substeps=diag["substeps"], gauges=gauges, t=tp.tolist(),
+              eta_gauges=eg.tolist(), wall_per_sim_s=pist_wall / t_end, separation_gauges=list(up))
+    if mass is not None:
+        amp, zmean, ncyc = heave_amplitude(tp, zp, T, win)
+        pr.update(heave_amp=amp, n_cycles=ncyc, z=zp.tolist())
+    if extra:
+        pr.update(extra_gauges=extra, eta_extra=np.array(ex).tolist())
+    try:
+        sep = reflection_analysis(tp, eu, np.asarray(up), d, T, win[0])
+        pr["incident_amp"] = sep["a_I"]
+        pr["Kr_body"] = sep["Kr"]
+    except Exception as e:  # noqa: BLE001
+        pr["note"] = f"separation failed: {e}"
+    log(f"  piston flume{'' if mass is not None else ' (empty)'}: "
+        + (f"heave amp {pr['heave_amp']:.5f} m, " if mass is not None else "")
+        + f"incident amp {pr.get('incident_amp', float('nan')):.5f} m, {pist_wall:.0f} s wall")
+    return pr
+
+
 def _wec_standalone(scene: dict, decay_time: float, still_time: float, log) -> dict:
     from services.nearfield import NearField
 
@@ -701,56 +778,7 @@ def _wec_standalone(scene: dict, decay_time: float, still_time: float, log) -> d
     log(f"  WEC decay: T_n {fit['T_n']:.3f} s, zeta {fit['zeta']:.3f}, draft {res['draft_eq']:.4f} m "
         f"({decay_wall:.0f} s wall)")
     # ---- stand-alone SPH piston flume
-    S, k = piston_stroke(H, T, d)
-    L = 2 * math.pi / k
-    xb = 6.0
-    x1 = xb + 1.5 + max(L, 3.0)
-    gauges = [xb + o for o in (body.get("gauges") or [-1.1, -0.7, -0.35, 1.3])]
-    up, _ = reflection_gauges(L, (xb - 1.5, xb + 1.5), gap_up=0.0)
-    cg = group_velocity(T, d)
-    t_end = ramp + 3.0 * xb / cg - 0.5 * T        # before the paddle's re-reflection reaches the body
-    nf = NearField(x0=0.0, x1=x1, bodies=[_body_dict(body, x=xb, mass=mass)],
-                   damping=[dict(x_start=xb + 1.5, x_end=x1)], **base)
-    om = 2 * math.pi / T
-
-    def paddle(t):
-        if t <= 0:
-            return 0.0
-        r = 0.5 * (1 - math.cos(math.pi * t / ramp)) if (ramp > 0 and t < ramp) else 1.0
-        return 0.5 * S * r * math.sin(om * t)
-
-    dt_out = float(scene["farfield"]["dt"])
-    tw = time.perf_counter()
-    tp, zp, eg, eu = [0.0], [nf.bodies_state()[0]["position"][1]], [], []
-    eg.append(nf.surface_elevation(gauges))
-    eu.append(nf.surface_elevation(up))
-    n = int(math.ceil(t_end / dt_out))
-    for i in range(1, n + 1):
-        t1 = i * dt_out
-        nf.advance(t1, left=(paddle(t1 - dt_out), paddle(t1)))
-        tp.append(nf.t)
-        zp.append(nf.bodies_state()[0]["position"][1])
-        eg.append(nf.surface_elevation(gauges))
-        eu.append(nf.surface_elevation(up))
-        if i % 50 == 0:
-            log(f"  piston flume t = {nf.t:.2f}/{t_end:.2f} s, {time.perf_counter() - tw:.0f} s wall")
-    pist_wall = time.perf_counter() - tw
-    tp, zp, eg, eu = np.array(tp), np.array(zp), np.array(eg), np.array(eu)
-    diag = nf.diagnostics()
-    win = steady_window(tp, T, ramp, distance=xb, depth=d, n_periods=5)
-    amp, zmean, ncyc = heave_amplitude(tp, zp, T, win)
-    pr = dict(x_body=xb, length=x1, stroke=S, t_end=t_end, window=list(win), heave_amp=amp, n_cycles=ncyc,
-              wall_s=pist_wall, particles=diag["particles"], substeps=diag["substeps"],
-              gauges=gauges, t=tp.tolist(), z=zp.tolist(), eta_gauges=eg.tolist(),
-              wall_per_sim_s=pist_wall / t_end)
-    try:
-        sep = reflection_analysis(tp, eu, np.asarray(up), d, T, win[0])
-        pr["incident_amp"] = sep["a_I"]
-        pr["Kr_body"] = sep["Kr"]
-    except Exception as e:  # noqa: BLE001
-        pr["note"] = f"separation failed: {e}"
-    res["piston"] = pr
-    log(f"  piston flume: heave amp {amp:.5f} m, {pist_wall:.0f} s wall")
+    res["piston"] = piston_flume(scene, mass=mass, log=log)
     return res
 
 
