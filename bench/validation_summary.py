@@ -29,7 +29,7 @@ def main(argv=None) -> int:
             md = md.replace(f"]({png})", f"](bench/validation_{png})")
     md = re.sub(r"^# .*\n", "", md, count=1)
     res = (HERE / "RESULTS_validation.md").read_text() if (HERE / "RESULTS_validation.md").exists() else ""
-    res = re.sub(r"<!-- /?[a-z ]+ -->\n?", "", res)
+    res = re.sub(r"<!-- /?[A-Za-z ]+ -->\n?", "", res)
     res = re.sub(r"^# .*\n", "", res, count=1)
     res = res.replace("\n## ", "\n### ")
     out = ["# VALIDATION", "", a.preset_note.strip(), "", "## The campaign run", "", md.strip(), "",
