@@ -79,7 +79,7 @@ def main(argv=None) -> int:
         old = json.loads(cache.read_text())
         pr = old["result"] if old.get("key") == key else None
     if pr is None:
-        pr = V.piston_flume(data, mass=None, log=log, extra_gauges=[6.0])
+        pr = V.piston_flume(data, mass=None, log=log, extra_gauges=[V.WEC_FLUME_BODY_X])
         cache.write_text(json.dumps(V._json_clean(dict(key=key, result=pr))))
     tp = np.asarray(pr["t"], float)
     a_s, _, n_s = V.heave_amplitude(tp, np.asarray(pr["eta_extra"], float)[:, 0], T, pr["window"])

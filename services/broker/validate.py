@@ -60,8 +60,12 @@ equilibrium; natural period and damping ratio from a least-squares damped
 cosine), and a stand-alone SPH piston flume (linear Biesel piston, damping zone
 at the far end, body 6 m from the paddle: long enough that the paddle's
 re-reflection of the body's scattered wave does not reach the body within the
-analysis window).  Their heave amplitudes, the coupled run's, the difference and
-the cost ratio (stand-alone SPH wall time / coupled wall time) are reported.
+analysis window).  The flume's stroke is calibrated first, as a wave flume's is:
+an empty-flume run measures the wave at the body's place and the stroke is scaled
+to make it H/2 (the Biesel stroke makes ~0.9 of it at these dp).  Their heave
+amplitudes, the coupled run's, the difference and the cost ratio (coupled wall
+time / stand-alone SPH wall time, per simulated second; the calibration, once per
+wave, not counted) are reported.
 
 Everything is computed from files on disk; a case that fails is reported as
 failed and the campaign goes on (exit code 1 if any case failed).
@@ -629,7 +633,7 @@ def run_wec_standalone(scene: dict, out_dir: Path, *, decay_time: float = 4.0, s
 
     out_dir.mkdir(parents=True, exist_ok=True)
     key = _standalone_key(dict(zone=scene["zones"][0], wave=scene["wave"], depth=scene["flume"]["depth"],
-                               dt=scene["farfield"]["dt"], decay_time=decay_time, still_time=still_time, version=1))
+                               dt=scene["farfield"]["dt"], decay_time=decay_time, still_time=still_time, version=2))
     cache = out_dir / "standalone.json"
     if reuse and cache.exists():
         try:
@@ -644,10 +648,15 @@ def run_wec_standalone(scene: dict, out_dir: Path, *, decay_time: float = 4.0, s
     return res
 
 
-def piston_flume(scene: dict, *, mass: float | None, log=print, extra_gauges: list[float] | None = None) -> dict:
+WEC_FLUME_BODY_X = 6.0  # m from the piston: the body's place in the stand-alone flume
+
+
+def piston_flume(scene: dict, *, mass: float | None, log=print, extra_gauges: list[float] | None = None,
+                 stroke_scale: float = 1.0) -> dict:
     """The WEC scene's stand-alone SPH piston flume (module doc): linear Biesel piston at x = 0, the
     body at x = 6 m (``mass`` per unit width; None: the empty flume, the same wave without the body),
     damping zone from 1.5 m behind it; run until the paddle's re-reflection would reach the body.
+    ``stroke_scale`` multiplies the Biesel stroke (a calibration, :func:`_wec_standalone`).
     Returns the run's record: heave (with the body), the separation of the incident wave at the gauges
     1.5–2.4 m upstream of the body, and ``extra_gauges`` (m) recorded as ``eta_extra``."""
     from services.nearfield import NearField
@@ -659,8 +668,9 @@ def piston_flume(scene: dict, *, mass: float | None, log=print, extra_gauges: li
     H, T, ramp = float(w["height"]), float(w["period"]), float(w.get("ramp", 0.0) or 0.0)
     base = _nearfield_kwargs(zone, d, H)
     S, k = piston_stroke(H, T, d)
+    S *= float(stroke_scale)
     L = 2 * math.pi / k
-    xb = 6.0
+    xb = WEC_FLUME_BODY_X
     x1 = xb + 1.5 + max(L, 3.0)
     gauges = [xb + o for o in (body.get("gauges") or [-1.1, -0.7, -0.35, 1.3])]
     up, _ = reflection_gauges(L, (xb - 1.5, xb + 1.5), gap_up=0.0)
@@ -777,8 +787,17 @@ def _wec_standalone(scene: dict, decay_time: float, still_time: float, log) -> d
     res["draft_eq_still"] = draft0 - (float(np.mean(zs[ts >= 0.5 * still_time])) - z_nom)
     log(f"  WEC decay: T_n {fit['T_n']:.3f} s, zeta {fit['zeta']:.3f}, draft {res['draft_eq']:.4f} m "
         f"({decay_wall:.0f} s wall)")
-    # ---- stand-alone SPH piston flume
-    res["piston"] = piston_flume(scene, mass=mass, log=log)
+    # ---- stand-alone SPH piston flume, its stroke calibrated first in the empty flume (as a wave flume is
+    # before the model goes in): the linear Biesel stroke makes ~0.9 of the wave at the body at these dp
+    # (the piston deficit, issue 4), so it is scaled until the wave at the body's place is H/2
+    cal = piston_flume(scene, mass=None, log=log, extra_gauges=[WEC_FLUME_BODY_X])
+    a_body, _, n_cal = heave_amplitude(cal["t"], np.asarray(cal["eta_extra"], float)[:, 0], T, cal["window"])
+    scale = (0.5 * H) / a_body if a_body > 0.2 * H else 1.0
+    res["calibration"] = dict(amp_at_body=a_body, target=0.5 * H, waves=n_cal, stroke_nominal=cal["stroke"],
+                              stroke_scale=scale, incident_amp_upstream=cal.get("incident_amp"), wall_s=cal["wall_s"])
+    log(f"  piston calibration: {a_body:.5f} m at the body's place with the Biesel stroke "
+        f"({a_body / (0.5 * H):.3f} of H/2): stroke x {scale:.3f}")
+    res["piston"] = piston_flume(scene, mass=mass, log=log, stroke_scale=scale)
     return res
 
 
@@ -1152,9 +1171,16 @@ def render_markdown(preset: str, results: dict, meta: dict) -> str:
               f"(coupled / stand-alone, per simulated s) {_f(r.get('cost_ratio'), '.2f')} |",
               f"| SPH work (particles × sub-steps per simulated s) | | | ratio {_f(r.get('work_ratio'), '.2f')} (does not "
               "depend on the machine's load when each run was timed) |", ""]
+        cal = sa.get("calibration") or {}
+        if cal:
+            L.insert(len(L) - 1, f"| stand-alone wave at the body's place, empty flume, Biesel stroke (m) | | "
+                                 f"{_f(cal.get('amp_at_body'), '.5f')} ({_f(cal['amp_at_body'] / cal['target'] if cal.get('target') else None, '.3f')} "
+                                 f"of H/2): stroke × {_f(cal.get('stroke_scale'), '.3f')} | |")
         if p:
-            L += [f"Stand-alone flume: {p.get('length', 0):.2f} m long, piston (linear Biesel, stroke "
-                  f"{p.get('stroke', 0) * 1000:.1f} mm) at x = 0, body at x = {p.get('x_body')} m, damping zone from "
+            L += [f"Stand-alone flume: {p.get('length', 0):.2f} m long, piston (linear Biesel"
+                  + (f" × {cal['stroke_scale']:.3f}, calibrated in the empty flume ({cal.get('wall_s', 0):.0f} s wall, not in the cost)"
+                     if cal.get("stroke_scale") else "")
+                  + f", stroke {p.get('stroke', 0) * 1000:.1f} mm) at x = 0, body at x = {p.get('x_body')} m, damping zone from "
                   f"x = {p.get('x_body', 0) + 1.5:g} m to the end; {p.get('particles')} particles; window "
                   f"{p.get('window', [0, 0])[0]:.2f}–{p.get('window', [0, 0])[1]:.2f} s (ends before the paddle's "
                   "re-reflection of the body's scattered wave reaches the body).", ""]
