@@ -109,8 +109,18 @@ Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]  # lists: msgpa
 # --------------------------------------------------------------------------- base
 
 
+class _row:
+    """Row ``i`` of a model's packed array ``field``, read by the series' own name (a read-only view)."""
+
+    def __init__(self, field: str, i: int):
+        self.field, self.i = field, i
+
+    def __get__(self, obj, owner=None):
+        return self if obj is None else getattr(obj, self.field)[self.i]
+
+
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", arbitrary_types_allowed=True, allow_inf_nan=False)
+    model_config = ConfigDict(extra="forbid", arbitrary_types_allowed=True, allow_inf_nan=False, ignored_types=(_row,))
 
 
 class Message(_Model):
@@ -285,18 +295,12 @@ class Points(_Model):
     xz: FArray2 = Field(description="rows x, z of the sample points, m")
     _gather = _rows(ROWS, "xz")
 
+    x, z = _row("xz", 0), _row("xz", 1)
+
     @model_validator(mode="after")
     def _len(self):
         _check_rows(self.xz, self.ROWS, "xz")
         return self
-
-    @property
-    def x(self) -> np.ndarray:
-        return self.xz[0]
-
-    @property
-    def z(self) -> np.ndarray:
-        return self.xz[1]
 
 
 SampleSet = Literal["left", "right", "relax_left", "relax_right"]
@@ -320,26 +324,12 @@ class Velocities(_Model):
                                     "after the step), w; m/s")
     _gather = _rows(ROWS, "uw")
 
+    u_start, w_start, u, w = (_row("uw", i) for i in range(4))
+
     @model_validator(mode="after")
     def _len(self):
         _check_rows(self.uw, self.ROWS, "uw")
         return self
-
-    @property
-    def u_start(self) -> np.ndarray:
-        return self.uw[0]
-
-    @property
-    def w_start(self) -> np.ndarray:
-        return self.uw[1]
-
-    @property
-    def u(self) -> np.ndarray:
-        return self.uw[2]
-
-    @property
-    def w(self) -> np.ndarray:
-        return self.uw[3]
 
 
 class Surface(_Model):
@@ -372,6 +362,7 @@ class RelaxTarget(_Model):
     uw: FArray2 = Field(description="rows u_start (u at the nodes at t_n), w_start, u_end (at t_{n+1}), w_end; "
                                     "each z-major, len(z)·len(x) values; m/s")
     _gather = _rows(ROWS, "uw")
+    u_start, w_start, u_end, w_end = (_row("uw", i) for i in range(4))
 
     @model_validator(mode="after")
     def _len(self):
@@ -380,22 +371,6 @@ class RelaxTarget(_Model):
         if self.uw.shape[1] != n:
             raise ValueError(f"uw has {self.uw.shape[1]} values per row for a {len(self.z)} x {len(self.x)} grid")
         return self
-
-    @property
-    def u_start(self) -> np.ndarray:
-        return self.uw[0]
-
-    @property
-    def w_start(self) -> np.ndarray:
-        return self.uw[1]
-
-    @property
-    def u_end(self) -> np.ndarray:
-        return self.uw[2]
-
-    @property
-    def w_end(self) -> np.ndarray:
-        return self.uw[3]
 
 
 class Drive(Message):
