@@ -7,10 +7,11 @@ as child processes, services.broker.fakes solvers) and reads /timing of results.
 
 * overhead = wall_s − farfield_s − max(nearfield_s): everything a coupling step costs beyond
   the solvers' own compute: encoding/decoding, Zenoh round trips (Step→FarfieldState,
-  Drive→NearfieldState, Feedback), the broker's interface maths and the results append+flush;
-* broker_s: the broker's interface maths alone; write_s: the results append + flush (on the
-  critical path with ``WAVECOUPLE_RESULTS_WRITER=sync``, else in the writer process (default) or
-  thread (``WAVECOUPLE_RESULTS_WRITER=thread``).
+  Drive→NearfieldState, Feedback), the broker's interface maths and the recording of the previous
+  step (``wall_s`` runs from one step's end to the next's, so the walls sum to the loop's time);
+* broker_s: the broker's interface maths alone; write_s: the results append + flush (inside the
+  broker with ``WAVECOUPLE_RESULTS_WRITER=sync``, else in the writer process (default) or thread
+  (``WAVECOUPLE_RESULTS_WRITER=thread``); either way done while the far field computes the next step).
 
 Prints a Markdown table (median, 99th percentile, worst) to paste into bench/RESULTS_coupling.md.
 """
