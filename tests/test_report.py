@@ -222,12 +222,9 @@ def test_report_without_theory(tmp_path, monkeypatch):
 
 
 def test_report_with_services_waves(tmp_path):
-    """With the real services.waves (when importable): the theory columns are its crest and trough."""
-    waves = pytest.importorskip("services.waves")
-    try:
-        wv = waves.make_wave(theory="stokes2", height=H, period=T, depth=D)
-    except Exception as e:  # noqa: BLE001
-        pytest.skip(f"services.waves.make_wave not usable yet: {e}")
+    """With the real services.waves: the theory columns are its crest and trough."""
+    from services.waves import make_wave
+    wv = make_wave(theory="stokes2", height=H, period=T, depth=D)
     _write(tmp_path / "results.h5")
     md = write_report(tmp_path).read_text()
     vals = _row_numbers(md, "z1: SPH surface η_SPH, zone centre")

@@ -45,7 +45,6 @@ def campaign_dir(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def campaign(campaign_dir):
-    pytest.importorskip("zenoh")
     out = campaign_dir
     waves = [c for c in CASES if c in V.WAVE_CASES]
     if not waves:
