@@ -91,7 +91,10 @@ def main(argv=None) -> int:
         w = json.loads((Path(a.campaign) / "validation.json").read_text())
         w = (w.get("results") or w)["WEC"]
         heave = dict(coupled=w["coupled"]["heave_amp"], standalone=w["standalone"]["piston"]["heave_amp"],
-                     inc_c=w["coupled"].get("incident_amp"), inc_s=w["standalone"]["piston"].get("incident_amp"))
+                     inc_c=w["coupled"].get("incident_amp"), inc_s=w["standalone"]["piston"].get("incident_amp"),
+                     # a campaign whose stand-alone stroke was calibrated (validate._wec_standalone): its body
+                     # saw this flume's wave times the stroke factor (linear in the stroke)
+                     stroke_scale=(w["standalone"].get("calibration") or {}).get("stroke_scale", 1.0))
     st = dict(preset=a.preset, coupled_amp=a_c, coupled_x=float(xq[j]), coupled_window=list(win_c), coupled_waves=n_c,
               coupled_wall_s=wall_c, standalone_amp=a_s, standalone_window=pr["window"], standalone_waves=n_s,
               standalone_sep_amp=pr.get("incident_amp"), standalone_wall_s=pr["wall_s"], target=H / 2, heave=heave)
@@ -110,8 +113,10 @@ def main(argv=None) -> int:
              f"{f(heave.get('inc_s'))} (this flume without the body: {f(pr.get('incident_amp'))}) |",
              f"| wall (s) | {wall_c:.0f} | {pr['wall_s']:.0f} |"]
     if heave:
-        rc_, rs_ = heave["coupled"] / a_c, heave["standalone"] / a_s
-        lines += [f"| heave amplitude with the body (campaign, m) | {f(heave['coupled'])} | {f(heave['standalone'])} |",
+        k = heave["stroke_scale"]
+        rc_, rs_ = heave["coupled"] / a_c, heave["standalone"] / (a_s * k)
+        lines += [f"| heave amplitude with the body (campaign, m) | {f(heave['coupled'])} | {f(heave['standalone'])}"
+                  + (f" (stroke × {k:.3f}: the wave at the body {a_s * k:.5f} m)" if k != 1.0 else "") + " |",
                   f"| heave / amplitude at the body without it | {rc_:.3f} | {rs_:.3f} |", "",
                   f"Per unit wave at the body, the coupled heave is {100 * (rc_ / rs_ - 1):+.1f} % of the "
                   f"stand-alone's (the campaign's heave difference: "
