@@ -375,8 +375,8 @@ def run_lockstep(bl: BrokerLink, plan: Plan, state: BrokerState, results=None, *
             step = Step(**hdr(n, t_n), dt=dt, points=points)
             bl.send("farfield", None, step)
             if finished is not None:  # the previous step's results go out while the far field computes
-                record(finished)
-                finished = None
+                item, finished = finished, None
+                record(item)
             ff: FarfieldState = bl.wait_for(FarfieldState, ["farfield"], n, "FarfieldState", timeout)["farfield"]
             try:
                 check_farfield_state(step, ff, {z.name: z.x_req for z in plan.zones.values()} if plan.coupled else {})
@@ -440,8 +440,8 @@ def run_lockstep(bl: BrokerLink, plan: Plan, state: BrokerState, results=None, *
                             timing=dict(wall_s=wall_s, farfield_s=ff.compute_s, nearfield_s=nf_s, broker_s=broker_s,
                                         messaging_s=max(messaging, 0.0)))
             if checkpoint_at and state.step in checkpoint_at:
-                record(finished)  # the results up to the checkpoint are on disk with it
-                finished = None
+                item, finished = finished, None
+                record(item)  # the results up to the checkpoint are on disk with it
                 checkpoint(bl, plan, state, checkpoint_at[state.step])
     except BaseException:
         if finished is not None:  # the step finished before the failure is kept
@@ -451,7 +451,8 @@ def run_lockstep(bl: BrokerLink, plan: Plan, state: BrokerState, results=None, *
                 log(f"step {finished['step']} could not be recorded: {type(e).__name__}: {e}")
         raise
     if finished is not None:
-        record(finished)
+        item, finished = finished, None
+        record(item)
     return state
 
 

@@ -652,11 +652,12 @@ WEC_FLUME_BODY_X = 6.0  # m from the piston: the body's place in the stand-alone
 
 
 def piston_flume(scene: dict, *, mass: float | None, log=print, extra_gauges: list[float] | None = None,
-                 stroke_scale: float = 1.0) -> dict:
+                 stroke_scale: float = 1.0, body_x: float = WEC_FLUME_BODY_X, damping_gap: float = 1.5) -> dict:
     """The WEC scene's stand-alone SPH piston flume (module doc): linear Biesel piston at x = 0, the
     body at x = 6 m (``mass`` per unit width; None: the empty flume, the same wave without the body),
     damping zone from 1.5 m behind it; run until the paddle's re-reflection would reach the body.
-    ``stroke_scale`` multiplies the Biesel stroke (a calibration, :func:`_wec_standalone`).
+    ``stroke_scale`` multiplies the Biesel stroke (a calibration, :func:`_wec_standalone`); ``body_x`` (m from
+    the piston) and ``damping_gap`` (m from the body to the damping zone) move them (the flume's own checks).
     Returns the run's record: heave (with the body), the separation of the incident wave at the gauges
     1.5–2.4 m upstream of the body, and ``extra_gauges`` (m) recorded as ``eta_extra``."""
     from services.nearfield import NearField
@@ -670,15 +671,15 @@ def piston_flume(scene: dict, *, mass: float | None, log=print, extra_gauges: li
     S, k = piston_stroke(H, T, d)
     S *= float(stroke_scale)
     L = 2 * math.pi / k
-    xb = WEC_FLUME_BODY_X
-    x1 = xb + 1.5 + max(L, 3.0)
+    xb = float(body_x)
+    x1 = xb + damping_gap + max(L, 3.0)
     gauges = [xb + o for o in (body.get("gauges") or [-1.1, -0.7, -0.35, 1.3])]
     up, _ = reflection_gauges(L, (xb - 1.5, xb + 1.5), gap_up=0.0)
     extra = list(extra_gauges or [])
     cg = group_velocity(T, d)
     t_end = ramp + 3.0 * xb / cg - 0.5 * T        # before the paddle's re-reflection reaches the body
     nf = NearField(x0=0.0, x1=x1, bodies=[_body_dict(body, x=xb, mass=mass)] if mass is not None else [],
-                   damping=[dict(x_start=xb + 1.5, x_end=x1)], **base)
+                   damping=[dict(x_start=xb + damping_gap, x_end=x1)], **base)
     om = 2 * math.pi / T
 
     def paddle(t):
@@ -711,7 +712,7 @@ def piston_flume(scene: dict, *, mass: float | None, log=print, extra_gauges: li
     tp, zp, eg, eu = np.array(tp), np.array(zp), np.array(eg), np.array(eu)
     diag = nf.diagnostics()
     win = steady_window(tp, T, ramp, distance=xb, depth=d, n_periods=5)
-    pr = dict(x_body=xb, length=x1, stroke=S, t_end=t_end, window=list(win), wall_s=pist_wall,
+    pr = dict(x_body=xb, damping_from=xb + damping_gap, length=x1, stroke=S, t_end=t_end, window=list(win), wall_s=pist_wall,
               particles=diag["particles"], substeps=diag["substeps"], gauges=gauges, t=tp.tolist(),
               eta_gauges=eg.tolist(), wall_per_sim_s=pist_wall / t_end, separation_gauges=list(up))
     if mass is not None:
@@ -1181,7 +1182,7 @@ def render_markdown(preset: str, results: dict, meta: dict) -> str:
                   + (f" × {cal['stroke_scale']:.3f}, calibrated in the empty flume ({cal.get('wall_s', 0):.0f} s wall, not in the cost)"
                      if cal.get("stroke_scale") else "")
                   + f", stroke {p.get('stroke', 0) * 1000:.1f} mm) at x = 0, body at x = {p.get('x_body')} m, damping zone from "
-                  f"x = {p.get('x_body', 0) + 1.5:g} m to the end; {p.get('particles')} particles; window "
+                  f"x = {p.get('damping_from', p.get('x_body', 0) + 1.5):g} m to the end; {p.get('particles')} particles; window "
                   f"{p.get('window', [0, 0])[0]:.2f}–{p.get('window', [0, 0])[1]:.2f} s (ends before the paddle's "
                   "re-reflection of the body's scattered wave reaches the body).", ""]
         for k in ("notes",):
