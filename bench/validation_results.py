@@ -2,8 +2,10 @@
 replaced in place between HTML comment markers when its script runs again."""
 from __future__ import annotations
 
+import json
 import re
 from pathlib import Path
+from typing import Any, Callable
 
 RESULTS = Path(__file__).resolve().parent / "RESULTS_validation.md"
 HEAD = ("# Validation benches (issue 6)\n\nWritten by bench/validation_*.py; the campaign itself is "
@@ -18,3 +20,17 @@ def write_section(name: str, body: str) -> Path:
     text = pat.sub(lambda _: block, text) if pat.search(text) else text.rstrip() + "\n\n" + block + "\n"
     RESULTS.write_text(text)
     return RESULTS
+
+
+def cached(path: Path, key: str, make: Callable[[], Any]) -> Any:
+    """``make()``'s result, kept in ``path`` (JSON ``{key, result}``) and reused while ``key`` is the same:
+    the bench runs that take minutes are not made again when only the analysis changes."""
+    path = Path(path)
+    if path.exists():
+        old = json.loads(path.read_text())
+        if old.get("key") == key:
+            return old["result"]
+    from services.broker.validate import _json_clean
+    res = make()
+    path.write_text(json.dumps(_json_clean(dict(key=key, result=res))))
+    return res

@@ -27,19 +27,9 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
 
-def _cached(path: Path, key: str, make):
-    if path.exists():
-        old = json.loads(path.read_text())
-        if old.get("key") == key:
-            return old["result"]
-    res = make()
-    from services.broker.validate import _json_clean
-    path.write_text(json.dumps(_json_clean(dict(key=key, result=res))))
-    return res
-
-
 def main(argv=None) -> int:
     from services.broker import validate as V
+    from validation_results import cached as _cached
 
     p = argparse.ArgumentParser()
     p.add_argument("--campaign", required=True)
@@ -49,9 +39,8 @@ def main(argv=None) -> int:
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     log = lambda m: print(time.strftime("%H:%M:%S"), m, flush=True)  # noqa: E731
-    w = json.loads((Path(a.campaign) / "validation.json").read_text())
-    w = (w.get("results") or w)["WEC"]
-    preset = json.loads((Path(a.campaign) / "validation.json").read_text()).get("preset", "fine")
+    camp = json.loads((Path(a.campaign) / "validation.json").read_text())
+    w, preset = (camp.get("results") or camp)["WEC"], camp.get("preset", "fine")
     _, data = V.preset_scene("WEC", preset)
     data.pop("_source")
     sa = w["standalone"]

@@ -74,13 +74,8 @@ def main(argv=None) -> int:
     cache = out / "standalone_empty.json"
     key = json.dumps(dict(zone=zone, wave=data["wave"], depth=data["flume"]["depth"], dt=data["farfield"]["dt"]),
                      sort_keys=True)
-    pr = None
-    if cache.exists():
-        old = json.loads(cache.read_text())
-        pr = old["result"] if old.get("key") == key else None
-    if pr is None:
-        pr = V.piston_flume(data, mass=None, log=log, extra_gauges=[V.WEC_FLUME_BODY_X])
-        cache.write_text(json.dumps(V._json_clean(dict(key=key, result=pr))))
+    from validation_results import cached
+    pr = cached(cache, key, lambda: V.piston_flume(data, mass=None, log=log, extra_gauges=[V.WEC_FLUME_BODY_X]))
     tp = np.asarray(pr["t"], float)
     a_s, _, n_s = V.heave_amplitude(tp, np.asarray(pr["eta_extra"], float)[:, 0], T, pr["window"])
     log(f"stand-alone, no body: amplitude {a_s:.5f} m at x = {pr['x_body']} m over {n_s} waves, "

@@ -739,7 +739,7 @@ def _wec_standalone(scene: dict, decay_time: float, still_time: float, log) -> d
     body = zone["bodies"][0]
     d = float(scene["flume"]["depth"])
     w = scene["wave"]
-    H, T, ramp = float(w["height"]), float(w["period"]), float(w.get("ramp", 0.0) or 0.0)
+    H, T = float(w["height"]), float(w["period"])
     dp = float(zone["dp"])
     draft0 = float(body["draft"])
     res: dict[str, Any] = dict(dp=dp, draft_nominal=draft0)
