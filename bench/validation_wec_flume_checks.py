@@ -1,17 +1,19 @@
 """Is the stand-alone WEC flume a steady reference? (issue 6, WEC case)
 
-The campaign's stand-alone SPH piston flume (services.broker.validate.piston_flume) holds the body 6 m from
-the piston, with the damping zone 1.5 m behind it, and one heave cycle in its window. The flume is rerun
-here, at the campaign's dp and calibrated stroke, with each of these moved:
+The campaign's stand-alone SPH piston flume (services.broker.validate.piston_flume) holds the body 10 m from
+the piston, with the damping zone 1.5 m behind it; its record ends before the paddle's re-reflection of the
+body's first radiated wave comes back (3 x_b / c_g - T/2). The flume is rerun here, at the campaign's dp and
+calibrated stroke, with one thing changed each time:
 
 * ``gap3``: the damping zone 3 m behind the body instead of 1.5 m (its reflection at the body changes);
-* ``far9``: the body 9 m from the piston, so that the window holds more cycles. The stroke is calibrated
-  again in the empty flume at 9 m, since the SPH wave decays along the flume.
+* ``late``: the same flume with its record run 4 s past its end, so that the re-reflection arrives; the
+  heave of each period, before and after it, is listed (what an end reckoned from the full-height front,
+  ramp + 3 x_b / c_g, let into the session-9 window at 6 m).
 
-    python bench/validation_wec_flume_checks.py --campaign DIR [--checks gap3,far9] [--out runs/wec_flume]
+    python bench/validation_wec_flume_checks.py --campaign DIR [--checks gap3,late] [--out runs/wec_flume]
 
-DIR is a ``wavecouple validate`` folder with a WEC run. This takes ~5 min (gap3) and ~16 min (far9) on one
-core at dp 0.03 m. Result: bench/RESULTS_validation.md, section "WEC flume checks".
+DIR is a ``wavecouple validate`` folder with a WEC run. This takes ~10 min (each check) on one core at
+dp 0.03 m. Result: bench/RESULTS_validation.md, section "WEC flume checks".
 """
 from __future__ import annotations
 
@@ -33,7 +35,7 @@ def main(argv=None) -> int:
 
     p = argparse.ArgumentParser()
     p.add_argument("--campaign", required=True)
-    p.add_argument("--checks", default="gap3,far9")
+    p.add_argument("--checks", default="gap3,late")
     p.add_argument("--out", default="runs/wec_flume")
     a = p.parse_args(argv)
     out = Path(a.out)
@@ -47,21 +49,19 @@ def main(argv=None) -> int:
     mass, scale0 = float(sa["mass_per_width"]), float((sa.get("calibration") or {}).get("stroke_scale", 1.0))
     H, T = float(data["wave"]["height"]), float(data["wave"]["period"])
     key = lambda **k: json.dumps(dict(zone=data["zones"][0], wave=data["wave"], mass=mass, **k), sort_keys=True)  # noqa: E731
-    rows = [("campaign: body at 6 m, damping 1.5 m behind", sa["piston"], scale0)]
+    p0 = sa["piston"]
+    xb = float(p0.get("x_body", V.WEC_FLUME_BODY_X))
+    rows = [(f"campaign: body at {xb:g} m, damping 1.5 m behind", p0, scale0)]
     checks = [c.strip() for c in a.checks.split(",") if c.strip()]
+    late = None
     if "gap3" in checks:
-        r = _cached(out / "gap3.json", key(check="gap3", scale=scale0),
-                    lambda: V.piston_flume(data, mass=mass, log=log, stroke_scale=scale0, damping_gap=3.0))
+        r = _cached(out / "gap3.json", key(check="gap3", scale=scale0, x_body=xb),
+                    lambda: V.piston_flume(data, mass=mass, log=log, stroke_scale=scale0, body_x=xb, damping_gap=3.0))
         rows.append(("damping 3 m behind the body", r, scale0))
-    if "far9" in checks:
-        cal = _cached(out / "far9_empty.json", key(check="far9_empty"),
-                      lambda: V.piston_flume(data, mass=None, log=log, body_x=9.0, extra_gauges=[9.0]))
-        a9, _, _ = V.heave_amplitude(cal["t"], np.asarray(cal["eta_extra"], float)[:, 0], T, cal["window"])
-        s9 = (0.5 * H) / a9
-        log(f"far9 calibration: {a9:.5f} m at 9 m with the Biesel stroke ({a9 / (0.5 * H):.3f} of H/2): x {s9:.3f}")
-        r = _cached(out / "far9.json", key(check="far9", scale=s9),
-                    lambda: V.piston_flume(data, mass=mass, log=log, stroke_scale=s9, body_x=9.0))
-        rows.append((f"body at 9 m (empty-flume wave there {a9 / (0.5 * H):.3f} of H/2)", r, s9))
+    if "late" in checks:
+        t_late = float(p0["t_end"]) + 4.0
+        late = _cached(out / "late.json", key(check="late", scale=scale0, x_body=xb, t_end=t_late),
+                       lambda: V.piston_flume(data, mass=mass, log=log, stroke_scale=scale0, body_x=xb, t_end=t_late))
     ref = sa["piston"]["heave_amp"]
     lines = [f"Command: `python bench/validation_wec_flume_checks.py --campaign {a.campaign} --checks {a.checks}`; "
              f"dp {data['zones'][0]['dp']} m, mass {mass:.2f} kg/m, coupled heave {w['coupled']['heave_amp']:.5f} m.", "",
@@ -71,6 +71,23 @@ def main(argv=None) -> int:
         hv = r["heave_amp"]
         lines.append(f"| {name} | {k:.3f} | {r['window'][0]:.1f}–{r['window'][1]:.1f} | {r.get('n_cycles')} | {hv:.5f} | "
                      f"{100 * (hv / ref - 1):+.1f} % | {100 * (w['coupled']['heave_amp'] / hv - 1):+.1f} % | {r['wall_s']:.0f} |")
+    if late is not None:
+        from services.broker.accuracy import group_velocity
+        t_back = 3.0 * xb / group_velocity(T, float(data["flume"]["depth"]))
+        tl, zl = np.asarray(late["t"], float), np.asarray(late["z"], float)
+        lines += ["", f"`late`: the campaign's flume run to {late['t_end']:.1f} s instead of {p0['t_end']:.1f} s. "
+                  f"The body's first radiated wave is back from the paddle at 3 x_b / c_g = {t_back:.1f} s. "
+                  "Heave of each period (half its crest-to-trough, m):", "",
+                  "| period (s) | heave (m) | vs the campaign's heave | re-reflection in it |", "|---|---|---|---|"]
+        k0 = int(np.ceil((p0["window"][0] - 2 * T) / T))
+        for k in range(k0, int(tl[-1] // T)):
+            m = (tl >= k * T) & (tl < (k + 1) * T)
+            hk = 0.5 * float(zl[m].max() - zl[m].min())
+            lines.append(f"| {k * T:.1f}–{(k + 1) * T:.1f} | {hk:.5f} | {100 * (hk / ref - 1):+.1f} % | "
+                         f"{'yes' if (k + 1) * T > t_back else 'no'} |")
+        hl, _, _ = V.heave_amplitude(tl, zl, T, (tl[-1] - 3 * T, tl[-1]))
+        lines += ["", f"Over the last 3 periods ({tl[-1] - 3 * T:.1f}–{tl[-1]:.1f} s): {hl:.5f} m, "
+                  f"{100 * (hl / ref - 1):+.1f} % against the campaign's window; wall {late['wall_s']:.0f} s."]
     from validation_results import write_section
     print(write_section("WEC flume checks", "\n".join(lines)))
     print("\n".join(lines))

@@ -109,6 +109,31 @@ def test_piston_stroke_limits():
     assert 0.01 / S == pytest.approx(2.0, rel=1e-3)
 
 
+def test_stand_alone_flume_record_ends_before_the_paddle_re_reflection():
+    """The WEC flume's record ends T/2 before the body's first radiated wave is back from the paddle
+    (3 x_b / c_g, c_g from the linear dispersion relation solved here by bisection), and at the flume's
+    body position that still leaves 3 whole periods after the ramp, the travel and 2 periods of start-up
+    (the steady window); at the session-9 position, 6 m, it would leave none."""
+    g, T, d, ramp = 9.81, 1.6, 0.7, 3.2
+    om = 2 * math.pi / T
+    lo, hi = 1e-6, 50.0
+    for _ in range(200):
+        k = 0.5 * (lo + hi)
+        lo, hi = (k, hi) if g * k * math.tanh(k * d) < om ** 2 else (lo, k)
+    cg = 0.5 * (om / k) * (1 + 2 * k * d / math.sinh(2 * k * d))
+    assert cg == pytest.approx(1.4955, abs=1e-3)
+    xb = V.WEC_FLUME_BODY_X
+    t_end = V.flume_record_end(xb, T, d)
+    assert t_end == pytest.approx(3 * xb / cg - T / 2, rel=1e-6)
+    t = np.arange(0.0, t_end + 1e-9, 0.04)
+    w0, w1 = V.steady_window(t, T, ramp, distance=xb, depth=d, n_periods=5)
+    assert w0 == pytest.approx(ramp + xb / cg + 2 * T, rel=1e-3)
+    assert w1 - w0 >= 3 * T
+    t6 = np.arange(0.0, V.flume_record_end(6.0, T, d) + 1e-9, 0.04)
+    with pytest.raises(ValueError):
+        V.steady_window(t6, T, ramp, distance=6.0, depth=d, n_periods=5)
+
+
 def test_heave_amplitude_of_a_sine():
     t = np.arange(0, 16.0, 0.04)
     z = -0.2 + 0.013 * np.sin(2 * math.pi * t / 1.6)

@@ -58,11 +58,16 @@ The heaving cylinder-hemisphere (scenes/wec*.toml).  With
 a still-water run (equilibrium draft), a free-decay run (released 1 dp below
 equilibrium; natural period and damping ratio from a least-squares damped
 cosine), and a stand-alone SPH piston flume (linear Biesel piston, damping zone
-at the far end, body 6 m from the paddle: long enough that the paddle's
-re-reflection of the body's scattered wave does not reach the body within the
-analysis window).  The flume's stroke is calibrated first, as a wave flume's is:
-an empty-flume run measures the wave at the body's place and the stroke is scaled
-to make it H/2 (the Biesel stroke makes ~0.9 of it at these dp).  Their heave
+at the far end, body 10 m from the paddle).  Its record ends before the paddle's
+re-reflection of the body's first radiated wave reaches the body: the body starts
+to move as soon as the front of the ramped train arrives (x_b / c_g), so that wave
+is back at 3 x_b / c_g, whatever the ramp; at 10 m this leaves 3 steady periods
+after the ramp, the travel and two periods of start-up.  (At 6 m, with the end
+reckoned from the full-height front, ramp + 3 x_b / c_g, the last 1.4 s of the
+window held the re-reflection: bench/VALIDATION_HISTORY.md, addendum 8.)  The
+flume's stroke is calibrated first, as a wave flume's is: an empty-flume run
+measures the wave at the body's place and the stroke is scaled to make it H/2 (the
+Biesel stroke makes ~0.87 of it there at these dp).  Their heave
 amplitudes, the coupled run's, the difference and the cost ratio (coupled wall
 time / stand-alone SPH wall time, per simulated second; the calibration, once per
 wave, not counted) are reported.
@@ -90,7 +95,7 @@ from .interface import smoothing_length
 
 __all__ = ["run_validation", "TABLE_II", "PAPER_TABLE_III", "REFERENCE_THEORY", "WAVE_CASES",
            "reflection_gauges", "analyse_wave_case", "reflection_analysis", "fit_decay",
-           "piston_stroke", "heave_amplitude", "preset_scene"]
+           "piston_stroke", "heave_amplitude", "preset_scene", "flume_record_end"]
 
 REPO = Path(__file__).resolve().parents[2]
 SCENES = REPO / "scenes"
@@ -127,28 +132,31 @@ _ONE_THREAD = ["zones.0.sph.threads=1"]
 # dp: the scenes' own (I 0.04, II/III 0.05, IV 0.03, WEC 0.04); at the fine preset's dp (I 0.02,
 # II/III 0.025, IV 0.015, WEC 0.03) the cost on 1 core (≈ 96, 49, 34, 68 and 20 s per simulated s
 # with the session-4 SPH, plus 2.3x that for the WEC's stand-alone flume) does not fit CI.
-# run.duration: the shipped 12 s end before the wave train is steady at the zone centre
+# run.duration: the WEC's heave is steady from ~12 s (its wave travels from the generation zone's
+# effective source, 8.7 m upstream, at c_g 1.50 m/s, after a 3.2 s ramp): 22 s leaves its last 5 periods
+WEC_DURATION_S = 22.0
+# the shipped 12 s end before the wave train is steady at the zone centre
 # (effective_source + travel + start-up ≈ 10.7–11.9 s): 18 s leaves 3 whole periods.
 QUICK_OVERRIDES: dict[str, list[str]] = {
     "I": ["zones.0.dp=0.04", "run.duration=18"] + _ONE_THREAD,
     "II": ["zones.0.dp=0.05", "run.duration=18"] + _ONE_THREAD,
     "III": ["zones.0.dp=0.05", "run.duration=18"] + _ONE_THREAD,
     "IV": ["zones.0.dp=0.03", "run.duration=18"] + _ONE_THREAD,
-    "WEC": ["zones.0.dp=0.04", "run.duration=16"] + _ONE_THREAD,
+    "WEC": ["zones.0.dp=0.04", f"run.duration={WEC_DURATION_S:g}"] + _ONE_THREAD,
 }
 # fine: the quick scenes at half their SPH dp (WEC 3/4 of it: its stand-alone flume costs 2.3x the coupled
 # run), the finest that fits this machine (the paper's Table II dp does not: see
 # bench/validation_paper_cost.py); records as quick.  About 15–45 min per case on one core.
 FINE_DP = {"I": 0.02, "II": 0.025, "III": 0.025, "IV": 0.015, "WEC": 0.03}
 FINE_OVERRIDES: dict[str, list[str]] = {
-    c: [f"zones.0.dp={FINE_DP[c]}", f"run.duration={16 if c == 'WEC' else 18}"] + _ONE_THREAD for c in ALL_CASES}
+    c: [f"zones.0.dp={FINE_DP[c]}", f"run.duration={WEC_DURATION_S if c == 'WEC' else 18:g}"] + _ONE_THREAD for c in ALL_CASES}
 PAPER_OVERRIDES: dict[str, list[str]] = {c: [] for c in ALL_CASES}
 PRESETS: dict[str, dict[str, list[str]]] = dict(quick=QUICK_OVERRIDES, fine=FINE_OVERRIDES, paper=PAPER_OVERRIDES)
 QUICK_NOTES = ("quick preset: the shipped scenes/*_quick.toml — the paper's domain (50 m flume, "
                "generation 0–20 m, zone 20–25 m, absorption 30–50 m) and far field (dx 0.1 m, 10 σ levels, "
                "6th order, dt 0.05 s), but coarse SPH dp (I 0.04, II 0.05, III 0.05, IV 0.03, WEC 0.04 m instead "
                "of Table II's 0.002/0.01/0.01/0.005/0.01, for time on 2 shared cores; the fine preset halves them), coefsound 10 instead of 20, a 2 s ramp "
-               "(WEC 3.2 s) and 18 s records (WEC 16 s) instead of 40 s (the shipped quick scenes' 12 s end "
+               "(WEC 3.2 s) and 18 s records (WEC 22 s) instead of 40 s (the shipped quick scenes' 12 s end "
                "before the wave is steady at the zone centre), so the steady window holds the last 3 waves, "
                "and the absorber's reflection does not come back to the zone within the record.")
 FINE_NOTES = ("fine preset: the shipped scenes/*_quick.toml at SPH dp I 0.02, II 0.025, III 0.025, "
@@ -156,7 +164,7 @@ FINE_NOTES = ("fine preset: the shipped scenes/*_quick.toml at SPH dp I 0.02, II
               "0.002/0.01/0.01/0.005/0.01, the finest that fits this machine; the paper preset's measured cost "
               "is in bench/validation_paper_cost.json), in the paper's domain (50 m flume, generation 0–20 m, "
               "zone 20–25 m, absorption 30–50 m) and far field (dx 0.1 m, 10 σ levels, 6th order, dt 0.05 s); "
-              "coefsound 10 instead of 20, a 2 s ramp (WEC 3.2 s) and 18 s records (WEC 16 s) instead of 40 s, "
+              "coefsound 10 instead of 20, a 2 s ramp (WEC 3.2 s) and 18 s records (WEC 22 s) instead of 40 s, "
               "so the steady window holds the last 3 waves and the absorber's reflection does not come back "
               "to the zone within the record.")
 NOTES = dict(quick=QUICK_NOTES, fine=FINE_NOTES)
@@ -633,7 +641,7 @@ def run_wec_standalone(scene: dict, out_dir: Path, *, decay_time: float = 4.0, s
 
     out_dir.mkdir(parents=True, exist_ok=True)
     key = _standalone_key(dict(zone=scene["zones"][0], wave=scene["wave"], depth=scene["flume"]["depth"],
-                               dt=scene["farfield"]["dt"], decay_time=decay_time, still_time=still_time, version=2))
+                               dt=scene["farfield"]["dt"], decay_time=decay_time, still_time=still_time, version=3))
     cache = out_dir / "standalone.json"
     if reuse and cache.exists():
         try:
@@ -648,14 +656,24 @@ def run_wec_standalone(scene: dict, out_dir: Path, *, decay_time: float = 4.0, s
     return res
 
 
-WEC_FLUME_BODY_X = 6.0  # m from the piston: the body's place in the stand-alone flume
+WEC_FLUME_BODY_X = 10.0  # m from the piston: the body's place in the stand-alone flume (3 clean periods)
+
+
+def flume_record_end(body_x: float, period: float, depth: float) -> float:
+    """End (s) of the stand-alone piston flume's record: half a period before the paddle's re-reflection
+    of the body's first radiated wave reaches the body.  The body moves from the front of the ramped
+    train on (x_b / c_g, whatever the ramp), so that wave is back at 3 x_b / c_g (c_g: linear, at
+    ``depth``)."""
+    return 3.0 * float(body_x) / group_velocity(period, depth) - 0.5 * float(period)
 
 
 def piston_flume(scene: dict, *, mass: float | None, log=print, extra_gauges: list[float] | None = None,
-                 stroke_scale: float = 1.0, body_x: float = WEC_FLUME_BODY_X, damping_gap: float = 1.5) -> dict:
+                 stroke_scale: float = 1.0, body_x: float = WEC_FLUME_BODY_X, damping_gap: float = 1.5,
+                 t_end: float | None = None) -> dict:
     """The WEC scene's stand-alone SPH piston flume (module doc): linear Biesel piston at x = 0, the
-    body at x = 6 m (``mass`` per unit width; None: the empty flume, the same wave without the body),
-    damping zone from 1.5 m behind it; run until the paddle's re-reflection would reach the body.
+    body at x = 10 m (``mass`` per unit width; None: the empty flume, the same wave without the body),
+    damping zone from 1.5 m behind it; run until the paddle's re-reflection of the body's first radiated
+    wave would reach the body (``t_end`` = 3 x_b / c_g − T/2 unless given: a later end lets it in).
     ``stroke_scale`` multiplies the Biesel stroke (a calibration, :func:`_wec_standalone`); ``body_x`` (m from
     the piston) and ``damping_gap`` (m from the body to the damping zone) move them (the flume's own checks).
     Returns the run's record: heave (with the body), the separation of the incident wave at the gauges
@@ -676,8 +694,8 @@ def piston_flume(scene: dict, *, mass: float | None, log=print, extra_gauges: li
     gauges = [xb + o for o in (body.get("gauges") or [-1.1, -0.7, -0.35, 1.3])]
     up, _ = reflection_gauges(L, (xb - 1.5, xb + 1.5), gap_up=0.0)
     extra = list(extra_gauges or [])
-    cg = group_velocity(T, d)
-    t_end = ramp + 3.0 * xb / cg - 0.5 * T        # before the paddle's re-reflection reaches the body
+    if t_end is None:
+        t_end = flume_record_end(xb, T, d)
     nf = NearField(x0=0.0, x1=x1, bodies=[_body_dict(body, x=xb, mass=mass)] if mass is not None else [],
                    damping=[dict(x_start=xb + damping_gap, x_end=x1)], **base)
     om = 2 * math.pi / T
@@ -1184,7 +1202,7 @@ def render_markdown(preset: str, results: dict, meta: dict) -> str:
                   + f", stroke {p.get('stroke', 0) * 1000:.1f} mm) at x = 0, body at x = {p.get('x_body')} m, damping zone from "
                   f"x = {p.get('damping_from', p.get('x_body', 0) + 1.5):g} m to the end; {p.get('particles')} particles; window "
                   f"{p.get('window', [0, 0])[0]:.2f}–{p.get('window', [0, 0])[1]:.2f} s (ends before the paddle's "
-                  "re-reflection of the body's scattered wave reaches the body).", ""]
+                  "re-reflection of the body's first radiated wave reaches the body).", ""]
         for k in ("notes",):
             for n in r.get(k, []):
                 L.append(f"- {n}")
