@@ -72,8 +72,7 @@ def main(argv=None) -> int:
         lines.append(f"| {name} | {k:.3f} | {r['window'][0]:.1f}–{r['window'][1]:.1f} | {r.get('n_cycles')} | {hv:.5f} | "
                      f"{100 * (hv / ref - 1):+.1f} % | {100 * (w['coupled']['heave_amp'] / hv - 1):+.1f} % | {r['wall_s']:.0f} |")
     if late is not None:
-        from services.broker.accuracy import group_velocity
-        t_back = 3.0 * xb / group_velocity(T, float(data["flume"]["depth"]))
+        t_back = V.flume_record_end(xb, T, float(data["flume"]["depth"])) + 0.5 * T  # 3 x_b / c_g
         tl, zl = np.asarray(late["t"], float), np.asarray(late["z"], float)
         lines += ["", f"`late`: the campaign's flume run to {late['t_end']:.1f} s instead of {p0['t_end']:.1f} s. "
                   f"The body's first radiated wave is back from the paddle at 3 x_b / c_g = {t_back:.1f} s. "

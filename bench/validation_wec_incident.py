@@ -73,7 +73,8 @@ def main(argv=None) -> int:
     # stand-alone piston flume, no body
     cache = out / "standalone_empty.json"
     key = json.dumps(dict(zone=zone, wave=data["wave"], depth=data["flume"]["depth"], dt=data["farfield"]["dt"],
-                          x_body=V.WEC_FLUME_BODY_X, end="3xb/cg-T/2"), sort_keys=True)
+                          x_body=V.WEC_FLUME_BODY_X,
+                          t_end=V.flume_record_end(V.WEC_FLUME_BODY_X, T, float(data["flume"]["depth"]))), sort_keys=True)
     from validation_results import cached
     pr = cached(cache, key, lambda: V.piston_flume(data, mass=None, log=log, extra_gauges=[V.WEC_FLUME_BODY_X]))
     tp = np.asarray(pr["t"], float)
