@@ -6,9 +6,10 @@
   still enforced on top of it.
 * :class:`Link` wraps a session: typed :meth:`Link.publish` of :mod:`schemas.messages` models
   (RELIABLE, congestion control BLOCK, one declared publisher per key),
-  :meth:`Link.subscribe` into a :class:`queue.Queue` (the Zenoh callback only enqueues raw
-  bytes; decoding happens in the consumer), liveliness tokens and a liveliness watch whose
-  events land in the same queue.
+  :meth:`Link.subscribe` into a :class:`queue.SimpleQueue` (the Zenoh callback only enqueues raw
+  bytes; decoding happens in the consumer; the C ``SimpleQueue`` wakes a waiting consumer in about
+  half the time ``queue.Queue`` takes: bench/RESULTS_coupling.md, session 11), liveliness tokens
+  and a liveliness watch whose events land in the same queue.
 
 Queue items are :class:`Inbound` tuples ``(kind, key, payload, t_recv)`` with ``kind`` one of
 ``"msg"`` (payload: bytes), ``"alive"`` / ``"dead"`` (payload: None).
@@ -121,9 +122,9 @@ def open_router(listen: str | Iterable[str] | None = None, *, config_file=None, 
 class Link:
     """Typed publish / subscribe / liveliness over one session."""
 
-    def __init__(self, session: zenoh.Session, inbox: "queue.Queue[Inbound] | None" = None):
+    def __init__(self, session: zenoh.Session, inbox: "queue.SimpleQueue[Inbound] | None" = None):
         self.session = session
-        self.inbox: queue.Queue[Inbound] = inbox if inbox is not None else queue.Queue()
+        self.inbox: queue.SimpleQueue[Inbound] = inbox if inbox is not None else queue.SimpleQueue()
         self._pubs: dict[str, zenoh.Publisher] = {}
         self._subs: list = []
         self._tokens: list = []
@@ -152,7 +153,7 @@ class Link:
         self.publisher(key).put(data)
 
     # ---- subscribing
-    def subscribe(self, keyexpr: str, q: "queue.Queue[Inbound] | None" = None, *, remote_only: bool = True):
+    def subscribe(self, keyexpr: str, q: "queue.SimpleQueue[Inbound] | None" = None, *, remote_only: bool = True):
         """Raw payloads on ``keyexpr`` go to ``q`` (default: this link's inbox) as Inbound('msg', ...)."""
         target = q if q is not None else self.inbox
 
@@ -171,7 +172,7 @@ class Link:
         self._tokens.append(tok)
         return tok
 
-    def watch_alive(self, keyexpr: str, q: "queue.Queue[Inbound] | None" = None, *, history: bool = True):
+    def watch_alive(self, keyexpr: str, q: "queue.SimpleQueue[Inbound] | None" = None, *, history: bool = True):
         """Liveliness changes under ``keyexpr`` → Inbound('alive'|'dead', key, None, t)."""
         target = q if q is not None else self.inbox
 

@@ -200,7 +200,7 @@ class ServiceLink:
 
     # ---- joining
     def _find_run(self) -> str:
-        q: queue.Queue[Inbound] = queue.Queue()
+        q: queue.SimpleQueue[Inbound] = queue.SimpleQueue()
         sub = self.link.subscribe(keys.announce_any(), q)
         deadline = time.monotonic() + self.wait_s
         try:
