@@ -199,3 +199,28 @@ def test_fine_preset_is_finer_than_quick():
         fine = V.preset_scene(c, "fine")[1]["zones"][0]["dp"]
         assert fine < V.preset_scene(c, "quick")[1]["zones"][0]["dp"]
         assert fine >= V.preset_scene(c, "paper")[1]["zones"][0]["dp"]
+
+
+def test_linear_wec_reference_and_its_table():
+    """The WEC case's linear potential-flow column: the shipped scene's buoy, the SPH free decay's
+    extra damping (b_extra = 2 (ζ − ζ_rad)(m + a) ω_n) lowering the response and taking energy out
+    of the wave, and the table that sets both SPH models against it."""
+    _, data = V.preset_scene("WEC", "quick")
+    lin = V.linear_wec_reference(data, {"zeta": 0.167, "T_n": 1.25})
+    assert 1.1 < lin["T_n"] < 1.4 and 0 < lin["zeta_rad"] < 0.167
+    assert lin["R"] ** 2 + lin["T"] ** 2 == pytest.approx(1.0, abs=0.01)  # no loss without extra damping
+    assert lin["R_damped"] ** 2 + lin["T_damped"] ** 2 < 0.95
+    wn = 2 * math.pi / lin["T_n"]
+    assert lin["b_extra"] > 0
+    # the damped response is the undamped one with the extra damper: |C − ω²(m+a) − iω(b+b_x)| scales it
+    w = 2 * math.pi / lin["period"]
+    re = lin["stiffness"] - w * w * (lin["mass"] + lin["added_mass"])
+    scale = abs(complex(re, -w * lin["damping"])) / abs(complex(re, -w * (lin["damping"] + lin["b_extra"])))
+    assert lin["rao_damped"] == pytest.approx(lin["rao"] * scale, rel=1e-9)
+    assert wn > w  # the buoy is stiffer than the wave: below resonance
+    res = {"WEC": dict(linear=lin, coupled=dict(heave_amp=0.9 * lin["rao_damped"] * 0.02, incident_amp=0.02),
+                       standalone=dict(piston=dict(heave_amp=1.1 * lin["rao_damped"] * 0.02, incident_amp=0.02),
+                                       decay=dict(T_n=1.25, zeta=0.167)))}
+    md = V.render_markdown("quick", res, {})
+    row = next(line for line in md.splitlines() if line.startswith("| heave / incident amplitude at T = 1.6 s"))
+    assert "(-10.0 %)" in row and "(+10.0 %)" in row, row

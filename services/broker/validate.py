@@ -70,7 +70,10 @@ measures the wave at the body's place and the stroke is scaled to make it H/2 (t
 Biesel stroke makes ~0.87 of it there at these dp).  Their heave
 amplitudes, the coupled run's, the difference and the cost ratio (coupled wall
 time / stand-alone SPH wall time, per simulated second; the calibration, once per
-wave, not counted) are reported.
+wave, not counted) are reported.  Beside them stands what linear potential flow says of the same
+section (services/waves/floating.py, a radiation–diffraction panel method, no SPH in it): natural
+period, radiation damping, heave per unit incident amplitude, and the same again with the damping
+of the SPH free decay beyond the radiation damping added as a linear damper.
 
 Everything is computed from files on disk; a case that fails is reported as
 failed and the campaign goes on (exit code 1 if any case failed).
@@ -949,6 +952,32 @@ def run_wave_case(case: str, preset: str, out_dir: Path, extra: list[str] | None
     return info
 
 
+def linear_wec_reference(scene: dict, decay: dict | None = None) -> dict:
+    """What linear potential flow says of the scene's first body (services/waves/floating.py: a
+    radiation–diffraction panel method, independent of SPH): natural period, radiation damping ratio,
+    heave per incident amplitude at the wave's period, and the freely heaving body's |R| and |T|.
+    With a free ``decay`` fit (T_n, ζ of an SPH free-decay run) the same again with the damping the
+    decay shows beyond the radiation damping added as a linear damper, b_extra = 2 (ζ − ζ_rad)(m + a) ω_n."""
+    from services.waves.floating import Section, heave_response, natural_period
+
+    body = scene["zones"][0]["bodies"][0]
+    sec = Section(shape=str(body["shape"]), width=float(body["width"]), draft=float(body["draft"]))
+    depth, rho, g = float(scene["flume"]["depth"]), 1000.0, 9.81
+    omega = 2 * math.pi / float(scene["wave"]["period"])
+    Tn, zeta = natural_period(sec, depth=depth, rho=rho, g=g)
+    r = heave_response(sec, omega=omega, depth=depth, rho=rho, g=g)
+    out = dict(period=2 * math.pi / omega, T_n=Tn, zeta_rad=zeta, rao=abs(r.rao()), added_mass=r.added_mass, damping=r.damping,
+               mass=r.mass, stiffness=r.stiffness, R=abs(r.reflection()), T=abs(r.transmission()),
+               R_fixed=abs(r.reflection_fixed), panels=r.panels)
+    if decay and decay.get("zeta") is not None and float(decay["zeta"]) > zeta:
+        wn = 2 * math.pi / Tn
+        rn = heave_response(sec, omega=wn, depth=depth, rho=rho, g=g)
+        b_extra = 2 * (float(decay["zeta"]) - zeta) * (rn.mass + rn.added_mass) * wn
+        out.update(zeta_decay=float(decay["zeta"]), b_extra=b_extra, rao_damped=abs(r.rao(b_extra)),
+                   R_damped=abs(r.reflection(b_extra)), T_damped=abs(r.transmission(b_extra)))
+    return out
+
+
 def run_wec_case(preset: str, out_dir: Path, extra: list[str] | None = None, log=print,
                  reuse: bool = False) -> dict:
     scene, data = preset_scene("WEC", preset, extra)
@@ -1002,6 +1031,10 @@ def run_wec_case(preset: str, out_dir: Path, extra: list[str] | None = None, log
     except Exception as e:  # noqa: BLE001
         info["standalone_error"] = f"{type(e).__name__}: {e}"
         info["traceback"] = traceback.format_exc()
+    try:
+        info["linear"] = linear_wec_reference(data, (info.get("standalone") or {}).get("decay"))
+    except Exception as e:  # noqa: BLE001
+        info.setdefault("notes", []).append(f"linear reference: {type(e).__name__}: {e}")
     c, s = info.get("coupled"), info.get("standalone", {}).get("piston")
     if c and s:
         info["heave_diff_percent"] = 100.0 * (c["heave_amp"] - s["heave_amp"]) / s["heave_amp"]
@@ -1203,6 +1236,24 @@ def render_markdown(preset: str, results: dict, meta: dict) -> str:
                   f"x = {p.get('damping_from', p.get('x_body', 0) + 1.5):g} m to the end; {p.get('particles')} particles; window "
                   f"{p.get('window', [0, 0])[0]:.2f}–{p.get('window', [0, 0])[1]:.2f} s (ends before the paddle's "
                   "re-reflection of the body's first radiated wave reaches the body).", ""]
+        lin = r.get("linear") or {}
+        if lin:
+            ratio = lambda d: d["heave_amp"] / d["incident_amp"] if d.get("heave_amp") and d.get("incident_amp") else None  # noqa: E731
+            rc_, rs_ = ratio(c), ratio(p)
+            ref = lin.get("rao_damped")
+            pct = lambda v: _f(100.0 * (v - ref) / ref if (v is not None and ref) else None, "+.1f")  # noqa: E731
+            L += ["Linear potential flow, as an independent reference (services/waves/floating.py: a 2D "
+                  f"radiation–diffraction panel method, {lin.get('panels')} panels; no viscosity, no separation, "
+                  "linear wave): ", "",
+                  "| quantity | linear potential flow | with the SPH free decay's damping | coupled | stand-alone SPH |",
+                  "|---|---|---|---|---|",
+                  f"| natural period T_n (s) | {_f(lin.get('T_n'), '.3f')} | | | {_f(dcy.get('T_n'), '.3f')} (free decay) |",
+                  f"| damping ratio ζ | {_f(lin.get('zeta_rad'), '.3f')} (radiation) | {_f(lin.get('zeta_decay'), '.3f')} | | |",
+                  f"| heave / incident amplitude at T = {_f(lin.get('period'), 'g')} s"
+                  f" | {_f(lin.get('rao'), '.3f')} | {_f(ref, '.3f')} | {_f(rc_, '.3f')} ({pct(rc_)} %) | "
+                  f"{_f(rs_, '.3f')} ({pct(rs_)} %) |",
+                  f"| heaving body's reflection / transmission | {_f(lin.get('R'), '.2f')} / {_f(lin.get('T'), '.2f')} | "
+                  f"{_f(lin.get('R_damped'), '.2f')} / {_f(lin.get('T_damped'), '.2f')} | | |", ""]
         for k in ("notes",):
             for n in r.get(k, []):
                 L.append(f"- {n}")
