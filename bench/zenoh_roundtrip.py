@@ -2,7 +2,7 @@
 run makes them (a router session in this process, like the broker's; a client session in a child that
 echoes every payload back; reliable, express publishers; loopback only).
 
-    python bench/zenoh_roundtrip.py [--sizes 1000 2600] [--n 2000] [--gaps-ms 0 25 100]
+    python bench/zenoh_roundtrip.py [--sizes 1000 2600] [--n 2000] [--gaps-ms 0 25 100 (the default)]
 
 Prints the median and 99th percentile round trip per payload size (bench/RESULTS_coupling.md, session 5)
 and per idle gap: with ``--gaps-ms`` both processes sleep that long before each round trip, as the
@@ -43,7 +43,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--sizes", type=int, nargs="+", default=[1000, 2600])
     ap.add_argument("--n", type=int, default=2000)
-    ap.add_argument("--gaps-ms", type=float, nargs="+", default=[0.0],
+    ap.add_argument("--gaps-ms", type=float, nargs="+", default=[0.0, 25.0, 100.0],
                     help="idle time before each round trip, ms (a solver's compute); --n is capped at 400 when > 0")
     ap.add_argument("--echo", help=argparse.SUPPRESS)
     a = ap.parse_args(argv)

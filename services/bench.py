@@ -22,7 +22,7 @@ SPEED = {
     "farfield_speed.py": ["--nx", "101", "201", "--steps", "10"],
     "nearfield_speed.py": ["--sizes", "10000", "--threads", "1", "--steps", "3", "--reps", "1", "--no-write"],
     "coupling_overhead.py": ["--steps", "100", "--zones", "1", "--modes", "two-way"],
-    "zenoh_roundtrip.py": ["--n", "100"],
+    "zenoh_roundtrip.py": ["--n", "100", "--gaps-ms", "0", "5"],
 }
 
 
