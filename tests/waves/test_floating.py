@@ -100,3 +100,14 @@ def test_natural_period_is_where_stiffness_meets_inertia():
 def test_bad_sections_are_refused_by_name(kw, field):
     with pytest.raises(ValueError, match=field):
         Section(**kw)
+
+
+@pytest.mark.parametrize("section", [Section(shape="box", width=0.4, draft=0.2),
+                                     Section(shape="circle", width=0.4, draft=0.2),
+                                     Section(shape="circle", width=0.4, draft=0.3)], ids=lambda s: f"{s.shape}-{s.draft}")
+def test_every_shape_conserves_energy_and_meets_haskind(section):
+    r = heave_response(section, omega=OMEGA, depth=DEPTH, panel=0.01, panel_far=0.05)
+    assert abs(r.reflection_fixed) ** 2 + abs(r.transmission_fixed) ** 2 == pytest.approx(1.0, abs=0.01)
+    assert abs(r.reflection()) ** 2 + abs(r.transmission()) ** 2 == pytest.approx(1.0, abs=0.01)
+    assert r.damping == pytest.approx(r.damping_flux, rel=0.005)
+    assert abs(r.excitation - r.haskind) < 0.002 * abs(r.excitation)
