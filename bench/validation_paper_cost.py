@@ -79,19 +79,24 @@ def main(argv=None) -> int:
     a = p.parse_args(argv)
     cases = ["II", "IV"] if a.quick else a.cases.split(",")
     steps = 2 if a.quick else a.steps
-    rows = []
+    # cases not measured now keep their last figures (a re-measured case replaces its row)
+    path = HERE / "validation_paper_cost.json"
+    kept = {r["case"]: r for r in (json.loads(path.read_text()) if path.exists() and not a.quick else [])}
     for c in cases:
         r = measure(c, steps, a.threads, a.ff_seconds)
         print(json.dumps(r), flush=True)
-        rows.append(r)
-    (HERE / "validation_paper_cost.json").write_text(json.dumps(rows, indent=1))
+        kept[c] = r
+    order = ["I", "II", "III", "IV", "WEC"]
+    rows = sorted(kept.values(), key=lambda r: order.index(r["case"]) if r["case"] in order else len(order))
+    path.write_text(json.dumps(rows, indent=1))
     from validation_results import write_section
     import os
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    lines = [f"Measured by `python bench/validation_paper_cost.py --steps {steps} --ff-seconds {a.ff_seconds:g}` "
-             f"on this machine ({os.cpu_count()} cores, {a.threads} thread; load average {load:.1f} at the end: the "
-             "cores were shared, so these are upper values): the SPH zone of each shipped paper scene (Table II dp, "
-             "coefsound 20, zone 20–25 m) timed over a few sub-steps after warm-up, times the sub-steps per "
+    lines = [f"Measured by `python bench/validation_paper_cost.py --cases {','.join(cases)} --steps {steps} "
+             f"--ff-seconds {a.ff_seconds:g}` on this machine ({os.cpu_count()} cores, {a.threads} thread; load average "
+             f"{load:.1f} at the end; rows of cases not named there keep their earlier figures, see "
+             "bench/validation_paper_cost.json): the SPH zone of each shipped paper scene (Table II dp, "
+             "coefsound 20, the scene's zone: 20–25 m for the waves, 20.5–24.5 m for the WEC) timed over a few sub-steps after warm-up, times the sub-steps per "
              "simulated second the solver chose (CFL 0.2, still water; the wave adds little); the far field "
              f"timed over {a.ff_seconds:g} simulated s alone. Estimated coupled wall = 40 s × (SPH + far field) "
              "per simulated s (messaging adds < 1 %).", "",
