@@ -156,7 +156,7 @@ FINE_OVERRIDES: dict[str, list[str]] = {
 PAPER_OVERRIDES: dict[str, list[str]] = {c: [] for c in ALL_CASES}
 PRESETS: dict[str, dict[str, list[str]]] = dict(quick=QUICK_OVERRIDES, fine=FINE_OVERRIDES, paper=PAPER_OVERRIDES)
 QUICK_NOTES = ("quick preset: the shipped scenes/*_quick.toml — the paper's domain (50 m flume, "
-               "generation 0–20 m, zone 20–25 m, absorption 30–50 m) and far field (dx 0.1 m, 10 σ levels, "
+               "generation 0–20 m, zone 20–25 m (WEC 20.5–24.5 m), absorption 30–50 m) and far field (dx 0.1 m, 10 σ levels, "
                "6th order, dt 0.05 s), but coarse SPH dp (I 0.04, II 0.05, III 0.05, IV 0.03, WEC 0.04 m instead "
                "of Table II's 0.002/0.01/0.01/0.005/0.01, for time on 2 shared cores; the fine preset halves them), coefsound 10 instead of 20, a 2 s ramp "
                "(WEC 3.2 s) and 18 s records (WEC 22 s) instead of 40 s (the shipped quick scenes' 12 s end "
@@ -166,7 +166,7 @@ FINE_NOTES = ("fine preset: the shipped scenes/*_quick.toml at SPH dp I 0.02, II
               "IV 0.015, WEC 0.03 m (twice as fine as the quick preset, the WEC 4/3; 2–10× coarser than Table II's "
               "0.002/0.01/0.01/0.005/0.01, the finest that fits this machine; the paper preset's measured cost "
               "is in bench/validation_paper_cost.json), in the paper's domain (50 m flume, generation 0–20 m, "
-              "zone 20–25 m, absorption 30–50 m) and far field (dx 0.1 m, 10 σ levels, 6th order, dt 0.05 s); "
+              "zone 20–25 m (WEC 20.5–24.5 m), absorption 30–50 m) and far field (dx 0.1 m, 10 σ levels, 6th order, dt 0.05 s); "
               "coefsound 10 instead of 20, a 2 s ramp (WEC 3.2 s) and 18 s records (WEC 22 s) instead of 40 s, "
               "so the steady window holds the last 3 waves and the absorber's reflection does not come back "
               "to the zone within the record.")
