@@ -971,8 +971,7 @@ def linear_wec_reference(scene: dict, decay: dict | None = None) -> dict:
                R_fixed=abs(r.reflection_fixed), panels=r.panels)
     if decay and decay.get("zeta") is not None and float(decay["zeta"]) > zeta:
         wn = 2 * math.pi / Tn
-        rn = heave_response(sec, omega=wn, depth=depth, rho=rho, g=g)
-        b_extra = 2 * (float(decay["zeta"]) - zeta) * (rn.mass + rn.added_mass) * wn
+        b_extra = 2 * (float(decay["zeta"]) - zeta) * r.stiffness / wn  # (m + a(ω_n)) ω_n² = C at resonance
         out.update(zeta_decay=float(decay["zeta"]), b_extra=b_extra, rao_damped=abs(r.rao(b_extra)),
                    R_damped=abs(r.reflection(b_extra)), T_damped=abs(r.transmission(b_extra)))
     return out
