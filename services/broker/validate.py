@@ -1203,6 +1203,9 @@ def render_markdown(preset: str, results: dict, meta: dict) -> str:
         c = r.get("coupled") or {}
         p = sa.get("piston") or {}
         dcy = sa.get("decay") or {}
+        # heave per unit incident amplitude (separation), each model's own
+        per_wave = lambda d: d["heave_amp"] / d["incident_amp"] if d.get("heave_amp") and d.get("incident_amp") else None  # noqa: E731
+        rc_, rs_ = per_wave(c), per_wave(p)
         L += ["## WEC (section III.C)", "",
               "| quantity | coupled (2-way) | stand-alone SPH | difference |", "|---|---|---|---|",
               f"| dp (m) | {sa.get('dp', '–')} | {sa.get('dp', '–')} | |",
@@ -1214,9 +1217,7 @@ def render_markdown(preset: str, results: dict, meta: dict) -> str:
               f"{_f(p.get('incident_amp'), '.5f')} | |",
               f"| heave amplitude in the regular wave (m) | {_f(c.get('heave_amp'), '.5f')} | "
               f"{_f(p.get('heave_amp'), '.5f')} | {_f(r.get('heave_diff_percent'), '+.1f')} % |",
-              f"| heave amplitude / incident amplitude | "
-              f"{_f(c['heave_amp'] / c['incident_amp'] if c.get('incident_amp') and c.get('heave_amp') else None, '.3f')} | "
-              f"{_f(p['heave_amp'] / p['incident_amp'] if p.get('incident_amp') and p.get('heave_amp') else None, '.3f')} | |",
+              f"| heave amplitude / incident amplitude | {_f(rc_, '.3f')} | {_f(rs_, '.3f')} | |",
               f"| wall time (s) / simulated (s) | {_f(r.get('wall_coupled_s'), '.0f')} / {r.get('duration')} | "
               f"{_f(p.get('wall_s'), '.0f')} / {_f(p.get('t_end'), '.1f')} | cost ratio "
               f"(coupled / stand-alone, per simulated s) {_f(r.get('cost_ratio'), '.2f')} |",
@@ -1237,8 +1238,6 @@ def render_markdown(preset: str, results: dict, meta: dict) -> str:
                   "re-reflection of the body's first radiated wave reaches the body).", ""]
         lin = r.get("linear") or {}
         if lin:
-            ratio = lambda d: d["heave_amp"] / d["incident_amp"] if d.get("heave_amp") and d.get("incident_amp") else None  # noqa: E731
-            rc_, rs_ = ratio(c), ratio(p)
             ref = lin.get("rao_damped")
             pct = lambda v: _f(100.0 * (v - ref) / ref if (v is not None and ref) else None, "+.1f")  # noqa: E731
             L += ["Linear potential flow, as an independent reference (services/waves/floating.py: a 2D "

@@ -65,12 +65,19 @@ class Section:
         if self.shape == "circle" and self.draft > self.width:
             raise ValueError(f"Section: a circle's draft {self.draft} m exceeds its diameter {self.width} m")
 
+    def _cap(self) -> tuple[float, float, float]:
+        """A circle's (R, c, θ): radius, centre height above the waterline, and the half-angle of the
+        submerged arc measured from the bottom."""
+        R = 0.5 * self.width
+        c = R - self.draft
+        return R, c, math.acos(max(-1.0, min(1.0, c / R)))
+
     @property
     def waterplane(self) -> float:
         """Waterplane width W, m (hydrostatic stiffness C = ρ g W per unit width)."""
         if self.shape == "circle":
-            R, c = 0.5 * self.width, 0.5 * self.width - self.draft  # centre above the waterline by c
-            return 2.0 * math.sqrt(max(R * R - c * c, 0.0))
+            R, _, th = self._cap()
+            return 2.0 * R * math.sin(th)
         return self.width
 
     @property
@@ -81,8 +88,7 @@ class Section:
             return self.width * self.draft
         if self.shape == "cylinder-hemisphere":
             return self.width * (self.draft - R) + 0.5 * math.pi * R * R
-        c = R - self.draft  # circle: segment below z = 0, centre at z = c
-        th = math.acos(max(-1.0, min(1.0, c / R)))  # half-angle of the submerged arc from the bottom
+        _, _, th = self._cap()  # circle: the segment below z = 0
         return R * R * (th - math.sin(th) * math.cos(th))
 
     def outline(self, panel: float) -> np.ndarray:
@@ -90,11 +96,9 @@ class Section:
         left one (−W/2, 0), at most about ``panel`` apart."""
         R = 0.5 * self.width
         if self.shape == "circle":
-            c = R - self.draft
-            th = math.acos(max(-1.0, min(1.0, c / R)))
+            _, c, th = self._cap()
             n = max(8, int(math.ceil(2 * th * R / panel)))
-            a = np.linspace(-th, th, n + 1)  # angle from the downward vertical, right (−th?) to left
-            a = a[::-1]
+            a = np.linspace(th, -th, n + 1)  # angle from the downward vertical: +θ is the right waterline
             return np.column_stack([R * np.sin(a), c - R * np.cos(a)])
         if self.shape == "box":
             h = self.draft
