@@ -5,12 +5,16 @@ the piston, with the damping zone 1.5 m behind it; its record ends before the pa
 body's first radiated wave comes back (3 x_b / c_g - T/2). The flume is rerun here, at the campaign's dp and
 calibrated stroke, with one thing changed each time:
 
-* ``gap3``: the damping zone 3 m behind the body instead of 1.5 m (its reflection at the body changes);
+* ``gap<m>`` (``gap3``, ``gap4.5``, ...): the damping zone that many metres behind the body instead of 1.5 m
+  (its reflection at the body changes). With three gap checks or more (four flumes with the campaign's: one
+  degree of freedom more than the fit has parameters), the heave is fitted as h0 + B cos 2kg + C sin 2kg (:func:`gap_fit`): h0 is the heave with the damping zone's
+  reflection taken out, the reference the coupled heave is then set against;
 * ``late``: the same flume with its record run 4 s past its end, so that the re-reflection arrives; the
   heave of each period, before and after it, is listed (what an end reckoned from the full-height front,
   ramp + 3 x_b / c_g, let into the session-9 window at 6 m).
 
-    python bench/validation_wec_flume_checks.py --campaign DIR [--checks gap3,late] [--out runs/wec_flume]
+    python bench/validation_wec_flume_checks.py --campaign DIR [--checks gap2.36,gap3,gap3.86,gap4.5,late]
+        [--out runs/wec_flume]
 
 DIR is a ``wavecouple validate`` folder with a WEC run. This takes ~10 min (each check) on one core at
 dp 0.03 m. Result: bench/RESULTS_validation.md, section "WEC flume checks".
@@ -27,6 +31,31 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
+
+
+def gap_fit(rows, H, T, depth, coupled):
+    """The heave without the damping zone's reflection, from flumes that differ only in the gap g between the
+    body and the damping zone: that zone's reflected wave comes back to the body with the phase 2 k g, so (to
+    first order in its reflection coefficient) heave(g) = h0 + B cos 2kg + C sin 2kg. A least-squares fit
+    over the gaps gives h0 (the reflection-free heave) and the modulation's relative amplitude |B + iC| / h0."""
+    from services.nearfield.wavemaker import wavenumber
+
+    k = wavenumber(T, depth)
+    g = np.array([r[3] for r in rows], float)
+    h = np.array([r[1]["heave_amp"] for r in rows], float)
+    A = np.c_[np.ones_like(g), np.cos(2 * k * g), np.sin(2 * k * g)]
+    sol, *_ = np.linalg.lstsq(A, h, rcond=None)
+    res = h - A @ sol
+    dof = len(g) - 3
+    rms = float(np.sqrt(np.sum(res ** 2) / dof)) if dof > 0 else float("nan")
+    # standard error of h0 from the residual scatter (only with more gaps than parameters)
+    se = float(rms * np.sqrt(np.linalg.inv(A.T @ A)[0, 0])) if dof > 0 else float("nan")
+    h0, mod = float(sol[0]), float(np.hypot(sol[1], sol[2]) / sol[0])
+    return [f"Fit over the {len(g)} gaps ({', '.join(f'{v:g}' for v in g)} m; 2k = {2 * k:.3f} rad/m, the damping "
+            f"zone's reflected wave back at the body with phase 2 k g): heave(g) = h0 + B cos 2kg + C sin 2kg, "
+            f"**h0 = {h0:.5f} m** (± {se:.5f}, from the residuals' rms {rms:.5f} m with {dof} degree(s) of "
+            f"freedom); the gap moves the heave by ± {100 * mod:.1f} % about it. The coupled heave "
+            f"{coupled:.5f} m is **{100 * (coupled / h0 - 1):+.1f} %** against h0; H/2 = {H / 2:.3f} m."]
 
 
 def main(argv=None) -> int:
@@ -48,16 +77,29 @@ def main(argv=None) -> int:
     sa = w["standalone"]
     mass, scale0 = float(sa["mass_per_width"]), float((sa.get("calibration") or {}).get("stroke_scale", 1.0))
     H, T = float(data["wave"]["height"]), float(data["wave"]["period"])
-    key = lambda **k: json.dumps(dict(zone=data["zones"][0], wave=data["wave"], mass=mass, **k), sort_keys=True)  # noqa: E731
+    zone = {k: v for k, v in data["zones"][0].items() if k not in V._COUPLING_ONLY_ZONE_KEYS}  # the flume reads none
+    key = lambda **k: json.dumps(dict(zone=zone, wave=data["wave"], mass=mass, **k), sort_keys=True)  # noqa: E731
     p0 = sa["piston"]
     xb = float(p0.get("x_body", V.WEC_FLUME_BODY_X))
-    rows = [(f"campaign: body at {xb:g} m, damping 1.5 m behind", p0, scale0)]
+    gap0 = float(p0.get("damping_from", xb + 1.5)) - xb
+    rows = [(f"campaign: body at {xb:g} m, damping {gap0:g} m behind", p0, scale0, gap0)]
     checks = [c.strip() for c in a.checks.split(",") if c.strip()]
+    unknown = [c for c in checks if not (c.startswith("gap") or c == "late")]
+    if unknown:
+        raise SystemExit(f"--checks: unknown {unknown}; use gap<metres> (e.g. gap3, gap4.5) or late")
+    gaps = []
+    for c in checks:
+        if c.startswith("gap"):
+            try:
+                gaps.append((c, float(c[3:])))
+            except ValueError:
+                raise SystemExit(f"--checks: {c!r} is not gap<metres> (e.g. gap3, gap4.5)") from None
     late = None
-    if "gap3" in checks:
-        r = _cached(out / "gap3.json", key(check="gap3", scale=scale0, x_body=xb),
-                    lambda: V.piston_flume(data, mass=mass, log=log, stroke_scale=scale0, body_x=xb, damping_gap=3.0))
-        rows.append(("damping 3 m behind the body", r, scale0))
+    for c, gap in gaps:
+        name = "gap3" if gap == 3.0 else c  # the session-10 cache file's name
+        r = _cached(out / f"{name}.json", key(check=name, scale=scale0, x_body=xb),
+                    lambda g=gap: V.piston_flume(data, mass=mass, log=log, stroke_scale=scale0, body_x=xb, damping_gap=g))
+        rows.append((f"damping {gap:g} m behind the body", r, scale0, gap))
     if "late" in checks:
         t_late = float(p0["t_end"]) + 4.0
         late = _cached(out / "late.json", key(check="late", scale=scale0, x_body=xb, t_end=t_late),
@@ -67,10 +109,12 @@ def main(argv=None) -> int:
              f"dp {data['zones'][0]['dp']} m, mass {mass:.2f} kg/m, coupled heave {w['coupled']['heave_amp']:.5f} m.", "",
              "| stand-alone flume | stroke × | window (s) | heave cycles | heave amplitude (m) | vs the campaign's flume | coupled vs it | wall (s) |",
              "|---|---|---|---|---|---|---|---|"]
-    for name, r, k in rows:
+    for name, r, k, _ in rows:
         hv = r["heave_amp"]
         lines.append(f"| {name} | {k:.3f} | {r['window'][0]:.1f}–{r['window'][1]:.1f} | {r.get('n_cycles')} | {hv:.5f} | "
                      f"{100 * (hv / ref - 1):+.1f} % | {100 * (w['coupled']['heave_amp'] / hv - 1):+.1f} % | {r['wall_s']:.0f} |")
+    if len(rows) >= 4:
+        lines += ["", *gap_fit(rows, H, T, float(data["flume"]["depth"]), float(w["coupled"]["heave_amp"]))]
     if late is not None:
         t_back = V.flume_record_end(xb, T, float(data["flume"]["depth"])) + 0.5 * T  # 3 x_b / c_g
         tl, zl = np.asarray(late["t"], float), np.asarray(late["z"], float)

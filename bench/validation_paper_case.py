@@ -1,0 +1,130 @@
+"""Wave cases at Table II's dp: the ``paper`` preset, one case at a time, with a shorter record (issue 6)
+
+The paper preset's 40 s records cost 2.9–906 h per run on one core (bench/validation_paper_cost.py), more
+than a session. Of the four waves, III (dp 0.01 m) is the one whose run fits: ~1 h on 2 SPH threads for an
+18 s record, which holds the 3 steady waves the fine preset's 18 s records hold (same steady window:
+services.broker.accuracy.steady_window). This runs ``wavecouple validate --preset paper`` for the named
+cases with ``run.duration``, the SPH's threads and its ``coefsound`` overridden (one run per coefsound, in
+DIR/cs<coefsound>), and sets the results beside the fine preset's (the campaign folder of ``--fine``) and
+the paper's Table III.
+
+    python bench/validation_paper_case.py --cases III --duration 18 [--coefsound 20 10] [--threads 2 1]
+        --out DIR [--fine CAMPAIGN]
+
+A finished run in DIR of the same scene is reused (``run_validation(..., reuse=True)``), so only the
+analysis is made again. Result: bench/RESULTS_validation.md, section "paper dp".
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import sys
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent))
+
+
+def _fmt(v, spec=".1f"):
+    return "–" if v is None else format(float(v), spec)
+
+
+PROFILE_X = (20.5, 21.0, 21.5, 22.0, 22.5, 23.0, 23.5, 24.0, 24.5)   # m, in the 20–25 m zone
+
+
+def height_profile(h5: Path, r: dict) -> list | None:
+    """Mean crest-to-trough height (% of H) of the SPH surface at PROFILE_X over the case's steady window."""
+    import numpy as np
+
+    from services.broker.validate import read_results
+    try:
+        zones = read_results(h5).zones
+        zd = zones[next(iter(zones))]
+        win = r["rows"]["sph"]["window"]
+    except (OSError, KeyError, StopIteration):
+        return None
+    t, x, e, T = zd["time"], zd["x"], zd["eta_sph"], float(r["T"])
+    n = int(np.floor((win[1] - win[0]) / T + 1e-9))
+    out = []
+    for xp in PROFILE_X:
+        j = int(np.argmin(np.abs(x - xp)))
+        hs = [np.ptp(e[(t >= win[1] - (k + 1) * T) & (t < win[1] - k * T), j]) for k in range(n)]
+        out.append(100.0 * float(np.mean(hs)) / float(r["H"]) if n else None)
+    return out
+
+
+def main(argv=None) -> int:
+    from services.broker.validate import PAPER_TABLE_III, run_validation
+
+    p = argparse.ArgumentParser()
+    p.add_argument("--cases", default="III")
+    p.add_argument("--duration", type=float, default=18.0)
+    p.add_argument("--coefsound", type=float, nargs="+", default=[20.0],
+                   help="c0 / sqrt(g d), one run each (the paper scenes': 20; the quick and fine presets': 10)")
+    p.add_argument("--threads", type=int, nargs="+", default=[2], help="SPH threads, one per --coefsound")
+    p.add_argument("--out", required=True, help="folder; each run goes in OUT/cs<coefsound>")
+    p.add_argument("--fine", default=None, help="a fine-preset campaign folder (validation.json) to compare with")
+    a = p.parse_args(argv)
+    threads = a.threads if len(a.threads) == len(a.coefsound) else a.threads[:1] * len(a.coefsound)
+    cases = [c.strip() for c in a.cases.split(",") if c.strip()]
+    t0 = time.strftime("%Y-%m-%d %H:%M")
+    rc, runs = 0, []
+    for cs, th in zip(a.coefsound, threads):
+        out = Path(a.out) / f"cs{cs:g}"
+        extra = {c: [f"run.duration={a.duration:g}", f"zones.0.sph.threads={th}", f"zones.0.sph.coefsound={cs:g}"]
+                 for c in cases}
+        rc = max(rc, run_validation("paper", cases, out, extra=extra, reuse=True))
+        runs.append((f"paper (Table II dp), coefsound {cs:g}", out,
+                     json.loads((out / "validation.json").read_text())["results"], th))
+    fine = json.loads((Path(a.fine) / "validation.json").read_text())["results"] if a.fine else {}
+    if a.fine:
+        runs.append(("fine, coefsound 10", Path(a.fine), fine, 1))
+    lines = [f"Command: `python bench/validation_paper_case.py --cases {a.cases} --duration {a.duration:g} "
+             f"--coefsound {' '.join(f'{v:g}' for v in a.coefsound)} --threads {' '.join(map(str, threads))} "
+             f"--out {a.out}" + (f" --fine {a.fine}" if a.fine else "") + "`; "
+             f"analysed {t0}, on {platform.machine()} with {__import__('os').cpu_count()} cores "
+             "(the far field beside the SPH; the SPH's threads in the table).", "",
+             "| wave | run | SPH threads | dp (m) | particles | waves | crest acc % | crest acc_h | trough acc % | "
+             "trough acc_h | crest / alone % | trough / alone % | Kr zone | wall (s) | wall / sim s |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for c in cases:
+        for name, _, res, th in runs:
+            r = res.get(c)
+            if not r:
+                continue
+            s = (r.get("rows") or {}).get("sph") or {}
+            kr = (r.get("upstream") or {}).get("Kr_zone")
+            lines.append(
+                f"| {c} | {name} | {th} | {r.get('dp')} | {(r.get('zone_attrs') or {}).get('particles', '–')} | "
+                f"{s.get('n_waves', '–')} | {_fmt(s.get('crest_acc'))} | {_fmt(s.get('crest_acc_h'), '.3f')} | "
+                f"{_fmt(s.get('trough_acc'))} | {_fmt(s.get('trough_acc_h'), '.3f')} | "
+                f"{_fmt(s.get('crest_vs_alone'))} | {_fmt(s.get('trough_vs_alone'))} | "
+                f"{_fmt(None if kr is None else 100 * kr)} % | {_fmt(r.get('wall_coupled_s'), '.0f')} | "
+                f"{_fmt(None if not r.get('wall_coupled_s') else r['wall_coupled_s'] / r['duration'], '.1f')} |")
+        if c in PAPER_TABLE_III:
+            pc, pt = PAPER_TABLE_III[c]["crest"], PAPER_TABLE_III[c]["trough"]
+            lines.append(f"| {c} | the paper's Table III | | | | | {pc[0]:.0f} | {pc[1]:.2f} | {pt[0]:.0f} | {pt[1]:.2f} "
+                         "| | | | | |")
+    prof = ["", "The SPH wave's height along the zone (crest to trough, mean over the steady window's waves, % of H):", "",
+            "| wave | run | " + " | ".join(f"x = {x:g} m" for x in PROFILE_X) + " |",
+            "|---|---|" + "---|" * len(PROFILE_X)]
+    for c in cases:
+        for name, folder, res, _ in runs:
+            r = res.get(c)
+            h = height_profile(folder / c / "coupled" / "results.h5", r) if r else None
+            if h:
+                prof.append(f"| {c} | {name} | " + " | ".join(_fmt(v) for v in h) + " |")
+    lines += prof
+    lines += ["", "acc % (eq. 12) and acc_h (eq. 13, h = 1.2·√2·dp) of the SPH surface at the zone centre over the "
+              "steady window; '/ alone': against the far-field-alone run over the same window; Kr zone: the zone's "
+              "own reflection (the campaign's definition)."]
+    from validation_results import write_section
+    print(write_section("paper dp", "\n".join(lines)))
+    print("\n".join(lines))
+    return rc
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
