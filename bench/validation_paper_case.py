@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import sys
 import time
@@ -80,11 +81,13 @@ def main(argv=None) -> int:
                      json.loads((out / "validation.json").read_text())["results"], th))
     fine = json.loads((Path(a.fine) / "validation.json").read_text())["results"] if a.fine else {}
     if a.fine:
-        runs.append(("fine, coefsound 10", Path(a.fine), fine, 1))
+        ovr = next(iter(fine.values()), {}).get("overrides") or []
+        th_fine = next((o.split("=", 1)[1] for o in ovr if o.startswith("zones.0.sph.threads=")), "–")
+        runs.append(("fine preset", Path(a.fine), fine, th_fine))
     lines = [f"Command: `python bench/validation_paper_case.py --cases {a.cases} --duration {a.duration:g} "
              f"--coefsound {' '.join(f'{v:g}' for v in a.coefsound)} --threads {' '.join(map(str, threads))} "
              f"--out {a.out}" + (f" --fine {a.fine}" if a.fine else "") + "`; "
-             f"analysed {t0}, on {platform.machine()} with {__import__('os').cpu_count()} cores "
+             f"analysed {t0}, on {platform.machine()} with {os.cpu_count()} cores "
              "(the far field beside the SPH; the SPH's threads in the table).", "",
              "| wave | run | SPH threads | dp (m) | particles | waves | crest acc % | crest acc_h | trough acc % | "
              "trough acc_h | crest / alone % | trough / alone % | Kr zone | wall (s) | wall / sim s |",
