@@ -28,10 +28,6 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
 
-def _fmt(v, spec=".1f"):
-    return "–" if v is None else format(float(v), spec)
-
-
 PROFILE_X = (20.5, 21.0, 21.5, 22.0, 22.5, 23.0, 23.5, 24.0, 24.5)   # m, in the 20–25 m zone
 
 
@@ -58,6 +54,7 @@ def height_profile(h5: Path, r: dict) -> list | None:
 
 def main(argv=None) -> int:
     from services.broker.validate import PAPER_TABLE_III, run_validation
+    from services.broker.validate import _f as _fmt   # "–" for a missing or non-finite figure
 
     p = argparse.ArgumentParser()
     p.add_argument("--cases", default="III")
