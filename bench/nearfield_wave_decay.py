@@ -10,7 +10,7 @@ decay mu:  a(x) = A exp(-(i k + mu) x) + B exp((i k + mu) x);  reported: mu (1/m
 loss over 5 m (the coupled zone's length) and Kr = |B|/|A|.
 
     python bench/nearfield_wave_decay.py [--dp 0.05] [--alpha 0.01] [--delta 0.1]
-        [--visco-bound-factor 1] [--duration 16] [--threads 1] [--coefsound 10]
+        [--visco-bound-factor 1] [--duration 16] [--threads 1] [--coefsound 10] [--cfl 0.2]
 
 About 5 min per run at dp 0.05 m on one core (6340 particles, 16 s simulated).
 """
@@ -26,7 +26,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 
-def run(dp=0.05, alpha=0.01, delta=0.1, visco_bound_factor=1.0, duration=16.0, threads=1, coefsound=10.0):
+def run(dp=0.05, alpha=0.01, delta=0.1, visco_bound_factor=1.0, duration=16.0, threads=1, coefsound=10.0,
+        cfl=0.2):
     import numba
     from scipy.optimize import least_squares
 
@@ -38,7 +39,7 @@ def run(dp=0.05, alpha=0.01, delta=0.1, visco_bound_factor=1.0, duration=16.0, t
     x0, x1, RL = 0.0, 12.0, 1.5
     w = make_wave(theory="stream", height=H, period=T, depth=d)
     nf = NearField(x0=x0, x1=x1, dp=dp, depth=d, wave_height=H, coefsound=coefsound, relax_length=RL,
-                   relax_rate=50.0, alpha=alpha, delta=delta, visco_bound_factor=visco_bound_factor)
+                   relax_rate=50.0, alpha=alpha, delta=delta, visco_bound_factor=visco_bound_factor, cfl=cfl)
 
     def vel(x, z, t):
         r = 0.5 * (1 - np.cos(np.pi * min(t / ramp, 1.0)))
@@ -82,9 +83,10 @@ def main(argv=None) -> int:
     p.add_argument("--duration", type=float, default=16.0)
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--coefsound", type=float, default=10.0, help="c0 / sqrt(g d) (the paper scenes: 20)")
+    p.add_argument("--cfl", type=float, default=0.2, help="the SPH time step's CFL number (NearField cfl)")
     a = p.parse_args(argv)
-    r = run(a.dp, a.alpha, a.delta, a.visco_bound_factor, a.duration, a.threads, a.coefsound)
-    print(f"dp {r['dp']:g} coefsound {a.coefsound:g} alpha {r['alpha']:g} delta {r['delta']:g} visco_bound_factor {r['visco_bound_factor']:g}: "
+    r = run(a.dp, a.alpha, a.delta, a.visco_bound_factor, a.duration, a.threads, a.coefsound, a.cfl)
+    print(f"dp {r['dp']:g} coefsound {a.coefsound:g} cfl {a.cfl:g} alpha {r['alpha']:g} delta {r['delta']:g} visco_bound_factor {r['visco_bound_factor']:g}: "
           f"decay {r['mu']:.4f} 1/m ({100 * r['loss_5m']:+.1f} % over 5 m), Kr {r['Kr']:.3f}, k {r['k']:.3f} 1/m, "
           f"incident first harmonic at 2 m {r['a_incident_over_half_H']:.3f} H/2; {r['particles']} particles, "
           f"{r['wall_s']:.0f} s")

@@ -9,10 +9,12 @@ DIR/cs<coefsound>), and sets the results beside the fine preset's (the campaign 
 the paper's Table III.
 
     python bench/validation_paper_case.py --cases III --duration 18 [--coefsound 20 10] [--threads 2 1]
-        --out DIR [--fine CAMPAIGN]
+        --out DIR [--compare LABEL=DIR ...] [--fine CAMPAIGN]
+    python bench/validation_paper_case.py --preset fine --cases I,IV --dp I=0.01,IV=0.0075 --coefsound 10
+        --threads 1 --out DIR --section "finer dp"      # the fine preset's scenes at a finer dp
 
 A finished run in DIR of the same scene is reused (``run_validation(..., reuse=True)``), so only the
-analysis is made again. Result: bench/RESULTS_validation.md, section "paper dp".
+analysis is made again. Result: bench/RESULTS_validation.md, section "paper dp" (or --section).
 """
 from __future__ import annotations
 
@@ -52,40 +54,71 @@ def height_profile(h5: Path, r: dict) -> list | None:
     return out
 
 
+def _pairs(text: str) -> dict[str, str]:
+    """'I=0.01,IV=0.0075' -> {'I': '0.01', 'IV': '0.0075'}."""
+    out = {}
+    for item in filter(None, (t.strip() for t in (text or "").split(","))):
+        if "=" not in item:
+            raise SystemExit(f"--dp: {item!r} is not CASE=VALUE (e.g. --dp I=0.01,IV=0.0075)")
+        k, v = item.split("=", 1)
+        out[k.strip()] = v.strip()
+    return out
+
+
 def main(argv=None) -> int:
     from services.broker.validate import PAPER_TABLE_III, run_validation
     from services.broker.validate import _f as _fmt   # "–" for a missing or non-finite figure
 
     p = argparse.ArgumentParser()
     p.add_argument("--cases", default="III")
+    p.add_argument("--preset", choices=["paper", "fine"], default="paper",
+                   help="paper: the shipped paper scenes (Table II dp); fine: the fine preset, for --dp finer than its own")
+    p.add_argument("--dp", default="", help="per-case SPH dp overrides, CASE=m[,CASE=m] (default: the preset's)")
     p.add_argument("--duration", type=float, default=18.0)
     p.add_argument("--coefsound", type=float, nargs="+", default=[20.0],
                    help="c0 / sqrt(g d), one run each (the paper scenes': 20; the quick and fine presets': 10)")
     p.add_argument("--threads", type=int, nargs="+", default=[2], help="SPH threads, one per --coefsound")
+    p.add_argument("--label", default="", help="added to the run's row label (what differs from earlier rows)")
     p.add_argument("--out", required=True, help="folder; each run goes in OUT/cs<coefsound>")
+    p.add_argument("--compare", action="append", default=[], metavar="LABEL=DIR",
+                   help="an earlier run folder (holding validation.json) to set beside, repeatable")
     p.add_argument("--fine", default=None, help="a fine-preset campaign folder (validation.json) to compare with")
+    p.add_argument("--section", default="paper dp", help="the section of bench/RESULTS_validation.md to write")
     a = p.parse_args(argv)
     threads = a.threads if len(a.threads) == len(a.coefsound) else a.threads[:1] * len(a.coefsound)
     cases = [c.strip() for c in a.cases.split(",") if c.strip()]
+    dps = _pairs(a.dp)
     t0 = time.strftime("%Y-%m-%d %H:%M")
     rc, runs = 0, []
+    what = "paper (Table II dp)" if a.preset == "paper" and not dps else f"{a.preset} preset, finer dp"
     for cs, th in zip(a.coefsound, threads):
         out = Path(a.out) / f"cs{cs:g}"
         extra = {c: [f"run.duration={a.duration:g}", f"zones.0.sph.threads={th}", f"zones.0.sph.coefsound={cs:g}"]
-                 for c in cases}
-        rc = max(rc, run_validation("paper", cases, out, extra=extra, reuse=True))
-        runs.append((f"paper (Table II dp), coefsound {cs:g}", out,
+                 + ([f"zones.0.dp={dps[c]}"] if c in dps else []) for c in cases}
+        rc = max(rc, run_validation(a.preset, cases, out, extra=extra, reuse=True))
+        runs.append((f"{what}, coefsound {cs:g}" + (f", {a.label}" if a.label else ""), out,
                      json.loads((out / "validation.json").read_text())["results"], th))
-    fine = json.loads((Path(a.fine) / "validation.json").read_text())["results"] if a.fine else {}
+
+    def threads_of(res):
+        ovr = next(iter(res.values()), {}).get("overrides") or []
+        return next((o.split("=", 1)[1] for o in ovr if o.startswith("zones.0.sph.threads=")), "–")
+
+    for item in a.compare:
+        label, _, folder = item.partition("=")
+        res = json.loads((Path(folder) / "validation.json").read_text())["results"]
+        runs.append((label, Path(folder), res, threads_of(res)))
     if a.fine:
-        ovr = next(iter(fine.values()), {}).get("overrides") or []
-        th_fine = next((o.split("=", 1)[1] for o in ovr if o.startswith("zones.0.sph.threads=")), "–")
-        runs.append(("fine preset", Path(a.fine), fine, th_fine))
-    lines = [f"Command: `python bench/validation_paper_case.py --cases {a.cases} --duration {a.duration:g} "
+        fine = json.loads((Path(a.fine) / "validation.json").read_text())["results"]
+        runs.append(("fine preset", Path(a.fine), fine, threads_of(fine)))
+    argl = " ".join(f"--compare '{c}'" for c in a.compare)
+    lines = [f"Command: `python bench/validation_paper_case.py --cases {a.cases} --preset {a.preset}"
+             + (f" --dp {a.dp}" if a.dp else "") + f" --duration {a.duration:g} "
              f"--coefsound {' '.join(f'{v:g}' for v in a.coefsound)} --threads {' '.join(map(str, threads))} "
-             f"--out {a.out}" + (f" --fine {a.fine}" if a.fine else "") + "`; "
-             f"analysed {t0}, on {platform.machine()} with {os.cpu_count()} cores "
-             "(the far field beside the SPH; the SPH's threads in the table).", "",
+             + (f"--label '{a.label}' " if a.label else "") + f"--out {a.out}" + (f" {argl}" if argl else "")
+             + (f" --fine {a.fine}" if a.fine else "") + (f" --section '{a.section}'" if a.section != "paper dp" else "")
+             + f"`; analysed {t0}, on {platform.machine()} with {os.cpu_count()} cores "
+             "(the far field beside the SPH; the SPH's threads in the table; the rows of --compare and --fine are "
+             "earlier runs, analysed again).", "",
              "| wave | run | SPH threads | dp (m) | particles | waves | crest acc % | crest acc_h | trough acc % | "
              "trough acc_h | crest / alone % | trough / alone % | Kr zone | wall (s) | wall / sim s |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -121,7 +154,7 @@ def main(argv=None) -> int:
               "steady window; '/ alone': against the far-field-alone run over the same window; Kr zone: the zone's "
               "own reflection (the campaign's definition)."]
     from validation_results import write_section
-    print(write_section("paper dp", "\n".join(lines)))
+    print(write_section(a.section, "\n".join(lines)))
     print("\n".join(lines))
     return rc
 
