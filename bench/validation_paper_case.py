@@ -1,4 +1,5 @@
-"""Wave cases at Table II's dp: the ``paper`` preset, one case at a time, with a shorter record (issue 6)
+"""Wave cases at Table II's dp: the ``paper`` preset, one case at a time, with a shorter record (issue 6);
+or the ``fine`` preset at a dp finer than its own (``--preset fine --dp``)
 
 The paper preset's 40 s records cost 2.9–906 h per run on one core (bench/validation_paper_cost.py), more
 than a session. Of the four waves, III (dp 0.01 m) is the one whose run fits: ~1 h on 2 SPH threads for an
@@ -118,7 +119,7 @@ def main(argv=None) -> int:
              + (f" --fine {a.fine}" if a.fine else "") + (f" --section '{a.section}'" if a.section != "paper dp" else "")
              + f"`; analysed {t0}, on {platform.machine()} with {os.cpu_count()} cores "
              "(the far field beside the SPH; the SPH's threads in the table; the rows of --compare and --fine are "
-             "earlier runs, analysed again).", "",
+             "earlier runs, their figures as their validation.json holds them).", "",
              "| wave | run | SPH threads | dp (m) | particles | waves | crest acc % | crest acc_h | trough acc % | "
              "trough acc_h | crest / alone % | trough / alone % | Kr zone | wall (s) | wall / sim s |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
