@@ -16,6 +16,9 @@ theory's (u, w): services.nearfield.drive.FieldDrive), for ``--duration`` s. Ove
 * the crest-to-trough height (% of H) at the zone centre (the campaign's gauge);
 * the column flux q = sum(u m / rho W(x - xc)) (W a Hann window 0.4 m wide, integral 1) against the theory's
   (to the still-water level, the same window; a measure free of the surface gauge);
+* the particle-scale velocity fluctuation: the rms of (u, w) minus the theory's at each particle, about its
+  mean in 0.25 m x 0.1 d cells (the surface's two rows left out), over the last 3 periods: the SPH's own noise
+  (mm/s), which the relaxation damps;
 * the dynamic pressure p' = p + rho0 g z, averaged over 0.4 m x 0.1 m boxes at three depths in the middle of
   the upstream relaxation and of the free stretch, against the theory's (Bernoulli, from its potential).
   Velocity relaxation pins the particles to a divergence-free field, so their density, and so their
@@ -134,6 +137,11 @@ def run(case="I", dp=0.04, length=2.0, rate=200.0, duration=14.0, threads=1, zon
     px_box = (x0 + 0.5 * length, 0.5 * (x0 + x1))
     pz_box = tuple(f * d for f in PROBE_Z)
     eta, flux, pbox, ts, vol = [], [], [], [], []
+    # particle-scale velocity fluctuation: variance of (u, w) minus the theory's within 0.25 m x 0.1 d cells
+    fx_edges = np.arange(x0, x1 + 1e-9, 0.25)
+    fz_edges = np.linspace(-d, 0.0, 11)
+    fvar = np.zeros((fz_edges.size - 1, fx_edges.size - 1))
+    fcnt = np.zeros_like(fvar)
 
     def column_volume():
         x, _, _, _, rho = nf.particles("fluid")
@@ -144,7 +152,19 @@ def run(case="I", dp=0.04, length=2.0, rate=200.0, duration=14.0, threads=1, zon
         drive.step(n * DT_S, DT_S)
         ts.append((n + 1) * DT_S)
         eta.append(nf.surface_elevation(xq))
-        x, z, u, _, rho = nf.particles("fluid")
+        x, z, u, wv, rho = nf.particles("fluid")
+        if ts[-1] > duration - 3 * T - 1e-9:
+            ut, wt = vel(x, z, ts[-1])
+            ix, iz = np.digitize(x, fx_edges) - 1, np.digitize(z, fz_edges) - 1
+            ok = (ix >= 0) & (ix < fx_edges.size - 1) & (iz >= 0) & (iz < fz_edges.size - 1) & (z < -2 * dp)
+            cell = iz[ok] * (fx_edges.size - 1) + ix[ok]
+            for comp in (u[ok] - ut[ok], wv[ok] - wt[ok]):
+                n_c = np.bincount(cell, minlength=fvar.size)
+                s1 = np.bincount(cell, comp, minlength=fvar.size)
+                s2 = np.bincount(cell, comp * comp, minlength=fvar.size)
+                nn = np.maximum(n_c, 1)
+                fvar += np.where(n_c > 1, s2 / nn - (s1 / nn) ** 2, 0.0).reshape(fvar.shape)
+                fcnt += (n_c > 1).reshape(fvar.shape)
         flux.append([float(np.sum(u * nf.mass / rho * _hann(x - xc))) for xc in qx])
         vol.append([float(np.sum(nf.mass / rho * _hann(x - xc))) for xc in qx])
         xp, zp, p = nf.pressure()
@@ -182,6 +202,10 @@ def run(case="I", dp=0.04, length=2.0, rate=200.0, duration=14.0, threads=1, zon
     gw = np.array([[np.trapezoid(_hann(sw) * np.interp(xc + sw, xq, row), sw) for xc in qx] for row in eta[m]])
     gratio = np.abs(_first_harmonic(tm, gw, omega) / _first_harmonic(tm, eth, omega))
 
+    with np.errstate(invalid="ignore", divide="ignore"):
+        frms = 1000.0 * np.sqrt(np.nanmean(np.where(fcnt > 0, fvar / fcnt, np.nan), axis=0))   # mm/s per 0.25 m column
+    fxc = 0.5 * (fx_edges[1:] + fx_edges[:-1])
+
     # dynamic pressure against the theory's (Bernoulli from the potential; C so that p = 0 on the surface)
     xs_ = np.linspace(0.0, w.wavelength, 64, endpoint=False)
     e_ = w.eta(xs_, 0.0)
@@ -206,6 +230,7 @@ def run(case="I", dp=0.04, length=2.0, rate=200.0, duration=14.0, threads=1, zon
                 height_centre_pct=100 * float(np.mean(heights)) / H,
                 flux_pct=dict(zip([float(v) for v in qx], [float(100 * v) for v in qratio])),
                 volume_eta_pct=dict(zip([float(v) for v in qx], [float(100 * v) for v in vratio])),
+                fluctuation_mm_s=dict(zip([float(v) for v in fxc], [float(v) for v in frms])),
                 gauge_windowed_pct=dict(zip([float(v) for v in qx], [float(100 * v) for v in gratio])), pressure=pres)
 
 
@@ -213,8 +238,9 @@ def _table(rows):
     out = ["| run | dp (m) | L (m) | rate (1/s) | upstream relaxation: incident % | free stretch: incident % (Kr) | "
            "downstream relaxation: incident % | height at centre % | flux: upstream / free stretch % | "
            "column volume: upstream / free stretch % | gauge, same window: upstream / free stretch % | "
+           "velocity fluctuation: upstream / free stretch (mm/s) | "
            "p' at depth in the upstream relaxation % (frozen) | p' at depth, free stretch % | wall (s) |",
-           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for tag, r in rows:
         s = r["stretches"]
 
@@ -222,15 +248,17 @@ def _table(rows):
             v = s.get(name)
             return "–" if not v else (f"{v['incident_pct']:.1f}" + (f" ({v['Kr']:.3f})" if kr else ""))
         L, x0 = r["length"], 20.0
-        def two(d):
-            up = np.mean([v for x, v in d.items() if x0 + 0.4 <= x <= x0 + L - 0.4])
-            fr = np.mean([v for x, v in d.items() if x0 + L - 0.2 <= x <= r["x1"] - L + 0.2])
-            return f"{up:.1f} / {fr:.1f}"
+        def two(d, fmt=".1f"):
+            def mean(a, b):
+                v = [v for x, v in d.items() if a <= float(x) <= b and v is not None and np.isfinite(v)]
+                return format(float(np.mean(v)), fmt) if v else "–"   # no point of d inside
+            return f"{mean(x0 + 0.4, x0 + L - 0.4)} / {mean(x0 + L - 0.2, r['x1'] - L + 0.2)}"
         pu = " / ".join(f"{p['pct']:.0f} ({p['frozen_linear_pct']:.0f})" for p in r["pressure"][:3])
         pf = " / ".join(f"{p['pct']:.0f}" for p in r["pressure"][3:])
         out.append(f"| {tag} | {r['dp']:g} | {L:g} | {r['rate']:g} | {f('upstream relaxation')} | "
                    f"{f('free stretch', True)} | {f('downstream relaxation')} | {r['height_centre_pct']:.1f} | "
-                   f"{two(r['flux_pct'])} | {two(r['volume_eta_pct'])} | {two(r['gauge_windowed_pct'])} | {pu} | {pf} | "
+                   f"{two(r['flux_pct'])} | {two(r['volume_eta_pct'])} | {two(r['gauge_windowed_pct'])} | "
+                   f"{two(r['fluctuation_mm_s'], '.2f')} | {pu} | {pf} | "
                    f"{r['wall_s']:.0f} |")
     return "\n".join(out)
 
