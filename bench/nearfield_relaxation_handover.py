@@ -87,6 +87,7 @@ def _stretch_fits(xq, ratio, k, stretches):
 def coupled(folder, case):
     """The same fit on a coupled campaign's record (``wavecouple validate --out FOLDER``): the zone's SPH surface
     over the case's steady window (its last 3 periods), against the theory's first harmonic."""
+    from schemas.scene import load_scene
     from services.broker.validate import read_results
     from services.waves import make_wave
     r = json.loads((Path(folder) / "validation.json").read_text())["results"][case]
@@ -100,8 +101,8 @@ def coupled(folder, case):
     ratio = (_first_harmonic(tm, zd["eta_sph"][m], omega)
              / _first_harmonic(tm, np.array([w.eta(xx, tm) for xx in xq]).T, omega))
     x0, x1 = r["zone"]
-    length = float(next((o.split("=", 1)[1] for o in r.get("overrides") or [] if o.startswith("zones.0.velocity_relaxation=")),
-                        2.0))
+    scene, _ = load_scene(r["scene_file"], list(r.get("overrides") or []))
+    length = scene.zones[0].sph_relaxation_length()
     return dict(case=case, dp=r["dp"], length=length, stretches=_stretch_fits(xq, ratio, k, _stretches(x0, x1, length)))
 
 
@@ -143,10 +144,10 @@ def run(case="I", dp=0.04, length=2.0, rate=200.0, duration=14.0, threads=1, zon
     fvar = np.zeros((fz_edges.size - 1, fx_edges.size - 1))
     fcnt = np.zeros_like(fvar)
 
-    def column_volume():
-        x, _, _, _, rho = nf.particles("fluid")
-        return [float(np.sum(nf.mass / rho * _hann(x - xc))) for xc in qx]
-    vol_rest = np.array(column_volume())
+    def window(x):
+        return _hann(x[None, :] - qx[:, None])   # (len(qx), particles), 1/m
+    x, _, _, _, rho = nf.particles("fluid")
+    vol_rest = window(x) @ (nf.mass / rho)
     t0 = time.perf_counter()
     for n in range(int(round(duration / DT_S))):
         drive.step(n * DT_S, DT_S)
@@ -165,8 +166,9 @@ def run(case="I", dp=0.04, length=2.0, rate=200.0, duration=14.0, threads=1, zon
                 nn = np.maximum(n_c, 1)
                 fvar += np.where(n_c > 1, s2 / nn - (s1 / nn) ** 2, 0.0).reshape(fvar.shape)
                 fcnt += (n_c > 1).reshape(fvar.shape)
-        flux.append([float(np.sum(u * nf.mass / rho * _hann(x - xc))) for xc in qx])
-        vol.append([float(np.sum(nf.mass / rho * _hann(x - xc))) for xc in qx])
+        wm = window(x)
+        flux.append(wm @ (u * nf.mass / rho))
+        vol.append(wm @ (nf.mass / rho))
         xp, zp, p = nf.pressure()
         row = []
         for xb in px_box:
