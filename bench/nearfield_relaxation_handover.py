@@ -13,6 +13,10 @@ theory's (u, w): services.nearfield.drive.FieldDrive), for ``--duration`` s. Ove
   Z / Z_th = A + B exp(2 i k x), over three stretches: inside the upstream relaxation (x0 + 0.4 .. x0 + L - 0.4),
   the free stretch between the relaxations (x0 + L - 0.2 .. x1 - L + 0.2, the edges' last 0.2 m of weak ramp
   included) and inside the downstream one; reported |A| (%) and Kr = |B| / |A|;
+* where the free stretch between the relaxations is at least a wavelength long (``--zone-length``), the
+  SPH's own free wave there: Z / Z_th = A e^{-(mu + i dk) s} + B e^{2 i k x + (mu + i dk) s}, s from the
+  upstream relaxation's inner edge: its amplitude at that edge |A|, its decay mu (%/m) and its wavenumber
+  error dk / k (%), beside its reflection Kr;
 * the crest-to-trough height (% of H) at the zone centre (the campaign's gauge);
 * the column flux q = sum(u m / rho W(x - xc)) (W a Hann window 0.4 m wide, integral 1) against the theory's
   (to the still-water level, the same window; a measure free of the surface gauge);
@@ -82,6 +86,29 @@ def _stretch_fits(xq, ratio, k, stretches):
         A, B = np.linalg.lstsq(G, ratio[j], rcond=None)[0]
         fits[name] = dict(incident_pct=float(100 * abs(A)), Kr=float(abs(B) / abs(A)), x=[a, b])
     return fits
+
+
+def _free_wave_fit(xq, ratio, k, a, b):
+    """The free stretch's SPH wave as a decaying incident wave of its own wavenumber plus its reflection:
+    Z / Z_th = A e^{-(mu + i dk)(x - a)} + B e^{2 i k x + (mu + i dk)(x - a)} over [a, b].  Returns the
+    incident amplitude at the stretch's start |A| (%), its decay mu (% of amplitude per m), the SPH wave's
+    wavenumber error dk / k (%; negative: longer, faster than the theory's), Kr = |B| / |A|; None when the
+    stretch is shorter than a wavelength (the four are then not separable)."""
+    from scipy.optimize import least_squares
+    j = (xq >= a - 1e-9) & (xq <= b + 1e-9) & np.isfinite(ratio)
+    if b - a < 2 * np.pi / k or j.sum() < 8:
+        return None
+    x, z = xq[j], ratio[j]
+
+    def res(p):
+        s = x - a
+        m = (p[0] + 1j * p[1]) * np.exp(-(p[4] + 1j * p[5]) * s) + (p[2] + 1j * p[3]) * np.exp(
+            2j * k * x + (p[4] + 1j * p[5]) * s)
+        return np.r_[(m - z).real, (m - z).imag]
+    p = least_squares(res, [1.0, 0.0, 0.0, 0.0, 0.0, 0.0]).x
+    A = abs(p[0] + 1j * p[1])
+    return dict(incident_start_pct=float(100 * A), decay_pct_per_m=float(100 * p[4]),
+                dk_pct=float(100 * p[5] / k), Kr=float(abs(p[2] + 1j * p[3]) / A), x=[a, b])
 
 
 def coupled(folder, case):
@@ -188,6 +215,7 @@ def run(case="I", dp=0.04, length=2.0, rate=200.0, duration=14.0, threads=1, zon
     ratio = Z / Zth
     stretches = _stretches(x0, x1, length)
     fits = _stretch_fits(xq, ratio, k, stretches)
+    free_wave = _free_wave_fit(xq, ratio, k, x0 + length, x1 - length)
     jc = int(np.argmin(np.abs(xq - 0.5 * (x0 + x1))))
     heights = [np.ptp(eta[(ts > duration - (i + 1) * T - 1e-9) & (ts <= duration - i * T + 1e-9), jc]) for i in range(3)]
 
@@ -227,8 +255,9 @@ def run(case="I", dp=0.04, length=2.0, rate=200.0, duration=14.0, threads=1, zon
                              frozen_linear_pct=100 * frozen))
             i += 1
     return dict(case=case, dp=dp, length=length, x0=x0, x1=x1, rate=rate, duration=duration, nf_kw=nf_kw, wall_s=wall,
-                particles=int(nf.particles("fluid")[0].size), stretches=fits,
+                particles=int(nf.particles("fluid")[0].size), stretches=fits, free_wave=free_wave,
                 surface_pct=dict(zip([float(v) for v in xq], [float(100 * abs(v)) for v in ratio])),
+                surface_phase_rad=dict(zip([float(v) for v in xq], [float(np.angle(v)) for v in ratio])),
                 height_centre_pct=100 * float(np.mean(heights)) / H,
                 flux_pct=dict(zip([float(v) for v in qx], [float(100 * v) for v in qratio])),
                 volume_eta_pct=dict(zip([float(v) for v in qx], [float(100 * v) for v in vratio])),
@@ -241,8 +270,9 @@ def _table(rows):
            "downstream relaxation: incident % | height at centre % | flux: upstream / free stretch % | "
            "column volume: upstream / free stretch % | gauge, same window: upstream / free stretch % | "
            "velocity fluctuation: upstream / free stretch (mm/s) | "
-           "p' at depth in the upstream relaxation % (frozen) | p' at depth, free stretch % | wall (s) |",
-           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+           "p' at depth in the upstream relaxation % (frozen) | p' at depth, free stretch % | "
+           "free wave: at the edge % / decay %/m / wavenumber error % | wall (s) |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for tag, r in rows:
         s = r["stretches"]
 
@@ -257,10 +287,12 @@ def _table(rows):
             return f"{mean(x0 + 0.4, x0 + L - 0.4)} / {mean(x0 + L - 0.2, r['x1'] - L + 0.2)}"
         pu = " / ".join(f"{p['pct']:.0f} ({p['frozen_linear_pct']:.0f})" for p in r["pressure"][:3])
         pf = " / ".join(f"{p['pct']:.0f}" for p in r["pressure"][3:])
+        w = r.get("free_wave")
+        fw = "–" if not w else f"{w['incident_start_pct']:.1f} / {w['decay_pct_per_m']:.2f} / {w['dk_pct']:+.2f}"
         out.append(f"| {tag} | {r['dp']:g} | {L:g} | {r['rate']:g} | {f('upstream relaxation')} | "
                    f"{f('free stretch', True)} | {f('downstream relaxation')} | {r['height_centre_pct']:.1f} | "
                    f"{two(r['flux_pct'])} | {two(r['volume_eta_pct'])} | {two(r['gauge_windowed_pct'])} | "
-                   f"{two(r['fluctuation_mm_s'], '.2f')} | {pu} | {pf} | "
+                   f"{two(r['fluctuation_mm_s'], '.2f')} | {pu} | {pf} | {fw} | "
                    f"{r['wall_s']:.0f} |")
     return "\n".join(out)
 
@@ -304,7 +336,12 @@ def main(argv=None) -> int:
         rows.append((tag, r))
         print(f"{tag}: {json.dumps(r['stretches'])} height {r['height_centre_pct']:.1f} % ({r['wall_s']:.0f} s)",
               flush=True)
-    print(f"\nwave {a.case}, zone 20-{20 + a.zone_length:g} m, theory-driven at both ends, {a.duration:g} s, last 3 periods:\n")
+        if r["free_wave"]:
+            fw = r["free_wave"]
+            print(f"{tag}: free wave from {fw['x'][0]:g} m: {fw['incident_start_pct']:.1f} % there, decaying "
+                  f"{fw['decay_pct_per_m']:.2f} %/m, wavenumber {fw['dk_pct']:+.2f} % of the theory's, Kr "
+                  f"{fw['Kr']:.3f}", flush=True)
+    print(f"\nwave {a.case}, zone from 20 m, theory-driven at both ends, last 3 periods of each run:\n")
     print(_table(rows))
     if a.out:
         Path(a.out).write_text(json.dumps([dict(tag=t, **r) for t, r in rows], indent=1))

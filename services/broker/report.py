@@ -620,7 +620,8 @@ def write_report(out_dir: Path, *, reference: Path | None = None) -> Path:
               "Crest and trough are averaged over the steady window (services.broker.accuracy.steady_window: "
               "after the ramp, the travel from the generation zone at the group velocity and two periods of "
               "start-up; the last five periods when the record allows). acc % = 100·a_model/a_theory (eq. 12), "
-              "acc_h = |a_model − a_theory| / h, h = 1.2·√2·dp of the zone (eq. 13).", ""]
+              "acc_h = |a_model − a_theory| / h, h = 1.2·√2·dp of the zone (eq. 13; the paper's smoothing "
+              "length, whatever the zone's own kernel).", ""]
     zone_rows = [r for r in rows if r.get("kind") != "gauge"]
     lines += _table(zone_rows) if zone_rows else ["(no zone data)"]
     lines += [""]

@@ -22,7 +22,8 @@ start-up; the last five periods when the record allows, else all that is left)
 with the finite-depth theory of :data:`REFERENCE_THEORY`: Airy for I, Stokes
 2nd order for II, Fenton's stream function (the exact steady wave; Stokes 3rd
 is only an approximation of it at kd = 0.93) for III and IV.  acc % is eq. 12,
-acc_h eq. 13 with h = 1.2·√2·dp of the zone.
+acc_h eq. 13 with h = 1.2·√2·dp of the zone (DualSPHysics' smoothing length, the paper's; the shipped
+wave scenes run their SPH with a wider kernel, h = 2·√2·dp, so acc_h here is the stricter measure).
 
 Reflection (the paper's future work)
 -------------------------------------
@@ -158,7 +159,8 @@ PRESETS: dict[str, dict[str, list[str]]] = dict(quick=QUICK_OVERRIDES, fine=FINE
 QUICK_NOTES = ("quick preset: the shipped scenes/*_quick.toml — the paper's domain (50 m flume, "
                "generation 0–20 m, zone 20–25 m (WEC 20.5–24.5 m), absorption 30–50 m) and far field (dx 0.1 m, 10 σ levels, "
                "6th order, dt 0.05 s), but coarse SPH dp (I 0.04, II 0.05, III 0.05, IV 0.03, WEC 0.04 m instead "
-               "of Table II's 0.002/0.01/0.01/0.005/0.01, for time on 2 shared cores; the fine preset halves them), coefsound 10 instead of 20, a 2 s ramp "
+               "of Table II's 0.002/0.01/0.01/0.005/0.01, for time on 2 shared cores; the fine preset halves them), coefsound 10 instead of 20, "
+               "the wave scenes' SPH kernel h = 2·√2·dp with alpha 0.006 (the WEC's: DualSPHysics' 1.2·√2·dp, alpha 0.01), a 2 s ramp "
                "(WEC 3.2 s) and 18 s records (WEC 22 s) instead of 40 s (the shipped quick scenes' 12 s end "
                "before the wave is steady at the zone centre), so the steady window holds the last 3 waves, "
                "and the absorber's reflection does not come back to the zone within the record.")
@@ -167,7 +169,8 @@ FINE_NOTES = ("fine preset: the shipped scenes/*_quick.toml at SPH dp I 0.02, II
               "0.002/0.01/0.01/0.005/0.01, the finest that fits this machine; the paper preset's measured cost "
               "is in bench/validation_paper_cost.json), in the paper's domain (50 m flume, generation 0–20 m, "
               "zone 20–25 m (WEC 20.5–24.5 m), absorption 30–50 m) and far field (dx 0.1 m, 10 σ levels, 6th order, dt 0.05 s); "
-              "coefsound 10 instead of 20, a 2 s ramp (WEC 3.2 s) and 18 s records (WEC 22 s) instead of 40 s, "
+              "coefsound 10 instead of 20, the wave scenes' SPH kernel h = 2·√2·dp with alpha 0.006 (the WEC's: "
+              "DualSPHysics' 1.2·√2·dp, alpha 0.01), a 2 s ramp (WEC 3.2 s) and 18 s records (WEC 22 s) instead of 40 s, "
               "so the steady window holds the last 3 waves and the absorber's reflection does not come back "
               "to the zone within the record.")
 NOTES = dict(quick=QUICK_NOTES, fine=FINE_NOTES)
@@ -1149,7 +1152,9 @@ def render_markdown(preset: str, results: dict, meta: dict) -> str:
           "the last 5 periods when the record allows) of the SPH surface η_SPH at the x_req nearest the zone "
           "centre, of the coupled run's far-field gauge there, and of the far-field-alone run's; the theory is "
           "the finite-depth reference named in each row (stream function for III and IV). acc % (eq. 12) = "
-          "100·a/a_theory; acc_h (eq. 13) = |a − a_theory|/h, h = 1.2·√2·dp of the zone.", ""]
+          "100·a/a_theory; acc_h (eq. 13) = |a − a_theory|/h, h = 1.2·√2·dp of the zone (the paper's "
+          "smoothing length; where a zone runs a wider kernel, as the shipped wave scenes' h = 2·√2·dp, this "
+          "is the stricter measure).", ""]
     waves = [c for c in WAVE_CASES if c in results]
     if waves:
         L += ["## Table III: accuracy at the zone centre", "",

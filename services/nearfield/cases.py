@@ -1,7 +1,7 @@
 """Stand-alone near-field cases for validating the SPH alone.
 
 ``run_case(name, settings, out_dir) -> Path`` runs ``still-water``,
-``dam-break``, ``piston`` or ``decay`` and writes ``out_dir/results.h5``: root
+``dam-break``, ``piston``, ``decay`` or ``standing-wave`` and writes ``out_dir/results.h5``: root
 attrs ``status`` ('running', then 'complete' or 'failed: <reason>'), ``scene``
 (JSON of the settings used), ``version``, ``wall_time_s``; time series under
 ``/case`` with a ``units`` attribute, appended and flushed as the run goes so
@@ -11,6 +11,15 @@ Dam break: Martin & Moyce (1952) column of width a = 2.25 in = 0.05715 m and
 height 2a (their n^2 = 2 series, the configuration of PySPH's dam_break_2d
 example), in a tank 8a long and 4a high; surge front Z = x/a against
 T = t sqrt(2 g / a).
+
+Standing wave: the linear mode eta = a cos(k x) cos(omega t), omega^2 = g k tanh(k d), in a closed
+tank ``wavelengths`` long (a multiple of half a wavelength, so that both walls are antinodes), started
+from rest with that surface and hydrostatic pressure below it; gauges every 1/16 wavelength over the
+tank less a quarter wavelength at each end.  :func:`standing_wave_analysis` reads the mode's
+wavenumber, frequency and decay rate from the record, against linear dispersion and Lamb's viscous
+decay 2 nu k^2 (Hydrodynamics, section 348) with the artificial viscosity's nu = alpha h c0 / 8
+(Monaghan 2005, 2D).  Defaults: wave I of the paper's Table II (d 1 m, T 1.5 s: L 3.3514 m, a = H/2
+= 0.01 m) at the quick preset's dp (0.04 m).
 
 Boundaries: every case uses DualSPHysics' defaults (``boundary`` "dbc", no-slip walls) except
 the piston, whose defaults are mDBC and free-slip walls (``visco_bound_factor`` 0): the
@@ -32,7 +41,7 @@ from . import kernels as K
 from .solver import NearField
 from .wavemaker import piston_displacement, piston_stroke
 
-__all__ = ["CASES", "run_case", "case_settings", "piston_flume"]
+__all__ = ["CASES", "run_case", "case_settings", "piston_flume", "standing_wave_analysis"]
 
 A_MM = 0.05715  # Martin & Moyce column width, m (2.25 in)
 
@@ -49,6 +58,9 @@ CASES = {
     "decay": dict(shape="box", width=0.2, draft=0.1, depth=0.4, tank_length=1.6, dp=0.0125,
                   offset=0.02, duration=2.5, damping_length=0.4, output_dt=0.005,
                   coefsound=10.0, body_inset=None, threads=None, boundary="dbc"),
+    "standing-wave": dict(depth=1.0, wavelength=3.3514, amplitude=0.01, wavelengths=2.0, dp=0.04,
+                          periods=8.0, samples_per_period=40.0, coefsound=10.0, alpha=0.01, delta=0.1,
+                          visco_bound_factor=1.0, h_factor=1.2 * math.sqrt(2.0), threads=None, boundary="dbc"),
 }
 
 
@@ -142,6 +154,7 @@ def _run_loop(nf, w, duration, dt_out, sample, drive=None):
 def run_case(name, settings=None, out_dir="."):
     """Run a stand-alone case; returns the path of results.h5 (see module doc)."""
     s = case_settings(name, settings)
+    _CHECKS.get(name, lambda s: None)(s)   # bad settings refused before anything is written
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     path = out / "results.h5"
@@ -212,21 +225,25 @@ def piston_flume(*, depth, kd, height, dp, wavelengths, damping_wavelengths, **n
     return nf, T, L
 
 
+def _check_piston(s):
+    try:
+        g = np.array([float(v) for v in s["gauge_wavelengths"]])
+    except (TypeError, ValueError):
+        raise ValueError(f"case 'piston': gauge_wavelengths = {s['gauge_wavelengths']!r} must be a list of "
+                         "numbers (gauge positions in wavelengths from the paddle)") from None
+    n = s["wavelengths"] + s["damping_wavelengths"]
+    if g.size == 0 or not ((g > 0) & (g < n)).all():
+        raise ValueError(f"case 'piston': gauge_wavelengths = {s['gauge_wavelengths']!r} must lie inside the "
+                         f"flume, between 0 and {n:g} wavelengths")
+
+
 def _piston(s, w):
     d, H = s["depth"], s["height"]
     nf, T, L = piston_flume(depth=d, kd=s["kd"], height=H, dp=s["dp"], wavelengths=s["wavelengths"],
                             damping_wavelengths=s["damping_wavelengths"], coefsound=s["coefsound"],
                             threads=s["threads"], visco_bound_factor=s["visco_bound_factor"],
                             boundary=s["boundary"])
-    length = nf.x1
-    try:
-        xg = np.array([float(g) * L for g in s["gauge_wavelengths"]])
-    except (TypeError, ValueError):
-        raise ValueError(f"case 'piston': gauge_wavelengths = {s['gauge_wavelengths']!r} must be a list of "
-                         "numbers (gauge positions in wavelengths from the paddle)") from None
-    if xg.size == 0 or not ((xg > 0) & (xg < length)).all():
-        raise ValueError(f"case 'piston': gauge_wavelengths = {s['gauge_wavelengths']!r} must lie inside the "
-                         f"flume, between 0 and {length / L:g} wavelengths")
+    xg = np.array([float(g) * L for g in s["gauge_wavelengths"]])   # checked by _check_piston
     w.g.create_dataset("gauge_x", data=xg).attrs["units"] = "m"
     w.f["case"].attrs.update(dict(period=T, wavelength=L, stroke=piston_stroke(H, T, d),
                                   target_height=H))
@@ -284,5 +301,92 @@ def _decay(s, w):
     w.f.attrs["particles"] = nf.N
 
 
+def _linear_omega(k, d, g=9.81):
+    return math.sqrt(g * k * math.tanh(k * d))
+
+
+def _check_standing(s):
+    d, L, a, n = s["depth"], s["wavelength"], s["amplitude"], s["wavelengths"]
+    if not (d > 0 and L > 0 and s["dp"] > 0):
+        raise ValueError(f"case 'standing-wave': depth = {d!r}, wavelength = {L!r} and dp = {s['dp']!r} "
+                         "must all be > 0 (m)")
+    if not (n >= 0.5 and abs(2 * n - round(2 * n)) < 1e-9):
+        raise ValueError(f"case 'standing-wave': wavelengths = {n!r} must be a multiple of 0.5 (>= 0.5) so that "
+                         "both walls are antinodes of the mode; e.g. --set wavelengths=2")
+    if not 0 < a < 0.2 * d:
+        raise ValueError(f"case 'standing-wave': amplitude = {a!r} m must be > 0 and below 0.2 depth "
+                         f"({0.2 * d:g} m) for a linear mode")
+    if not (s["periods"] > 0 and s["samples_per_period"] >= 8):
+        raise ValueError(f"case 'standing-wave': periods = {s['periods']!r} must be > 0 and samples_per_period = "
+                         f"{s['samples_per_period']!r} >= 8")
+
+
+def _standing(s, w):
+    d, L, a, n = s["depth"], s["wavelength"], s["amplitude"], s["wavelengths"]
+    k, length = 2 * math.pi / L, n * L
+    xs = np.linspace(0.0, length, int(round(80 * n)) + 1)
+    nf = NearField(x0=0.0, x1=length, dp=s["dp"], depth=d, wave_height=2 * a,
+                   surface=[[float(x), float(a * math.cos(k * x))] for x in xs], coefsound=s["coefsound"],
+                   alpha=s["alpha"], delta=s["delta"], visco_bound_factor=s["visco_bound_factor"],
+                   h_factor=s["h_factor"], threads=s["threads"], boundary=s["boundary"])
+    omega = _linear_omega(k, d)
+    T = 2 * math.pi / omega
+    xg = np.arange(0.25 * L, length - 0.25 * L + 1e-9, L / 16)
+    w.g.create_dataset("gauge_x", data=xg).attrs["units"] = "m"
+    w.f["case"].attrs.update(dict(wavelength=L, wavenumber=k, omega_linear=omega, period_linear=T,
+                                  amplitude=a, depth=d, h=nf.h, c0=nf.c0,
+                                  nu_artificial=s["alpha"] * nf.h * nf.c0 / 8.0))
+    w.series("time", "s")
+    w.series("eta", "m", (xg.size,))
+
+    def sample(t):
+        w.append(time=t, eta=nf.surface_elevation(xg))
+
+    _run_loop(nf, w, s["periods"] * T, T / s["samples_per_period"], sample)
+    w.f.attrs["particles"] = nf.N
+
+
+def standing_wave_analysis(path, *, skip_periods=0.5, k_span=0.1):
+    """The standing-wave case's mode, read from its results.h5 at ``path``.
+
+    k_eff: the mode's wavenumber (1/m), from a global scan over k (1 +- k_span) of the least-squares fit
+    eta(x, t) ~ A(t) cos(k x) + B(t) sin(k x) + c(t) (the fluid's walls sit where it keeps its
+    clearance, not exactly at the tank's ends); then A(t) (signed by its projection on the first
+    sample's shape) after ``skip_periods`` is fitted by a e^{-gamma t} cos(omega t + phi) + c.  Returns
+    dict: k, k_eff (1/m); omega, omega_linear (of k_eff, rad/s), omega_error_pct; gamma (1/s),
+    loss_per_period_pct (1 - e^{-gamma T}); gamma_lamb_alpha (1/s): Lamb's 2 nu k_eff^2 with the
+    artificial viscosity's nu (the share of gamma alpha would cause as a true viscosity).
+    Raises ValueError when the wavenumber scan runs to its edge (no mode to read: too coarse a dp)."""
+    from scipy.optimize import least_squares
+    with h5py.File(path, "r") as f:
+        c = f["case"]
+        t, xg, eta = c["time"][:], c["gauge_x"][:], c["eta"][:]
+        k, d, a = float(c.attrs["wavenumber"]), float(c.attrs["depth"]), float(c.attrs["amplitude"])
+        nu = float(c.attrs["nu_artificial"])
+
+    def fit(kk):
+        M = np.c_[np.cos(kk * xg), np.sin(kk * xg), np.ones_like(xg)]
+        C = np.linalg.lstsq(M, eta.T, rcond=None)[0]
+        return C, float(np.sum((M @ C - eta.T) ** 2))
+    ks = np.linspace((1 - k_span) * k, (1 + k_span) * k, 801)
+    i = int(np.argmin([fit(kk)[1] for kk in ks]))
+    if i in (0, ks.size - 1):
+        raise ValueError(f"{path}: the standing mode's wavenumber fit ran to the edge of its scan "
+                         f"({ks[i]:.4f} of k = {k:.4f} 1/m): too coarse a dp, or too short a tank, for a mode")
+    k_eff = float(ks[i])
+    C = fit(k_eff)[0]
+    ref = C[:2, 0] / np.hypot(*C[:2, 0])
+    A = ref @ C[:2]
+    om_lin = _linear_omega(k_eff, d)
+    j = t > skip_periods * 2 * math.pi / om_lin
+    r = least_squares(lambda p: p[0] * np.exp(-p[1] * t[j]) * np.cos(p[2] * t[j] + p[3]) + p[4] - A[j],
+                      [a, 0.01, om_lin, 0.0, 0.0])
+    omega, gamma = float(r.x[2]), float(r.x[1])
+    return dict(k=k, k_eff=k_eff, omega=omega, omega_linear=om_lin, omega_error_pct=100 * (omega / om_lin - 1),
+                gamma=gamma, loss_per_period_pct=100 * (1 - math.exp(-gamma * 2 * math.pi / om_lin)),
+                gamma_lamb_alpha=2 * nu * k_eff ** 2)
+
+
 _CASE_FN = {"still-water": _still_water, "dam-break": _dam_break, "piston": _piston,
-            "decay": _decay}
+            "decay": _decay, "standing-wave": _standing}
+_CHECKS = {"piston": _check_piston, "standing-wave": _check_standing}
