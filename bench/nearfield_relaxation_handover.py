@@ -320,16 +320,8 @@ def main(argv=None) -> int:
         return 0
     base = dict(case=a.case, dp=a.dp, length=a.length, rate=a.rate, duration=a.duration, threads=a.threads,
                 zone_length=a.zone_length)
-    runs = [] if a.no_base else [("base", {})]
-    for v in a.variant:
-        tag, sep, js = v.partition(":")
-        try:
-            kw = json.loads(js) if sep else None
-        except json.JSONDecodeError as e:
-            raise SystemExit(f"--variant {v!r}: {js!r} is not JSON ({e}); e.g. --variant 'noav:{{\"alpha\": 0.0}}'")
-        if not isinstance(kw, dict):
-            raise SystemExit(f"--variant {v!r}: need TAG:{{JSON object}}, e.g. --variant 'noav:{{\"alpha\": 0.0}}'")
-        runs.append((tag, kw))
+    from services.bench import parse_variants
+    runs = parse_variants(a.variant, base=not a.no_base)
     rows = []
     for tag, kw in runs:
         r = run(**{**base, **kw})

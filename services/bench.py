@@ -26,6 +26,24 @@ SPEED = {
 }
 
 
+def parse_variants(values, *, base: bool = True) -> list[tuple[str, dict]]:
+    """The runs a bench script's ``--variant TAG:JSON`` options ask for: ("base", {}) first unless ``base`` is
+    False, then (TAG, the JSON object) per option.  Exits with a message naming the option and the fix when one
+    is not TAG followed by a JSON object."""
+    import json
+    runs = [("base", {})] if base else []
+    for v in values:
+        tag, sep, js = v.partition(":")
+        try:
+            kw = json.loads(js) if sep else None
+        except json.JSONDecodeError as e:
+            raise SystemExit(f"--variant {v!r}: {js!r} is not JSON ({e}); e.g. --variant 'noav:{{\"alpha\": 0.0}}'")
+        if not isinstance(kw, dict):
+            raise SystemExit(f"--variant {v!r}: need TAG:{{JSON object}}, e.g. --variant 'noav:{{\"alpha\": 0.0}}'")
+        runs.append((tag, kw))
+    return runs
+
+
 def results_files() -> list[Path]:
     files = sorted(BENCH.glob("RESULTS_*.md"))
     rank = {name: i for i, name in enumerate(ORDER)}
