@@ -160,7 +160,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.set_defaults(func=cmd_check)
 
     sp = sub.add_parser("case", help="run a stand-alone near-field (SPH) case")
-    sp.add_argument("name", choices=["still-water", "dam-break", "piston", "decay"])
+    sp.add_argument("name", choices=["still-water", "dam-break", "piston", "decay", "standing-wave"])
     sp.add_argument("--out", required=True)
     sets(sp)
     sp.set_defaults(func=cmd_case)

@@ -50,3 +50,15 @@ def test_serve_requires_endpoint(capsys):
     assert "--connect" in capsys.readouterr().err
     assert main(["serve", "nearfield", "--connect", "tcp/127.0.0.1:7447"]) == 2
     assert "--zone" in capsys.readouterr().err
+
+
+def test_case_command_offers_every_registered_case():
+    """`wavecouple case NAME`: the parser's choices are exactly services.nearfield.cases.CASES."""
+    import argparse
+
+    from services.cli import build_parser
+    from services.nearfield.cases import CASES
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    case = sub.choices["case"]
+    name = next(a for a in case._actions if a.dest == "name")
+    assert sorted(name.choices) == sorted(CASES)
