@@ -45,15 +45,10 @@ import h5py
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 
-def group_velocity(k, d, g=9.81):
-    """Linear group velocity (m/s) of wavenumber k (1/m) in depth d (m)."""
-    c = math.sqrt(g * k * math.tanh(k * d)) / k
-    return 0.5 * c * (1.0 + 2.0 * k * d / math.sinh(2.0 * k * d))
-
-
 def run(case="I", dp=0.04, periods=8.0, wavelengths=2, amplitude=None, threads=1, **nf_kw):
     """One standing-wave run (services.nearfield.cases, ``standing-wave``) in the tank of Table II's wave
     ``case``; ``nf_kw``: alpha, delta, coefsound, visco_bound_factor, boundary."""
+    from services.broker.accuracy import group_velocity
     from services.broker.validate import TABLE_II
     from services.nearfield.cases import run_case, standing_wave_analysis
     from services.waves import make_wave
@@ -72,7 +67,7 @@ def run(case="I", dp=0.04, periods=8.0, wavelengths=2, amplitude=None, threads=1
             particles = int(f.attrs["particles"])
     return dict(case=case, dp=dp, depth=d, wavelength=L, amplitude=a, wavelengths=wavelengths, periods=periods,
                 nf_kw=nf_kw, particles=particles, wall_s=wall, **r,
-                loss_per_metre_pct=100 * r["gamma"] / group_velocity(r["k_eff"], d))
+                loss_per_metre_pct=100 * r["gamma"] / group_velocity(2 * math.pi / r["omega_linear"], d))
 
 
 def _table(rows):

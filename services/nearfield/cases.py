@@ -37,6 +37,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from ..waves.linear import intrinsic_frequency
 from . import kernels as K
 from .solver import NearField
 from .wavemaker import piston_displacement, piston_stroke
@@ -301,10 +302,6 @@ def _decay(s, w):
     w.f.attrs["particles"] = nf.N
 
 
-def _linear_omega(k, d, g=9.81):
-    return math.sqrt(g * k * math.tanh(k * d))
-
-
 def _check_standing(s):
     d, L, a, n = s["depth"], s["wavelength"], s["amplitude"], s["wavelengths"]
     if not (d > 0 and L > 0 and s["dp"] > 0):
@@ -329,7 +326,7 @@ def _standing(s, w):
                    surface=[[float(x), float(a * math.cos(k * x))] for x in xs], coefsound=s["coefsound"],
                    alpha=s["alpha"], delta=s["delta"], visco_bound_factor=s["visco_bound_factor"],
                    h_factor=s["h_factor"], threads=s["threads"], boundary=s["boundary"])
-    omega = _linear_omega(k, d)
+    omega = float(intrinsic_frequency(k, d))
     T = 2 * math.pi / omega
     xg = np.arange(0.25 * L, length - 0.25 * L + 1e-9, L / 16)
     w.g.create_dataset("gauge_x", data=xg).attrs["units"] = "m"
@@ -377,7 +374,7 @@ def standing_wave_analysis(path, *, skip_periods=0.5, k_span=0.1):
     C = fit(k_eff)[0]
     ref = C[:2, 0] / np.hypot(*C[:2, 0])
     A = ref @ C[:2]
-    om_lin = _linear_omega(k_eff, d)
+    om_lin = float(intrinsic_frequency(k_eff, d))
     j = t > skip_periods * 2 * math.pi / om_lin
     r = least_squares(lambda p: p[0] * np.exp(-p[1] * t[j]) * np.cos(p[2] * t[j] + p[3]) + p[4] - A[j],
                       [a, 0.01, om_lin, 0.0, 0.0])
