@@ -1,7 +1,8 @@
 """Is the stand-alone WEC flume a steady reference? (issue 6, WEC case)
 
 The campaign's stand-alone SPH piston flume (services.broker.validate.piston_flume) holds the body 10 m from
-the piston, with the damping zone 1.5 m behind it; its record ends before the paddle's re-reflection of the
+the piston, with the damping zone 1.5 m behind it (two wavelengths long since session 16, one before; a
+check keeps the campaign flume's length); its record ends before the paddle's re-reflection of the
 body's first radiated wave comes back (3 x_b / c_g - T/2). The flume is rerun here, at the campaign's dp and
 calibrated stroke, with one thing changed each time:
 
@@ -58,6 +59,12 @@ def gap_fit(rows, H, T, depth, coupled):
             f"{coupled:.5f} m is **{100 * (coupled / h0 - 1):+.1f} %** against h0; H/2 = {H / 2:.3f} m."]
 
 
+def _dw_key(dw):
+    """The damping zone's length in a check's cache key; left out at one wavelength, so that the
+    session-10 checks' caches (made with it) keep their keys."""
+    return {} if dw == 1.0 else dict(damping_wavelengths=dw)
+
+
 def main(argv=None) -> int:
     from services.broker import validate as V
     from validation_results import cached as _cached
@@ -82,6 +89,8 @@ def main(argv=None) -> int:
     p0 = sa["piston"]
     xb = float(p0.get("x_body", V.WEC_FLUME_BODY_X))
     gap0 = float(p0.get("damping_from", xb + 1.5)) - xb
+    # the campaign flume's damping zone length (wavelengths; a record without it: one, sessions 8-15)
+    dw = float(p0.get("damping_wavelengths", 1.0))
     rows = [(f"campaign: body at {xb:g} m, damping {gap0:g} m behind", p0, scale0, gap0)]
     checks = [c.strip() for c in a.checks.split(",") if c.strip()]
     unknown = [c for c in checks if not (c.startswith("gap") or c == "late")]
@@ -97,16 +106,19 @@ def main(argv=None) -> int:
     late = None
     for c, gap in gaps:
         name = "gap3" if gap == 3.0 else c  # the session-10 cache file's name
-        r = _cached(out / f"{name}.json", key(check=name, scale=scale0, x_body=xb),
-                    lambda g=gap: V.piston_flume(data, mass=mass, log=log, stroke_scale=scale0, body_x=xb, damping_gap=g))
+        r = _cached(out / f"{name}.json", key(check=name, scale=scale0, x_body=xb, **_dw_key(dw)),
+                    lambda g=gap: V.piston_flume(data, mass=mass, log=log, stroke_scale=scale0, body_x=xb, damping_gap=g,
+                                                 damping_wavelengths=dw))
         rows.append((f"damping {gap:g} m behind the body", r, scale0, gap))
     if "late" in checks:
         t_late = float(p0["t_end"]) + 4.0
-        late = _cached(out / "late.json", key(check="late", scale=scale0, x_body=xb, t_end=t_late),
-                       lambda: V.piston_flume(data, mass=mass, log=log, stroke_scale=scale0, body_x=xb, t_end=t_late))
+        late = _cached(out / "late.json", key(check="late", scale=scale0, x_body=xb, t_end=t_late, **_dw_key(dw)),
+                       lambda: V.piston_flume(data, mass=mass, log=log, stroke_scale=scale0, body_x=xb, t_end=t_late,
+                                              damping_wavelengths=dw))
     ref = sa["piston"]["heave_amp"]
     lines = [f"Command: `python bench/validation_wec_flume_checks.py --campaign {a.campaign} --checks {a.checks}`; "
-             f"dp {data['zones'][0]['dp']} m, mass {mass:.2f} kg/m, coupled heave {w['coupled']['heave_amp']:.5f} m.", "",
+             f"dp {data['zones'][0]['dp']} m, mass {mass:.2f} kg/m, coupled heave {w['coupled']['heave_amp']:.5f} m; "
+             f"every flume's damping zone {dw:g} wavelength{'s' if dw != 1 else ''} long.", "",
              "| stand-alone flume | stroke × | window (s) | heave cycles | heave amplitude (m) | vs the campaign's flume | coupled vs it | wall (s) |",
              "|---|---|---|---|---|---|---|---|"]
     for name, r, k, _ in rows:

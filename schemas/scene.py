@@ -212,6 +212,10 @@ class Coupling(_Strict):
         default=None, gt=0, description="time scale τ of a weak pull of the layers back to rest, dx/dt = u − x/τ, "
         "that bounds their Stokes drift, s; default (None): 4 wave periods")
     timeout_s: float = Field(default=120.0, gt=0, description="longest wait for any service, s")
+    startup_timeout_s: float = Field(
+        default=600.0, gt=0, description="longest wait for a service's Ready and for its first step, which compile "
+        "the solvers' kernels (numba's cache is cold on a fresh machine: minutes when services share its cores); "
+        "at least timeout_s, s")
 
 
 class Run(_Strict):

@@ -179,3 +179,21 @@ def test_missing_service_times_out_naming_it(tmp_path):
                        capture_output=True, text=True, timeout=60)
     assert p.returncode == 1
     assert "timeout after 3 s waiting for the registration of farfield, nearfield/z1" in p.stderr
+
+
+def test_first_step_gets_the_startup_allowance_and_names_the_field(tmp_path):
+    """A near field whose first step is slow (a cold numba cache compiling its kernels) is waited for
+    under coupling.startup_timeout_s, not timeout_s; past that allowance, the message names the late
+    service and the field to raise."""
+    scene = tiny_scene("two-way", 1, duration=0.2, timeout_s=8)  # registration (imports) stays within timeout_s
+    scene["coupling"]["startup_timeout_s"] = 60
+    p, out, _ = broker(tmp_path, scene, env={"WAVECOUPLE_FAKE_FIRST_SLEEP": "12"})
+    assert p.returncode == 0, p.stderr
+    with h5py.File(out / "results.h5", "r") as f:
+        assert f.attrs["status"] == "complete"
+    scene["coupling"]["startup_timeout_s"] = 1  # below timeout_s: timeout_s (8 s) holds
+    (tmp_path / "b").mkdir()
+    p, out, _ = broker(tmp_path / "b", scene, env={"WAVECOUPLE_FAKE_FIRST_SLEEP": "12"})
+    assert p.returncode == 1
+    assert "timeout after 8 s waiting for NearfieldState" in p.stderr and "startup_timeout_s" in p.stderr
+    assert "(step 0) from nearfield/z1" in p.stderr

@@ -7,7 +7,8 @@ Use them through the services' ``--factory`` option::
     python -m services.nearfield.service --zone z1 --connect ... --factory services.broker.fakes:nearfield
 
 Environment knobs (tests): ``WAVECOUPLE_FAKE_DIE_AT=<step>`` makes a fake near field exit
-abruptly (``os._exit``) when driven at that step; ``WAVECOUPLE_FAKE_SLEEP=<s>`` adds a sleep per step.
+abruptly (``os._exit``) when driven at that step; ``WAVECOUPLE_FAKE_SLEEP=<s>`` adds a sleep per step;
+``WAVECOUPLE_FAKE_FIRST_SLEEP=<s>`` a sleep to a near field's first step only (as a cold numba cache does).
 """
 from __future__ import annotations
 
@@ -94,6 +95,8 @@ class FakeNearField:
         if die is not None and self._steps > int(die):
             os._exit(9)  # an abrupt death: no Error, no goodbye
         if (s := os.environ.get("WAVECOUPLE_FAKE_SLEEP")):
+            time.sleep(float(s))
+        if self._steps == 1 and (s := os.environ.get("WAVECOUPLE_FAKE_FIRST_SLEEP")):
             time.sleep(float(s))
         if left is not None:
             self._d["left"] = np.asarray(left[1], float).copy()

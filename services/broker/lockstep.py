@@ -128,6 +128,12 @@ def number_of_steps(scene) -> int:
 # --------------------------------------------------------------------------- forming the run
 
 
+def startup_timeout(scene, timeout: float) -> float:
+    """The wait for a service's Ready and its first step, s: ``coupling.startup_timeout_s``, at least
+    ``timeout`` (they compile the solvers' kernels, minutes on a cold numba cache)."""
+    return max(float(timeout), float(scene.coupling.startup_timeout_s))
+
+
 def form_run(bl: BrokerLink, scene, run_id: str, *, timeout: float | None = None, version: str = __version__,
              checkpoints: dict[str, str] | None = None) -> Plan:
     """Announce, accept the registrations the scene needs, configure, and wait for every Ready.
@@ -200,7 +206,8 @@ def form_run(bl: BrokerLink, scene, run_id: str, *, timeout: float | None = None
     bl.on_register = configure
     for reg in plan.members.values():
         configure(reg)
-    ready = bl.wait_for((FarfieldReady, NearfieldReady), needs, -1, "Ready (building the solvers)", timeout)
+    ready = bl.wait_for((FarfieldReady, NearfieldReady), needs, -1, "Ready (building the solvers)",
+                        startup_timeout(scene, timeout))
     ffr: FarfieldReady = ready["farfield"]
     for z in (scene.zones if mode != "none" else []):
         nr: NearfieldReady = ready[f"nearfield/{z.name}"]
@@ -364,9 +371,12 @@ def run_lockstep(bl: BrokerLink, plan: Plan, state: BrokerState, results=None, *
         if progress is not None:
             progress(state, plan)
 
+    first = state.step
     try:
         for n in range(state.step, min(plan.nsteps, last)):
             t_n, t_n1 = n * dt, (n + 1) * dt
+            # a run's first step compiles the solvers' kernels: it gets the start-up allowance
+            wait_s, note = (startup_timeout(scene, timeout), " (its first step compiles the solvers' kernels: coupling.startup_timeout_s)") if n == first else (timeout, "")
 
             # 1. far field: step n → n+1, sampling u at the layers' current positions
             points = {z.name: {**{s: Points(x=z.layer_x_rest[s] + state.disp(z.name, s), z=z.layer_z[s]) for s in SIDES},
@@ -377,7 +387,7 @@ def run_lockstep(bl: BrokerLink, plan: Plan, state: BrokerState, results=None, *
             if finished is not None:  # the previous step's results go out while the far field computes
                 item, finished = finished, None
                 record(item)
-            ff: FarfieldState = bl.wait_for(FarfieldState, ["farfield"], n, "FarfieldState", timeout)["farfield"]
+            ff: FarfieldState = bl.wait_for(FarfieldState, ["farfield"], n, "FarfieldState" + note, wait_s)["farfield"]
             try:
                 check_farfield_state(step, ff, {z.name: z.x_req for z in plan.zones.values()} if plan.coupled else {})
             except ContractError as e:
@@ -402,7 +412,7 @@ def run_lockstep(bl: BrokerLink, plan: Plan, state: BrokerState, results=None, *
                                        x_req=z.x_req, relax=relax_targets(z, ff.velocities[z.name]))
                 bl.send("nearfield", z.name, drives[z.name])
             tb_nf = time.perf_counter()
-            nfs = bl.wait_for(NearfieldState, nearfields, n, "NearfieldState", timeout) if nearfields else {}
+            nfs = bl.wait_for(NearfieldState, nearfields, n, "NearfieldState" + note, wait_s) if nearfields else {}
             tc = time.perf_counter()
 
             # 4. interface maths: relaxation (eq. 5), filter, surface potential (eq. 4)

@@ -647,7 +647,8 @@ def run_wec_standalone(scene: dict, out_dir: Path, *, decay_time: float = 4.0, s
 
     out_dir.mkdir(parents=True, exist_ok=True)
     key = _standalone_key(dict(zone=scene["zones"][0], wave=scene["wave"], depth=scene["flume"]["depth"],
-                               dt=scene["farfield"]["dt"], decay_time=decay_time, still_time=still_time, version=3))
+                               dt=scene["farfield"]["dt"], decay_time=decay_time, still_time=still_time, version=4,
+                               damping_wavelengths=WEC_FLUME_DAMPING_WAVELENGTHS))
     cache = out_dir / "standalone.json"
     if reuse and cache.exists():
         try:
@@ -663,6 +664,10 @@ def run_wec_standalone(scene: dict, out_dir: Path, *, decay_time: float = 4.0, s
 
 
 WEC_FLUME_BODY_X = 10.0  # m from the piston: the body's place in the stand-alone flume (3 clean periods)
+# length of the stand-alone flume's damping zone, in wavelengths.  One wavelength (sessions 8-15) reflected
+# enough of the body's transmitted and radiated wave to move the heave by ± 3 % with the zone's position
+# (bench/validation_wec_flume_checks.py); two reflect Kr 0.006 in the piston bench (bench/RESULTS_nearfield.md)
+WEC_FLUME_DAMPING_WAVELENGTHS = 2.0
 
 
 def flume_record_end(body_x: float, period: float, depth: float) -> float:
@@ -675,15 +680,16 @@ def flume_record_end(body_x: float, period: float, depth: float) -> float:
 
 def piston_flume(scene: dict, *, mass: float | None, log=print, extra_gauges: list[float] | None = None,
                  stroke_scale: float = 1.0, body_x: float = WEC_FLUME_BODY_X, damping_gap: float = 1.5,
-                 t_end: float | None = None) -> dict:
+                 damping_wavelengths: float = WEC_FLUME_DAMPING_WAVELENGTHS, t_end: float | None = None) -> dict:
     """The WEC scene's stand-alone SPH piston flume (module doc): linear Biesel piston at x = 0, the
     body at x = 10 m (``mass`` per unit width; None: the empty flume, the same wave without the body),
-    damping zone from 1.5 m behind it; run until the paddle's re-reflection of the body's first radiated
+    damping zone from 1.5 m behind it to the end, ``damping_wavelengths`` long; run until the paddle's re-reflection of the body's first radiated
     wave would reach the body (``t_end`` = 3 x_b / c_g − T/2 unless given: a later end lets it in).
     ``stroke_scale`` multiplies the Biesel stroke (a calibration, :func:`_wec_standalone`); ``body_x`` (m from
     the piston) and ``damping_gap`` (m from the body to the damping zone) move them (the flume's own checks).
     Returns the run's record: heave (with the body), the separation of the incident wave at the gauges
-    1.5–2.4 m upstream of the body, and ``extra_gauges`` (m) recorded as ``eta_extra``."""
+    1.5–2.4 m upstream of the body (its ``Kr_body``: in the empty flume, the damping zone's reflection), and
+    ``extra_gauges`` (m) recorded as ``eta_extra``."""
     from services.nearfield import NearField
 
     zone = scene["zones"][0]
@@ -696,7 +702,7 @@ def piston_flume(scene: dict, *, mass: float | None, log=print, extra_gauges: li
     S *= float(stroke_scale)
     L = 2 * math.pi / k
     xb = float(body_x)
-    x1 = xb + damping_gap + max(L, 3.0)
+    x1 = xb + damping_gap + float(damping_wavelengths) * L
     gauges = [xb + o for o in (body.get("gauges") or [-1.1, -0.7, -0.35, 1.3])]
     up, _ = reflection_gauges(L, (xb - 1.5, xb + 1.5), gap_up=0.0)
     extra = list(extra_gauges or [])
@@ -736,7 +742,7 @@ def piston_flume(scene: dict, *, mass: float | None, log=print, extra_gauges: li
     tp, zp, eg, eu = np.array(tp), np.array(zp), np.array(eg), np.array(eu)
     diag = nf.diagnostics()
     win = steady_window(tp, T, ramp, distance=xb, depth=d, n_periods=5)
-    pr = dict(x_body=xb, damping_from=xb + damping_gap, length=x1, stroke=S, t_end=t_end, window=list(win), wall_s=pist_wall,
+    pr = dict(x_body=xb, damping_from=xb + damping_gap, damping_wavelengths=float(damping_wavelengths), length=x1, stroke=S, t_end=t_end, window=list(win), wall_s=pist_wall,
               particles=diag["particles"], substeps=diag["substeps"], gauges=gauges, t=tp.tolist(),
               eta_gauges=eg.tolist(), wall_per_sim_s=pist_wall / t_end, separation_gauges=list(up))
     if mass is not None:
@@ -819,7 +825,8 @@ def _wec_standalone(scene: dict, decay_time: float, still_time: float, log) -> d
     a_body, _, n_cal = heave_amplitude(cal["t"], np.asarray(cal["eta_extra"], float)[:, 0], T, cal["window"])
     scale = (0.5 * H) / a_body if a_body > 0.2 * H else 1.0
     res["calibration"] = dict(amp_at_body=a_body, target=0.5 * H, waves=n_cal, stroke_nominal=cal["stroke"],
-                              stroke_scale=scale, incident_amp_upstream=cal.get("incident_amp"), wall_s=cal["wall_s"])
+                              stroke_scale=scale, incident_amp_upstream=cal.get("incident_amp"),
+                              Kr_damping=cal.get("Kr_body"), wall_s=cal["wall_s"])
     log(f"  piston calibration: {a_body:.5f} m at the body's place with the Biesel stroke "
         f"({a_body / (0.5 * H):.3f} of H/2): stroke x {scale:.3f}")
     res["piston"] = piston_flume(scene, mass=mass, log=log, stroke_scale=scale)
@@ -1238,7 +1245,11 @@ def render_markdown(preset: str, results: dict, meta: dict) -> str:
                   + (f" × {cal['stroke_scale']:.3f}, calibrated in the empty flume ({cal.get('wall_s', 0):.0f} s wall, not in the cost)"
                      if cal.get("stroke_scale") else "")
                   + f", stroke {p.get('stroke', 0) * 1000:.1f} mm) at x = 0, body at x = {p.get('x_body')} m, damping zone from "
-                  f"x = {p.get('damping_from', p.get('x_body', 0) + 1.5):g} m to the end; {p.get('particles')} particles; window "
+                  f"x = {p.get('damping_from', p.get('x_body', 0) + 1.5):g} m to the end"
+                  + (f" ({p['damping_wavelengths']:g} wavelengths" + (f"; its reflection in the empty flume, by the separation "
+                     f"1.5–2.4 m in front of the body's place: Kr {cal['Kr_damping']:.3f}" if cal.get("Kr_damping") is not None else "")
+                     + ")" if p.get("damping_wavelengths") else "")
+                  + f"; {p.get('particles')} particles; window "
                   f"{p.get('window', [0, 0])[0]:.2f}–{p.get('window', [0, 0])[1]:.2f} s (ends before the paddle's "
                   "re-reflection of the body's first radiated wave reaches the body).", ""]
         lin = r.get("linear") or {}
