@@ -371,12 +371,13 @@ def run_lockstep(bl: BrokerLink, plan: Plan, state: BrokerState, results=None, *
         if progress is not None:
             progress(state, plan)
 
-    first = state.step
+    # a run's first step (a resumed run's too) compiles the solvers' kernels: it gets the start-up allowance
+    first, first_wait = state.step, (startup_timeout(scene, timeout),
+                                     " (its first step compiles the solvers' kernels: coupling.startup_timeout_s)")
     try:
         for n in range(state.step, min(plan.nsteps, last)):
             t_n, t_n1 = n * dt, (n + 1) * dt
-            # a run's first step compiles the solvers' kernels: it gets the start-up allowance
-            wait_s, note = (startup_timeout(scene, timeout), " (its first step compiles the solvers' kernels: coupling.startup_timeout_s)") if n == first else (timeout, "")
+            wait_s, note = first_wait if n == first else (timeout, "")
 
             # 1. far field: step n → n+1, sampling u at the layers' current positions
             points = {z.name: {**{s: Points(x=z.layer_x_rest[s] + state.disp(z.name, s), z=z.layer_z[s]) for s in SIDES},
