@@ -10,7 +10,7 @@ def nearfield_kwargs_from_zone(scene, zone_name):
     """The NearField keyword arguments for ``scene.zones[name == zone_name]``:
     x0, x1 = zone.x; dp = zone.dp; depth/bathymetry from scene.flume;
     wave_height = scene.wave.height (sets z_top = 2 H + 4 dp); bodies from
-    zone.bodies; then everything in ``zone.sph`` (NearField kwargs) on top; in coupled
+    zone.bodies (shape, size, dof, mass, bilge_radius, kg, radius_of_gyration); then everything in ``zone.sph`` (NearField kwargs) on top; in coupled
     modes relax_length/relax_rate from zone.velocity_relaxation(_rate)."""
     zones = list(getattr(scene, "zones", None) or [])
     zone = next((z for z in zones if z.name == zone_name), None)
@@ -24,7 +24,10 @@ def nearfield_kwargs_from_zone(scene, zone_name):
               wave_height=float(height or 0.0),
               bodies=[dict(shape=b.shape, x=b.x, width=b.width, draft=b.draft,
                            dof=list(b.dof), mass=getattr(b, "mass", None),
-                           height=getattr(b, "height", None))
+                           height=getattr(b, "height", None),
+                           bilge_radius=getattr(b, "bilge_radius", 0.0) or 0.0,
+                           kg=getattr(b, "kg", None),
+                           radius_of_gyration=getattr(b, "radius_of_gyration", None))
                       for b in (getattr(zone, "bodies", None) or [])])
     if kw["bathymetry"] is not None:
         kw["depth"] = None

@@ -58,7 +58,9 @@ CASES = {
                    visco_bound_factor=0.0, boundary="mdbc"),
     "decay": dict(shape="box", width=0.2, draft=0.1, depth=0.4, tank_length=1.6, dp=0.0125,
                   offset=0.02, duration=2.5, damping_length=0.4, output_dt=0.005,
-                  coefsound=10.0, body_inset=None, threads=None, boundary="dbc"),
+                  coefsound=10.0, body_inset=None, threads=None, boundary="dbc",
+                  height=None, bilge_radius=0.0, kg=None, radius_of_gyration=None, dof=["heave"],
+                  pitch_offset=0.0, visco_bound_factor=1.0, alpha=0.01, delta=0.1, h_factor=1.2 * math.sqrt(2.0)),
     "standing-wave": dict(depth=1.0, wavelength=3.3514, amplitude=0.01, wavelengths=2.0, dp=0.04,
                           periods=8.0, samples_per_period=40.0, coefsound=10.0, alpha=0.01, delta=0.1,
                           visco_bound_factor=1.0, h_factor=1.2 * math.sqrt(2.0), threads=None, boundary="dbc"),
@@ -66,7 +68,7 @@ CASES = {
 
 
 # settings whose default None means "the solver's own" (body_inset: by boundary method)
-_NUMBER_OR_NONE = ("body_inset",)
+_NUMBER_OR_NONE = ("body_inset", "height", "kg", "radius_of_gyration")
 
 
 def case_settings(name, settings=None):
@@ -265,20 +267,38 @@ def _piston(s, w):
     w.f.attrs["particles"] = nf.N
 
 
+def _check_decay(s):
+    dof = s["dof"]
+    if isinstance(dof, str):   # "heave,pitch" or an unquoted "[heave,pitch]" from --set
+        dof = [d.strip(" '\"") for d in dof.strip("[] ").split(",") if d.strip(" '\"")]
+    if not isinstance(dof, (list, tuple)) or not dof or any(d not in ("surge", "heave", "pitch") for d in dof):
+        raise ValueError(f"case 'decay': dof = {s['dof']!r} must be a non-empty list of surge, heave, pitch; "
+                         "e.g. --set 'dof=[\"heave\", \"pitch\"]' or --set dof=heave,pitch")
+    s["dof"] = list(dof)
+    if s["pitch_offset"] != 0.0 and "pitch" not in s["dof"]:
+        raise ValueError(f"case 'decay': pitch_offset = {s['pitch_offset']} rad releases a rotation the body cannot "
+                         f"make with dof = {s['dof']}: add pitch")
+
+
 def _decay(s, w):
+    """Free decay: the body built ``offset`` m above its rest draft and rotated ``pitch_offset`` rad about its
+    centre of mass (the fluid fills around it), with the mass of the rest draft, then released."""
     depth, L = s["depth"], s["tank_length"]
     from .geometry import BodySpec
-    rest = BodySpec.from_any(dict(shape=s["shape"], x=0.5 * L, width=s["width"], draft=s["draft"]))
-    mass = 1000.0 * rest.area_properties(s["dp"])[4]  # floats at the draft (Archimedes)
+    shape = dict(shape=s["shape"], width=s["width"], height=s["height"], bilge_radius=s["bilge_radius"],
+                 kg=s["kg"], radius_of_gyration=s["radius_of_gyration"])
+    rest = BodySpec.from_any(dict(x=0.5 * L, draft=s["draft"], **shape))
+    mass = rest.mass_properties(s["dp"])[0]  # floats at the draft (Archimedes)
     # built at the displaced position (fluid fills around it), mass of the rest draft
-    body = dict(shape=s["shape"], x=0.5 * L, width=s["width"], draft=s["draft"] - s["offset"],
-                height=rest.height, mass=mass, dof=["heave"])
+    body = dict(x=0.5 * L, draft=s["draft"] - s["offset"], mass=mass, dof=list(s["dof"]),
+                rotation=s["pitch_offset"], **dict(shape, height=rest.height))
     dl = s["damping_length"]
     damping = [dict(x_start=dl, x_end=0.0), dict(x_start=L - dl, x_end=L)] if dl > 0 else None
     nf = NearField(x0=0.0, x1=L, dp=s["dp"], depth=depth, z_top=2 * s["draft"] + 4 * s["dp"],
                    bodies=[body], coefsound=s["coefsound"], threads=s["threads"],
                    damping=damping, bed_extension=0.0, body_inset=s["body_inset"],
-                   boundary=s["boundary"])
+                   boundary=s["boundary"], visco_bound_factor=s["visco_bound_factor"], alpha=s["alpha"],
+                   delta=s["delta"], h_factor=s["h_factor"])
     b = w.g.create_group("bodies/0")
     for nm, units in (("position", "m, m, rad"), ("velocity", "m/s, m/s, rad/s"),
                       ("force", "N/m, N/m, N m/m")):
@@ -286,7 +306,7 @@ def _decay(s, w):
         ds.attrs["units"] = units
     w.series("time", "s")
     st = nf.bodies_state()[0]
-    b.attrs.update(dict(mass=st["mass"], z_rest=float(nf._bpos[0, 1] - s["offset"]),
+    b.attrs.update(dict(mass=st["mass"], inertia=st["inertia"], z_rest=float(nf._bpos[0, 1] - s["offset"]),
                         draft_archimedes=s["draft"]))
 
     def sample(t):
@@ -300,6 +320,8 @@ def _decay(s, w):
 
     _run_loop(nf, w, s["duration"], s["output_dt"], sample)
     w.f.attrs["particles"] = nf.N
+    w.f.attrs["substeps"] = nf.diagnostics()["substeps"]
+    w.f.attrs["compute_s"] = nf.diagnostics()["compute_s"]
 
 
 def _check_standing(s):
@@ -386,4 +408,4 @@ def standing_wave_analysis(path, *, skip_periods=0.5, k_span=0.1):
 
 _CASE_FN = {"still-water": _still_water, "dam-break": _dam_break, "piston": _piston,
             "decay": _decay, "standing-wave": _standing}
-_CHECKS = {"piston": _check_piston, "standing-wave": _check_standing}
+_CHECKS = {"piston": _check_piston, "standing-wave": _check_standing, "decay": _check_decay}

@@ -123,7 +123,14 @@ def _get(obj, key, default=None):
 
 @dataclass
 class BodySpec:
-    """A rigid 2D section, per unit width.  ``z_bottom`` = -draft at rest."""
+    """A rigid 2D section, per unit width.  ``z_bottom`` = -draft at rest.
+
+    ``bilge_radius`` (m, box only): the two bottom corners rounded with that radius (0: sharp).
+    ``kg`` (m): the centre of mass's height above the keel (the lowest point); None: the centroid of
+    the whole section.  ``radius_of_gyration`` (m): about the centre of mass, for the rotation (pitch)
+    inertia m k²; None: that of the uniform section about the centre of mass.  ``rotation`` (rad,
+    counter-clockwise): the angle the body is built at, about its centre of mass (a roll or pitch
+    decay's release; 0 at rest)."""
 
     shape: str
     x: float
@@ -133,6 +140,10 @@ class BodySpec:
     dof: tuple
     mass: float | None = None
     extra: dict = field(default_factory=dict)
+    bilge_radius: float = 0.0
+    kg: float | None = None
+    radius_of_gyration: float | None = None
+    rotation: float = 0.0
 
     @classmethod
     def from_any(cls, b):
@@ -154,12 +165,49 @@ class BodySpec:
             if d not in BODY_DOFS:
                 raise ValueError(f"body dof {d!r} is not one of {BODY_DOFS}")
         mass = _get(b, "mass")
+        r = float(_get(b, "bilge_radius", 0.0) or 0.0)
+        if r < 0 or (r > 0 and shape != "box"):
+            raise ValueError(f"body bilge_radius = {r} m: must be >= 0, and applies to shape 'box' only "
+                             f"(got {shape!r}); set it to 0 or use a box")
+        if r > min(0.5 * width, draft) + 1e-12:
+            raise ValueError(f"body bilge_radius = {r} m exceeds half the width or the draft "
+                             f"({min(0.5 * width, draft):g} m): lower it")
+        kg = _get(b, "kg")
+        if kg is not None and not 0.0 < float(kg) < height:
+            raise ValueError(f"body kg = {kg} m (centre of mass above the keel) must lie inside the section, "
+                             f"0 < kg < height = {height:g} m")
+        rg = _get(b, "radius_of_gyration")
+        if rg is not None and not float(rg) > 0.0:
+            raise ValueError(f"body radius_of_gyration = {rg} m must be > 0 (or left out: the uniform section's)")
         return cls(shape=shape, x=float(_get(b, "x")), width=width, draft=draft,
-                   height=height, dof=dof, mass=None if mass is None else float(mass))
+                   height=height, dof=dof, mass=None if mass is None else float(mass), bilge_radius=r,
+                   kg=None if kg is None else float(kg), radius_of_gyration=None if rg is None else float(rg),
+                   rotation=float(_get(b, "rotation", 0.0) or 0.0))
 
     def to_dict(self):
-        return dict(shape=self.shape, x=self.x, width=self.width, draft=self.draft,
-                    height=self.height, dof=list(self.dof), mass=self.mass)
+        d = dict(shape=self.shape, x=self.x, width=self.width, draft=self.draft,
+                 height=self.height, dof=list(self.dof), mass=self.mass)
+        # the newer fields only when set: a default body's dict (and a checkpoint's kwargs) stays as it was
+        for k, default in (("bilge_radius", 0.0), ("kg", None), ("radius_of_gyration", None), ("rotation", 0.0)):
+            if getattr(self, k) != default:
+                d[k] = getattr(self, k)
+        return d
+
+    def mass_properties(self, dp, rho0=1000.0):
+        """(mass kg/m, centre of mass x, z m, rotation inertia about it kg m²/m) at rest: ``mass`` or the
+        mass that floats the section at its draft (rho0 × submerged area); the centre of mass ``kg`` above
+        the keel or the centroid; ``radius_of_gyration`` or the uniform section's, m (J/A + the centroid's
+        offset from the centre of mass squared)."""
+        area, cx, cz, jarea, sub = self.area_properties(dp)
+        m = self.mass if self.mass is not None else rho0 * sub
+        if self.kg is None:
+            zg, inertia = cz, m * jarea / area
+        else:
+            zg = -self.draft + self.kg
+            inertia = m * (jarea / area + (cz - zg) ** 2)   # parallel axes: the uniform section about zg
+        if self.radius_of_gyration is not None:
+            inertia = m * self.radius_of_gyration ** 2
+        return m, cx, zg, inertia
 
     # shape in the rest frame: bottom at z = -draft, centred on x
     def inside(self, px, pz, grow=0.0):
@@ -169,7 +217,14 @@ class BodySpec:
         lx = px - b.x
         zb = -b.draft
         if b.shape == "box":
-            return (np.abs(lx) < R + grow) & (pz > zb - grow) & (pz < zb + b.height + grow)
+            box = (np.abs(lx) < R + grow) & (pz > zb - grow) & (pz < zb + b.height + grow)
+            r = b.bilge_radius
+            if r > 0.0:  # the bilge arcs: centres (+-(R - r), zb + r), radius r + grow (an offset curve)
+                ax = np.abs(lx) - (R - r)
+                az = pz - (zb + r)
+                corner = (ax > 0.0) & (az < 0.0)
+                box &= ~corner | (np.hypot(ax, az) < r + grow)
+            return box
         if b.shape == "circle":
             return np.hypot(lx, pz - (zb + R)) < R + grow
         zh = zb + R  # hemisphere centre
@@ -180,7 +235,8 @@ class BodySpec:
     def _shrunk(self, e):
         """The section with its outline moved ``e`` (m) inwards (rest frame)."""
         return BodySpec(shape=self.shape, x=self.x, width=self.width - 2 * e, draft=self.draft - e,
-                        height=self.height - 2 * e, dof=self.dof)
+                        height=self.height - 2 * e, dof=self.dof,
+                        bilge_radius=max(self.bilge_radius - e, 0.0) if self.bilge_radius > 0 else 0.0)
 
     def ghost_vectors(self, px, pz, dp, inset=0.5):
         """mDBC ghost vectors (kernels.mdbc_density) of the particles at (px, pz)
@@ -218,6 +274,20 @@ class BodySpec:
 
         if b.shape == "box":
             qx, qz = box_nearest(zb)
+            r = b.bilge_radius
+            if r > 0.0:  # in a bilge corner's square the nearest wall point is on its arc
+                sx = np.where(lx < 0.0, -1.0, 1.0)
+                ax = np.abs(lx) - (R - r)
+                az = pz - (zb + r)
+                corner = (ax > 0.0) & (az < 0.0)
+                rr = np.maximum(np.hypot(ax, az), 1e-12)
+                qx = np.where(corner, sx * (R - r + ax * r / rr), qx)
+                qz = np.where(corner, zb + r + az * r / rr, qz)
+                # a particle on the bilge's diagonal inside the arc's centre, as near the bottom as the side: the
+                # arc's mid-point (the sharp corner box_nearest gives is not on this outline)
+                sharp = (np.abs(np.abs(qx) - R) < tol) & (np.abs(qz - zb) < tol)
+                qx = np.where(sharp, sx * (R - r + r / math.sqrt(2.0)), qx)
+                qz = np.where(sharp, zb + r - r / math.sqrt(2.0), qz)
         elif b.shape == "circle":
             cz = zb + R
             rr = np.maximum(np.hypot(lx, pz - cz), 1e-12)
@@ -242,6 +312,8 @@ class BodySpec:
             return self._shrunk(e).particles(dp, nshell, 0.5)
         R = 0.5 * b.width
         zb = -b.draft
+        if b.shape == "box" and b.bilge_radius > 0.0:
+            return _rounded_box_rings(b.x, R, zb, zb + b.height, b.bilge_radius, dp, nshell)
         if b.shape == "box":
             nx = max(1, int(round(b.width / dp)))
             nz = max(1, int(round(b.height / dp)))
@@ -304,7 +376,10 @@ class BodySpec:
         cx, cz = gx.mean(), gz.mean()
         j = ((gx - cx) ** 2 + (gz - cz) ** 2).sum() * s * s
         sub = np.count_nonzero(gz < 0.0) * s * s
-        if b.shape == "box":  # exact values
+        if b.shape == "box" and b.bilge_radius > 0.0:  # exact values
+            area, cz, j, sub = rounded_box_area(b.width, b.height, b.draft, b.bilge_radius)
+            cx = b.x
+        elif b.shape == "box":  # exact values
             area = b.width * b.height
             cx, cz = b.x, -b.draft + 0.5 * b.height
             j = area * (b.width ** 2 + b.height ** 2) / 12.0
@@ -314,3 +389,102 @@ class BodySpec:
             cx, cz = b.x, -b.draft + R
             j = 0.5 * area * R * R
         return area, cx, cz, j, sub
+
+
+def rounded_box_area(width, height, draft, r):
+    """Exact area (m²), centroid height (m, z = 0 at the still-water level), polar second moment of area
+    about the centroid (m⁴) and submerged area at rest (m²) of a box ``width`` × ``height`` whose keel is
+    at z = -``draft`` and whose two bottom corners are rounded with radius ``r`` (≤ draft).  Each corner
+    takes away an r × r square less a quarter disc of radius r (their moments in closed form)."""
+    R, zb, zt = 0.5 * width, -draft, -draft + height
+    # moments of the whole rectangle (x about the centreline): A, ∫z, ∫x², ∫z²
+    A = width * height
+    Sz = A * 0.5 * (zb + zt)
+    Ixx = height * width ** 3 / 12.0
+    Izz = width * (zt ** 3 - zb ** 3) / 3.0
+    # one corner piece (right; the left one mirrors it, same moments): the square [R - r, R] × [zb, zb + r]
+    # less the quarter disc centred at (cx, cz) = (R - r, zb + r) lying in x > cx, z < cz
+    cx, cz = R - r, zb + r
+    a_sq = r * r
+    sz_sq = a_sq * (zb + 0.5 * r)
+    ixx_sq = r * (R ** 3 - cx ** 3) / 3.0
+    izz_sq = r * (cz ** 3 - zb ** 3) / 3.0
+    a_q = 0.25 * math.pi * r * r
+    m1 = r ** 3 / 3.0                     # ∫(x - cx) over the quarter disc (= -∫(z - cz))
+    m2 = math.pi * r ** 4 / 16.0          # ∫(x - cx)² = ∫(z - cz)²
+    sz_q = cz * a_q - m1
+    ixx_q = m2 + 2.0 * cx * m1 + cx * cx * a_q
+    izz_q = m2 - 2.0 * cz * m1 + cz * cz * a_q
+    a_c, sz_c, ixx_c, izz_c = a_sq - a_q, sz_sq - sz_q, ixx_sq - ixx_q, izz_sq - izz_q
+    area = A - 2.0 * a_c
+    zc = (Sz - 2.0 * sz_c) / area
+    j = (Ixx - 2.0 * ixx_c) + (Izz - 2.0 * izz_c) - area * zc * zc
+    sub = width * min(draft, height) - 2.0 * a_c   # the bilge (r <= draft) lies under the still water
+    return area, zc, j, sub
+
+
+def _sample_path(segments, n):
+    """``n`` points, equally spaced by arc length from the start (included) to the end (excluded), along
+    a path of segments ("line", (x0, z0), (x1, z1)) and ("arc", (cx, cz), radius, angle0, angle1)."""
+    lens = []
+    for sg in segments:
+        if sg[0] == "line":
+            lens.append(math.hypot(sg[2][0] - sg[1][0], sg[2][1] - sg[1][1]))
+        else:
+            lens.append(abs(sg[4] - sg[3]) * sg[2])
+    cum = np.concatenate(([0.0], np.cumsum(lens)))
+    s = cum[-1] * np.arange(n) / n
+    xs, zs = np.empty(n), np.empty(n)
+    k = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(segments) - 1)
+    for i, sg in enumerate(segments):
+        m = k == i
+        if not m.any():
+            continue
+        f = (s[m] - cum[i]) / lens[i] if lens[i] > 0 else 0.0 * s[m]
+        if sg[0] == "line":
+            xs[m] = sg[1][0] + f * (sg[2][0] - sg[1][0])
+            zs[m] = sg[1][1] + f * (sg[2][1] - sg[1][1])
+        else:
+            a = sg[3] + f * (sg[4] - sg[3])
+            xs[m] = sg[1][0] + sg[2] * np.cos(a)
+            zs[m] = sg[1][1] + sg[2] * np.sin(a)
+    return xs, zs
+
+
+def _rounded_box_rings(x0, R, zb, zt, r, dp, nshell):
+    """Boundary particles of a box with rounded bottom corners (half width R, keel zb, top zt, bilge
+    radius r; the outline dp/2 outside the outer row): ``nshell`` rings, ring k on the outline moved
+    (k + 1/2) dp inwards (its bilge radius r - (k + 1/2) dp, a sharp corner once that falls below dp/4),
+    each piece between sharp corners sampled at the spacing nearest dp, so every row is dp from the
+    next along the wall's normal, round the bilge too.  Returns x, z (rest frame)."""
+    xs, zs = [], []
+    for k in range(nshell):
+        e = dp * (0.5 + k)
+        Rk, zbk, ztk, rk = R - e, zb + e, zt - e, r - e
+        if Rk < 0.25 * dp or ztk - zbk < -0.25 * dp:
+            break
+        if Rk < 0.75 * dp or ztk - zbk < 0.75 * dp:   # the core is a line of particles
+            n = max(1, int(round(max(2 * Rk, ztk - zbk) / dp)) + 1)
+            if 2 * Rk >= ztk - zbk:
+                xs.append(np.linspace(-Rk, Rk, n)), zs.append(np.full(n, 0.5 * (zbk + ztk)))
+            else:
+                xs.append(np.zeros(n)), zs.append(np.linspace(zbk, ztk, n))
+            break
+        rk = rk if rk >= 0.25 * dp else 0.0
+        tr, tl = (Rk, ztk), (-Rk, ztk)
+        pieces = [[("line", tr, tl)]]
+        if rk > 0.0:
+            pieces.append([("line", tl, (-Rk, zbk + rk)),
+                           ("arc", (-Rk + rk, zbk + rk), rk, math.pi, 1.5 * math.pi),
+                           ("line", (-Rk + rk, zbk), (Rk - rk, zbk)),
+                           ("arc", (Rk - rk, zbk + rk), rk, 1.5 * math.pi, 2.0 * math.pi),
+                           ("line", (Rk, zbk + rk), tr)])
+        else:
+            bl, br = (-Rk, zbk), (Rk, zbk)
+            pieces += [[("line", tl, bl)], [("line", bl, br)], [("line", br, tr)]]
+        for segs in pieces:
+            length = sum(math.hypot(sg[2][0] - sg[1][0], sg[2][1] - sg[1][1]) if sg[0] == "line"
+                         else abs(sg[4] - sg[3]) * sg[2] for sg in segs)
+            px, pz = _sample_path(segs, max(1, int(round(length / dp))))
+            xs.append(px), zs.append(pz)
+    return x0 + np.concatenate(xs), np.concatenate(zs)

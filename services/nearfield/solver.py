@@ -219,9 +219,15 @@ class NearField:
         kw = self._kw
         eta_fn = surface_function(kw["surface"])
         fx, fz, feta = fluid_lattice(x0, x1, dp, self.depth_fn, eta_fn, kw["fill_x"])
-        # bodies: remove overlapping fluid
+        # bodies: remove overlapping fluid (a body built rotated: the fluid seen in its rest frame)
         for b in bodies:
-            keep = ~b.inside(fx, fz, grow=0.5 * dp - 1e-9 * dp)
+            if b.rotation == 0.0:
+                keep = ~b.inside(fx, fz, grow=0.5 * dp - 1e-9 * dp)
+            else:
+                _, gx, gz, _ = b.mass_properties(dp, self.rho0)
+                c, s_ = math.cos(b.rotation), math.sin(b.rotation)
+                keep = ~b.inside(gx + c * (fx - gx) + s_ * (fz - gz), gz - s_ * (fx - gx) + c * (fz - gz),
+                                 grow=0.5 * dp - 1e-9 * dp)
             fx, fz, feta = fx[keep], fz[keep], feta[keep]
         ext = kw["bed_extension"]
         if ext is None:
@@ -260,12 +266,13 @@ class NearField:
         self._bforce = np.zeros((nb, 3))
         bparts = []
         for ib, b in enumerate(bodies):
-            area, cx, cz, jarea, sub = b.area_properties(dp)
-            m = b.mass if b.mass is not None else self.rho0 * sub
+            # mass, centre of mass (the rotation centre: the body's forces and moment are taken about it)
+            # and inertia: the scene's (mass, kg, radius_of_gyration) or the floating uniform section's
+            m, cx, zg, inertia = b.mass_properties(dp, self.rho0)
             self._bmass[ib] = m
-            self._binertia[ib] = m * jarea / area
+            self._binertia[ib] = inertia
             self._bdof[ib] = [float(d in b.dof) for d in ("surge", "heave", "pitch")]
-            self._bpos[ib] = [cx, cz, 0.0]
+            self._bpos[ib] = [cx, zg, b.rotation]
             px, pz = b.particles(dp, self.ncols, kw.get("body_inset", 1.0))
             bparts.append((px, pz, np.full(px.size, ib)))
         # assemble

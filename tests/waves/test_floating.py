@@ -111,3 +111,91 @@ def test_every_shape_conserves_energy_and_meets_haskind(section):
     assert abs(r.reflection()) ** 2 + abs(r.transmission()) ** 2 == pytest.approx(1.0, abs=0.01)
     assert r.damping == pytest.approx(r.damping_flux, rel=0.005)
     assert abs(r.excitation - r.haskind) < 0.002 * abs(r.excitation)
+
+
+# --------------------------------------------------------------------------- sway, heave, roll (motion_response)
+# the laboratory's section (Sundsdal et al. 2025; scenes/floating_section.toml): a box with rounded bilges
+LAB = Section(shape="box", width=0.4, draft=0.2, bilge_radius=0.0512)
+LAB_MASS = dict(kg=0.106, radius_of_gyration=0.144)
+
+
+def test_rounded_section_hydrostatics_match_its_outline():
+    """Area and buoyancy centre from the near field's exact formula against the panel outline's polygon (the
+    waterline closes it): the two describe one section."""
+    from services.nearfield.geometry import BodySpec
+
+    p = LAB.outline(0.001)
+    x, z = np.r_[p[:, 0], p[0, 0]], np.r_[p[:, 1], p[0, 1]]
+    cross = x[:-1] * z[1:] - x[1:] * z[:-1]
+    area = -0.5 * cross.sum()                                  # clockwise: right waterline, under, left
+    zc = -(1 / (6 * area)) * ((z[:-1] + z[1:]) * cross).sum()
+    assert LAB.area == pytest.approx(area, rel=1e-5) and LAB.buoyancy_centre == pytest.approx(zc, abs=1e-6)
+    nb = BodySpec.from_any(dict(shape="box", x=0.0, width=0.4, draft=0.2, height=0.256, bilge_radius=0.0512))
+    assert LAB.area == pytest.approx(nb.area_properties(0.01)[4], rel=1e-12)
+    assert Section(shape="box", width=0.4, draft=0.2).buoyancy_centre == -0.1
+    with pytest.raises(ValueError, match="bilge_radius"):
+        Section(shape="circle", width=0.4, draft=0.2, bilge_radius=0.01)
+
+
+@pytest.fixture(scope="module")
+def lab3():
+    from services.waves.floating import motion_response
+    return motion_response(LAB, omega=2 * math.pi / 1.158, depth=1.0, dofs=("surge", "heave", "pitch"), **LAB_MASS)
+
+
+def test_motion_response_heave_is_heave_response_and_roll_is_decoupled(lab3):
+    from services.waves.floating import motion_response
+
+    h = heave_response(LAB, omega=2 * math.pi / 1.158, depth=1.0)
+    i = lab3.dofs.index("heave")
+    assert lab3.added_mass[i, i] == pytest.approx(h.added_mass, rel=1e-9)
+    assert lab3.damping[i, i] == pytest.approx(h.damping, rel=1e-9)
+    assert lab3.excitation[i] == pytest.approx(h.excitation, rel=1e-9)
+    # a symmetric section: heave does not couple with sway or roll; sway and roll do (reciprocity: A, B symmetric)
+    for j in (0, 2):
+        assert abs(lab3.added_mass[i, j]) < 1e-9 * h.added_mass and abs(lab3.damping[i, j]) < 1e-9 * h.damping
+    assert lab3.added_mass[0, 2] == pytest.approx(lab3.added_mass[2, 0], rel=0.01)
+    assert lab3.damping[0, 2] == pytest.approx(lab3.damping[2, 0], rel=0.01)
+    two = motion_response(LAB, omega=2 * math.pi / 1.158, depth=1.0, dofs=("heave", "pitch"), **LAB_MASS)
+    assert two.amplitude("heave") == pytest.approx(abs(h.rao()), rel=1e-9)
+
+
+def test_motion_response_conserves_energy_and_damping_matches_the_radiated_flux(lab3):
+    from services.waves.floating import motion_response
+
+    k, d, w = lab3.k, 1.0, lab3.omega
+    cg = 0.5 * w / k * (1 + 2 * k * d / math.sinh(2 * k * d))
+    for j in range(3):   # b_jj = ρ g c_g (|η_right|² + |η_left|²), from the waves radiated both ways
+        flux = 1000.0 * 9.81 * cg * (abs(lab3.radiated_right[j]) ** 2 + abs(lab3.radiated_left[j]) ** 2)
+        assert lab3.damping[j, j] == pytest.approx(flux, rel=0.01)
+    for dofs in (("surge", "heave", "pitch"), ("heave", "pitch")):
+        r = lab3 if len(dofs) == 3 else motion_response(LAB, omega=w, depth=1.0, dofs=dofs, **LAB_MASS)
+        assert abs(r.reflection()) ** 2 + abs(r.transmission()) ** 2 == pytest.approx(1.0, abs=0.01)
+        assert abs(r.reflection({"heave": 100.0})) ** 2 + abs(r.transmission({"heave": 100.0})) ** 2 < 0.99
+
+
+def test_the_linear_section_is_the_laboratorys():
+    """GM and the natural periods of heave and of roll with sway held, against the tank's documented values
+    (GM 0.0629 m from its heel test; decay periods 1.17 s and 1.28 s): the section, KG and radius of gyration
+    modelled are the experiment's."""
+    from services.waves.floating import motion_response, natural_period_dof
+
+    r = motion_response(LAB, omega=5.0, depth=1.0, dofs=("heave", "pitch"), panel=0.02, **LAB_MASS)
+    assert r.gm == pytest.approx(0.0629, rel=0.01)
+    assert natural_period_dof(LAB, "heave", depth=1.0, panel=0.02)[0] == pytest.approx(1.17, rel=0.01)
+    assert natural_period_dof(LAB, "pitch", depth=1.0, panel=0.02, **LAB_MASS)[0] == pytest.approx(1.28, rel=0.02)
+
+
+def test_free_decay_rings_at_the_natural_period_and_the_radiation_damping():
+    """Cummins' equation from the frequency-domain coefficients: the fitted decay has the natural period and
+    radiation damping ratio of natural_period_dof within what a decay's frequency-dependent damping allows
+    (measured with the default grid and panels: T −2.2 %, ζ −7 %; with this coarse one −2.5 %, −3.6 %)."""
+    from services.broker.validate import fit_decay
+    from services.waves.floating import free_decay, natural_period_dof
+
+    tn, zeta = natural_period_dof(LAB, "heave", depth=0.6, panel=0.04)
+    om = np.r_[np.geomspace(0.05, 3.0, 4), np.linspace(3.5, 11.0, 10), np.geomspace(13.0, 40.0, 3)]
+    t, x = free_decay(LAB, "heave", depth=0.6, offset=0.02, duration=4.0, dt=0.01, omegas=om, panel=0.04)
+    f = fit_decay(t, x)
+    assert x[0] == 0.02 and abs(f["z_eq"]) < 0.02 * 0.02
+    assert f["T_n"] == pytest.approx(tn, rel=0.04) and f["zeta"] == pytest.approx(zeta, rel=0.15)

@@ -1,0 +1,95 @@
+"""FLOAT: the floating section against the laboratory (services/validation/floating_section.py).
+
+The unit tests check the analysis on known signals and the tank's records themselves (their repetitions, the
+incident wave).  The experiment comparison runs the CI-sized scene (scenes/floating_section_quick.toml: dp
+0.04 m, draft/dp 5, 16 s, one SPH thread; 124 s coupled + 5 s far field alone on the shared 2-core VM)
+coupled, at T = 1.158 s (near the heave resonance), and its far field alone for the incident wave, through
+``wavecouple validate``'s code.
+
+Tolerance of the heave RAO against the tank, TOL_HEAVE_QUICK = 10 %, the sum of what was measured:
+
+* the recommended resolution's own error: at dp 0.02 m (scenes/floating_section.toml) the heave at this period
+  is +4.9 % of the tank's (VALIDATION.md, FLOAT);
+* the resolution: dp 0.04 against 0.02 m moved it by 1.1 % (1.676 against 1.695 m/m; with alpha 0.01, 6 %);
+* the tank's scatter: repetitions of a run differ by 0.7–1.0 % in heave (6041, 6081), the calibration runs that
+  give the incident amplitude by 0.3–0.8 % (1041, 1061): ±1.5 %;
+* run-to-run noise of the coupled SPH: a change at float32-rounding level moved the quick wave campaign's
+  figures by up to 2.5 % (README);
+
+so a CI run outside it is a change of the model.  The roll at dp 0.04 m is 31 % below the tank's (at the
+recommended dp 0.02 m 18 %: the SPH's roll damping, BENCHMARKS.md "floating bodies"): it is held between
+ROLL_BAND_QUICK, its measured deficit with the same noise and scatter below, the issue's 15 % above, so that a
+model that loses more of the roll, or overshoots it, fails.
+"""
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from services.validation import floating_section as F
+
+# the module doc's budget: fine's error, quick against fine, the tank's scatter, the coupled run's noise
+TANK_SCATTER = 0.015
+TOL_HEAVE_QUICK = 0.049 + 0.011 + TANK_SCATTER + 0.025
+ROLL_BAND_QUICK = (-0.31 - TANK_SCATTER - 0.025, 0.15)
+
+
+def test_first_harmonic_recovers_amplitude_phase_and_mean_with_drift():
+    t = np.arange(0.0, 20.0, 0.04)
+    T = 1.158
+    y = 0.3 + 0.01 * t + 0.02 * np.cos(2 * math.pi / T * t - 0.7) + 0.002 * np.cos(4 * math.pi / T * t)
+    f = F.first_harmonic(t, y, T, (5.0, 5.0 + 8 * T))
+    assert f["amp"] == pytest.approx(0.02, rel=1e-3) and f["phase"] == pytest.approx(0.7, abs=1e-3)
+    with pytest.raises(ValueError, match="too short"):
+        F.first_harmonic(t, y, T, (19.9, 20.0))
+
+
+def test_tank_records_repeat_and_the_incident_wave_is_the_nominal_one():
+    tank = F.load_tank_runs()
+    for T in F.TANK:
+        r = F.tank_rao(T, tank=tank)
+        assert r["incident"] == pytest.approx(0.012, rel=0.02)          # H = 0.024 m nominal
+        if r["heave_spread"] is not None:
+            assert r["heave_spread"] < TANK_SCATTER and r["roll_spread"] < TANK_SCATTER
+        if r["incident_spread"] is not None:
+            assert r["incident_spread"] < TANK_SCATTER
+        w0, w1 = r["window"]
+        assert w1 - w0 >= 3 * T - 1e-9
+    # the tank's heave RAO peaks near its heave resonance (1.17 s); roll grows toward roll's (1.28 s)
+    h = {T: F.tank_rao(T, tank=tank)["heave"] for T in F.TANK}
+    rl = {T: F.tank_rao(T, tank=tank)["roll"] for T in F.TANK}
+    assert h[1.158] > h[1.072] and rl[1.210] > rl[1.158] > rl[1.072]
+
+
+def test_scene_of_each_preset_validates_and_leaves_its_window():
+    from schemas.scene import validate_scene
+
+    for preset in ("quick", "fine"):
+        for T in F.PERIODS[preset]:
+            data, src = F.scene_data(preset, T)
+            scene, _ = validate_scene(data, src)
+            b = scene.zones[0].bodies[0]
+            assert (b.bilge_radius, b.kg, b.radius_of_gyration) == (0.0512, 0.106, 0.144)
+            assert 6.5 in scene.run.gauges
+            w0, w1 = F.model_window(data, float(data["run"]["duration"]))
+            assert round((w1 - w0) / T) >= F.MODEL_WINDOW_PERIODS
+
+
+@pytest.mark.slow
+def test_coupled_heave_against_the_tank_at_the_quick_resolution(tmp_path):
+    out = Path(os.environ.get("WAVECOUPLE_VALIDATION_DIR") or tmp_path)
+    r = F.run_case("quick", out, reuse=True)
+    assert r["ok"], {k: v.get("error") for k, v in r["periods"].items()}
+    v = r["periods"]["1.158"]
+    tank = v["tank"]
+    # the incident wave the model puts on the body (far field alone) is the tank's within its scatter and 3 %
+    assert v["incident"] == pytest.approx(tank["incident"], rel=0.03)
+    assert abs(v["heave"] / tank["heave"] - 1) <= TOL_HEAVE_QUICK, (v["heave"], tank["heave"])
+    lo, hi = ROLL_BAND_QUICK
+    assert lo <= v["roll"] / tank["roll"] - 1 <= hi, (v["roll"], tank["roll"])
+    assert v["n_periods"] >= F.MODEL_WINDOW_PERIODS
+    assert "FLOAT" in "\n".join(F.render(r))
