@@ -3,7 +3,7 @@
     python bench/coupling_overhead.py [--steps 2000] [--zones 1 2] [--out /tmp/wc-bench]
 
 Runs the embedded default (router inside the broker on 127.0.0.1, far field and near field(s)
-as child processes, services.broker.fakes solvers) and reads /timing of results.h5:
+as child processes, wavecouple.services.broker.fakes solvers) and reads /timing of results.h5:
 
 * overhead = wall_s − farfield_s − max(nearfield_s): everything a coupling step costs beyond
   the solvers' own compute: encoding/decoding, Zenoh round trips (Step→FarfieldState,
@@ -29,12 +29,12 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from schemas.scene import validate_scene  # noqa: E402
-from services.broker.fakes import tiny_scene  # noqa: E402
-from services.broker.results import writer_kind  # noqa: E402
-from services.broker.run import run_scene  # noqa: E402
+from wavecouple.schemas.scene import validate_scene  # noqa: E402
+from wavecouple.services.broker.fakes import tiny_scene  # noqa: E402
+from wavecouple.services.broker.results import writer_kind  # noqa: E402
+from wavecouple.services.broker.run import run_scene  # noqa: E402
 
-FAKES = {"farfield": "services.broker.fakes:farfield", "nearfield": "services.broker.fakes:nearfield"}
+FAKES = {"farfield": "wavecouple.services.broker.fakes:farfield", "nearfield": "wavecouple.services.broker.fakes:nearfield"}
 
 
 def one(steps: int, zones: int, mode: str, out: Path) -> dict:

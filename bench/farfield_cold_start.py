@@ -22,10 +22,10 @@ import time
 
 import numpy as np
 
-from schemas.scene import load_scene
-from services.farfield.analysis import crest_trough, record_gauges
-from services.farfield.build import farfield_from_scene
-from services.waves import make_wave
+from wavecouple.schemas.scene import load_scene
+from wavecouple.services.farfield.analysis import crest_trough, record_gauges
+from wavecouple.services.farfield.build import farfield_from_scene
+from wavecouple.services.waves import make_wave
 
 SCENES = {"II": ("wave2_stokes2", "stokes2"), "III": ("wave3_stokes3", "stream"), "IV": ("wave4_stream", "stream")}
 STARTS = {"cold": [], "hot": ["farfield.initial=wave"],

@@ -7,7 +7,7 @@ A JONSWAP sea (Hs 0.06 m, Tp 2 s, γ 3.3, 128 components over 0.5–3 fp) in 0.6
 generation zone.  The flume is long so that no long wave reflected by the absorption zone (a 30 m zone
 reflects them: bench/farfield_cold_start.py) is back at the gauge before the record ends (160 s at
 √(gd) = 2.4 m/s).  The first-order components hold no energy below 0.5 fp: what the gauge records there is
-the sea's bound long wave (the second-order difference terms, services.waves.second_order) and any free
+the sea's bound long wave (the second-order difference terms, wavecouple.services.waves.second_order) and any free
 long wave the generation made.  With ``wave.order = 1`` the relaxation zone imposes a linear sea, whose
 missing set-down the nonlinear flume then makes as a free long wave; with ``wave.order = 2`` it imposes the
 bound long wave itself.  Printed, at the gauge (mm): Hm0 below 0.5 fp for both, and the target's (the
@@ -22,10 +22,10 @@ import time
 
 import numpy as np
 
-from services.farfield.analysis import record_gauges
-from services.farfield.solver import FarField
-from services.waves import make_wave
-from services.waves.sea_state import hm0, spectrum
+from wavecouple.services.farfield.analysis import record_gauges
+from wavecouple.services.farfield.solver import FarField
+from wavecouple.services.waves import make_wave
+from wavecouple.services.waves.sea_state import hm0, spectrum
 
 SEA = dict(theory="jonswap", height=0.06, period=2.0, depth=0.6, gamma=3.3, seed=1)
 FLUME = dict(length=250.0, dx=0.1, depth=0.6, levels=10, order=6, dt=0.05, generation=(0.0, 20.0),

@@ -26,10 +26,10 @@ import math
 
 import numpy as np
 
-from schemas.scene import validate_scene
-from services.farfield.analysis import record_gauges
-from services.farfield.build import farfield_from_scene
-from services.nearfield.wavemaker import wavenumber
+from wavecouple.schemas.scene import validate_scene
+from wavecouple.services.farfield.analysis import record_gauges
+from wavecouple.services.farfield.build import farfield_from_scene
+from wavecouple.services.nearfield.wavemaker import wavenumber
 
 DEPTH, KD = 0.25, 1.0
 

@@ -15,8 +15,8 @@ import time
 
 import numpy as np
 
-from services.farfield.solver import FarField
-from services.waves import make_wave
+from wavecouple.services.farfield.solver import FarField
+from wavecouple.services.waves import make_wave
 
 
 def time_case(nx, solver, steps, theory="stokes2"):

@@ -16,7 +16,7 @@ gauge at x = 0) instead of the flume; no relaxation zones.
 
 "III": stream function H 0.15 m, T 2 s, d 0.7 m.  "steep90": stream function,
 T 2 s, d 0.7 m, H = 0.9 × the highest steady wave (Fenton's fit of Williams,
-services.waves.stream.max_height) for its own wavelength, H ≈ 0.419 m.
+wavecouple.services.waves.stream.max_height) for its own wavelength, H ≈ 0.419 m.
 Hot start (initial="wave").  Prints one line per 10 periods and a summary.
 """
 
@@ -25,13 +25,13 @@ import time
 
 import numpy as np
 
-from services.farfield.analysis import crest_trough, record_gauges
-from services.farfield.solver import FarField
-from services.waves import make_wave
+from wavecouple.services.farfield.analysis import crest_trough, record_gauges
+from wavecouple.services.farfield.solver import FarField
+from wavecouple.services.waves import make_wave
 
 
 def steep90(T=2.0, d=0.7):
-    from services.waves.stream import max_height
+    from wavecouple.services.waves.stream import max_height
     H = 0.3
     for _ in range(8):
         w = make_wave(theory="stream", height=H, period=T, depth=d)

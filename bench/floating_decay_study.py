@@ -35,10 +35,10 @@ import h5py
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from services.bench import parse_variants  # noqa: E402
-from services.broker.validate import fit_decay, machine_description  # noqa: E402
-from services.nearfield.cases import run_case  # noqa: E402
-from services.waves.floating import Section, free_decay, natural_period_dof  # noqa: E402
+from wavecouple.services.bench import parse_variants  # noqa: E402
+from wavecouple.services.broker.validate import fit_decay, machine_description  # noqa: E402
+from wavecouple.services.nearfield.cases import run_case  # noqa: E402
+from wavecouple.services.waves.floating import Section, free_decay, natural_period_dof  # noqa: E402
 
 CACHE = ROOT / "bench" / "floating_decay_study.json"
 RESULTS = ROOT / "bench" / "RESULTS_floating.md"

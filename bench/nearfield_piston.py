@@ -21,7 +21,7 @@ import tempfile
 import h5py
 import numpy as np
 
-from services.nearfield.cases import run_case
+from wavecouple.services.nearfield.cases import run_case
 
 
 def _value(text):

@@ -37,8 +37,8 @@ import time
 
 import numpy as np
 
-from services.nearfield.cases import piston_flume
-from services.nearfield.wavemaker import piston_displacement, piston_stroke
+from wavecouple.services.nearfield.cases import piston_flume
+from wavecouple.services.nearfield.wavemaker import piston_displacement, piston_stroke
 
 DEPTH, KD, RAMP_PERIODS, OUTPUT_DT = 0.25, 1.0, 1.5, 0.01
 

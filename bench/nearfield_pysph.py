@@ -73,7 +73,7 @@ def run_pysph(py: str, dx: float, tf: float, threads: int, work: Path) -> dict:
 def run_ours(dx: float, tf: float, threads: int, work: Path) -> dict:
     import h5py
 
-    from services.nearfield.cases import run_case
+    from wavecouple.services.nearfield.cases import run_case
     geo = dict(column_width=1.0, column_height=H_COL, tank_length=4.0, tank_height=4.0, dp=dx, alpha=0.1,
                threads=threads)
     run_case("dam-break", dict(geo, duration=min(tf, 0.01), output_dt=0.005), work / "warm")  # numba cache load

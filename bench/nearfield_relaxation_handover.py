@@ -6,7 +6,7 @@ velocity relaxation and 4-5 % lower half a metre past its inner edge (wave I), w
 relaxation's rate. This takes the far field out: the coupled run's zone (20-25 m, the wave's depth,
 ``velocity_relaxation`` L m at each end, rate 1/s ramped as f^2) is driven by the wave theory of Table II
 at both ends, as the coupled run drives it (the end layers by eq. 3, the relaxation zones toward the
-theory's (u, w): services.nearfield.drive.FieldDrive), for ``--duration`` s. Over its last 3 periods:
+theory's (u, w): wavecouple.services.nearfield.drive.FieldDrive), for ``--duration`` s. Over its last 3 periods:
 
 * the first-harmonic complex amplitude of the SPH surface Z(x) against the theory's own Z_th(x) at each x
   (so a nonlinear wave is compared with its own first harmonic), fitted as an incident and a reflected wave,
@@ -114,9 +114,9 @@ def _free_wave_fit(xq, ratio, k, a, b):
 def coupled(folder, case):
     """The same fit on a coupled campaign's record (``wavecouple validate --out FOLDER``): the zone's SPH surface
     over the case's steady window (its last 3 periods), against the theory's first harmonic."""
-    from schemas.scene import load_scene
-    from services.broker.validate import read_results
-    from services.waves import make_wave
+    from wavecouple.schemas.scene import load_scene
+    from wavecouple.services.broker.validate import read_results
+    from wavecouple.services.waves import make_wave
     r = json.loads((Path(folder) / "validation.json").read_text())["results"][case]
     zd = read_results(Path(folder) / case / "coupled" / "results.h5").zones
     zd = zd[next(iter(zd))]
@@ -136,10 +136,10 @@ def coupled(folder, case):
 def run(case="I", dp=0.04, length=2.0, rate=200.0, duration=14.0, threads=1, zone_length=5.0, **nf_kw):
     import numba
 
-    from services.broker.validate import TABLE_II
-    from services.nearfield import NearField
-    from services.nearfield.drive import FieldDrive
-    from services.waves import make_wave
+    from wavecouple.services.broker.validate import TABLE_II
+    from wavecouple.services.nearfield import NearField
+    from wavecouple.services.nearfield.drive import FieldDrive
+    from wavecouple.services.waves import make_wave
     numba.set_num_threads(threads)
     spec = TABLE_II[case]
     w = make_wave(theory=spec["theory"], height=spec["height"], period=spec["period"], depth=spec["depth"])
@@ -320,7 +320,7 @@ def main(argv=None) -> int:
         return 0
     base = dict(case=a.case, dp=a.dp, length=a.length, rate=a.rate, duration=a.duration, threads=a.threads,
                 zone_length=a.zone_length)
-    from services.bench import parse_variants
+    from wavecouple.services.bench import parse_variants
     runs = parse_variants(a.variant, base=not a.no_base)
     rows = []
     for tag, kw in runs:

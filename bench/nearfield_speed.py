@@ -25,7 +25,7 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from services.nearfield import NearField
+from wavecouple.services.nearfield import NearField
 
 
 def measure(n_target, threads, steps, reps=5, dp=0.01, depth=0.5, boundary="dbc"):

@@ -8,7 +8,7 @@ Linear potential flow in a tank of depth d and length n L (walls at both ends) h
 which keeps its frequency and, without viscosity, its amplitude.  A viscous fluid (kinematic viscosity
 nu) loses it as exp(-gamma t) with gamma = 2 nu k^2 in deep water (Lamb, Hydrodynamics, section 348);
 Monaghan's artificial viscosity acts in 2D as nu = alpha h c0 / 8 (Monaghan 2005, Rep. Prog. Phys. 68).
-The case ``standing-wave`` of services.nearfield.cases starts the SPH zone from rest with that surface
+The case ``standing-wave`` of wavecouple.services.nearfield.cases starts the SPH zone from rest with that surface
 (its columns hang from it, the density hydrostatic below it) between the zone's end layers held still,
 for ``--periods`` periods of the linear mode; cases.standing_wave_analysis fits the mode's wavenumber
 k_eff (the walls sit where the fluid keeps its clearance, not at the lattice's ends), then a damped
@@ -46,12 +46,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 
 def run(case="I", dp=0.04, periods=8.0, wavelengths=2, amplitude=None, threads=1, **nf_kw):
-    """One standing-wave run (services.nearfield.cases, ``standing-wave``) in the tank of Table II's wave
+    """One standing-wave run (wavecouple.services.nearfield.cases, ``standing-wave``) in the tank of Table II's wave
     ``case``; ``nf_kw``: alpha, delta, coefsound, visco_bound_factor, boundary."""
-    from services.broker.accuracy import group_velocity
-    from services.broker.validate import TABLE_II
-    from services.nearfield.cases import run_case, standing_wave_analysis
-    from services.waves import make_wave
+    from wavecouple.services.broker.accuracy import group_velocity
+    from wavecouple.services.broker.validate import TABLE_II
+    from wavecouple.services.nearfield.cases import run_case, standing_wave_analysis
+    from wavecouple.services.waves import make_wave
     spec = TABLE_II[case]
     d = spec["depth"]
     L = make_wave(theory=spec["theory"], height=spec["height"], period=spec["period"], depth=d).wavelength
@@ -97,7 +97,7 @@ def main(argv=None) -> int:
     a = p.parse_args(argv)
     base = dict(case=a.case, dp=a.dp, periods=a.periods, wavelengths=a.wavelengths, amplitude=a.amplitude,
                 threads=a.threads)
-    from services.bench import parse_variants
+    from wavecouple.services.bench import parse_variants
     runs = parse_variants(a.variant, base=not a.no_base)
     rows = []
     for tag, over in runs:

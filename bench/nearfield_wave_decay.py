@@ -31,9 +31,9 @@ def run(dp=0.05, alpha=0.01, delta=0.1, visco_bound_factor=1.0, duration=16.0, t
     import numba
     from scipy.optimize import least_squares
 
-    from services.nearfield import NearField
-    from services.nearfield.drive import FieldDrive
-    from services.waves import make_wave
+    from wavecouple.services.nearfield import NearField
+    from wavecouple.services.nearfield.drive import FieldDrive
+    from wavecouple.services.waves import make_wave
     numba.set_num_threads(threads)
     H, T, d, ramp, dt = 0.08, 2.0, 1.0, 2.0, 0.05
     x0, x1, RL = 0.0, 12.0, 1.5

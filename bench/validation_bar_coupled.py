@@ -6,7 +6,7 @@
 Runs ``scenes/bar_coupled_quick.toml`` (the zone at 14–18 m, the SPH bed following the 1:10 slope) and the
 same scene far field alone, then prints the first three harmonic amplitudes (mm, the last five periods) at the
 laboratory's gauges: inside the zone the SPH surface (14.5, 15.7, 17.3 m), behind it the coupled run's far
-field (19, 21 m), each beside the far field alone and the measured mean (services.validation.submerged_bar).
+field (19, 21 m), each beside the far field alone and the measured mean (wavecouple.services.validation.submerged_bar).
 """
 from __future__ import annotations
 
@@ -22,9 +22,9 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def main(argv=None) -> int:
-    from schemas.scene import load_scene
-    from services.broker.validate import read_results, run_farfield_inprocess
-    from services.validation.submerged_bar import GAUGES, measured_harmonics, model_harmonics
+    from wavecouple.schemas.scene import load_scene
+    from wavecouple.services.broker.validate import read_results, run_farfield_inprocess
+    from wavecouple.services.validation.submerged_bar import GAUGES, measured_harmonics, model_harmonics
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", required=True)
@@ -32,7 +32,7 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     out = Path(a.out)
     scene_file = ROOT / "scenes" / "bar_coupled_quick.toml"
-    cmd = [sys.executable, "-m", "services.cli", "run", str(scene_file), "--out", str(out / "coupled"), "--quiet"]
+    cmd = [sys.executable, "-m", "wavecouple.services.cli", "run", str(scene_file), "--out", str(out / "coupled"), "--quiet"]
     for s in a.set:
         cmd += ["--set", s]
     r = subprocess.run(cmd, cwd=ROOT)

@@ -2,7 +2,7 @@
 halving, in the quick preset's scene (scenes/wave2_stokes2_quick.toml + the
 validation gauges, coefsound 10, 18 s).  For each dp: crest and trough acc % and
 acc_h of η_SPH at the zone centre and their absolute errors (m), from
-``wavecouple validate``'s machinery (services.broker.validate.run_validation).
+``wavecouple validate``'s machinery (wavecouple.services.broker.validate.run_validation).
 
     python bench/validation_convergence.py [--dps 0.1,0.05,0.025] [--out runs/validation_convergence]
         [--reuse DIR]   # a quick campaign folder whose II run is the dp it was run at
@@ -23,7 +23,7 @@ sys.path.insert(0, str(HERE.parent))
 
 
 def main(argv=None) -> int:
-    from services.broker import validate as V
+    from wavecouple.services.broker import validate as V
 
     p = argparse.ArgumentParser()
     p.add_argument("--dps", default="0.1,0.05,0.025")

@@ -4,7 +4,7 @@ or the ``fine`` preset at a dp finer than its own (``--preset fine --dp``)
 The paper preset's 40 s records cost 2.9–906 h per run on one core (bench/validation_paper_cost.py), more
 than a session. Of the four waves, III (dp 0.01 m) is the one whose run fits: ~1 h on 2 SPH threads for an
 18 s record, which holds the 3 steady waves the fine preset's 18 s records hold (same steady window:
-services.broker.accuracy.steady_window). This runs ``wavecouple validate --preset paper`` for the named
+wavecouple.services.broker.accuracy.steady_window). This runs ``wavecouple validate --preset paper`` for the named
 cases with ``run.duration``, the SPH's threads and its ``coefsound`` overridden (one run per coefsound, in
 DIR/cs<coefsound>), and sets the results beside the fine preset's (the campaign folder of ``--fine``) and
 the paper's Table III.
@@ -38,7 +38,7 @@ def height_profile(h5: Path, r: dict) -> list | None:
     """Mean crest-to-trough height (% of H) of the SPH surface at PROFILE_X over the case's steady window."""
     import numpy as np
 
-    from services.broker.validate import read_results
+    from wavecouple.services.broker.validate import read_results
     try:
         zones = read_results(h5).zones
         zd = zones[next(iter(zones))]
@@ -67,8 +67,8 @@ def _pairs(text: str) -> dict[str, str]:
 
 
 def main(argv=None) -> int:
-    from services.broker.validate import PAPER_TABLE_III, run_validation
-    from services.broker.validate import _f as _fmt   # "–" for a missing or non-finite figure
+    from wavecouple.services.broker.validate import PAPER_TABLE_III, run_validation
+    from wavecouple.services.broker.validate import _f as _fmt   # "–" for a missing or non-finite figure
 
     p = argparse.ArgumentParser()
     p.add_argument("--cases", default="III")

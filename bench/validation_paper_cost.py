@@ -32,11 +32,11 @@ sys.path.insert(0, str(HERE.parent))
 def measure(case: str, steps: int, threads: int, ff_seconds: float) -> dict:
     import numpy as np
 
-    from services.broker.validate import preset_scene
-    from services.farfield.analysis import record_gauges
-    from services.farfield.build import farfield_from_scene
-    from services.nearfield.build import nearfield_kwargs_from_zone
-    from services.nearfield import NearField
+    from wavecouple.services.broker.validate import preset_scene
+    from wavecouple.services.farfield.analysis import record_gauges
+    from wavecouple.services.farfield.build import farfield_from_scene
+    from wavecouple.services.nearfield.build import nearfield_kwargs_from_zone
+    from wavecouple.services.nearfield import NearField
 
     scene, data = preset_scene(case, "paper")
     zone = scene.zones[0]

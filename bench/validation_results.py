@@ -30,7 +30,7 @@ def cached(path: Path, key: str, make: Callable[[], Any]) -> Any:
         old = json.loads(path.read_text())
         if old.get("key") == key:
             return old["result"]
-    from services.broker.validate import _json_clean
+    from wavecouple.services.broker.validate import _json_clean
     res = make()
     path.write_text(json.dumps(_json_clean(dict(key=key, result=res))))
     return res

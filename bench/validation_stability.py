@@ -1,7 +1,7 @@
 """Stability of a long coupled run (issue 6, Show): wave III, two-way, 50 periods.
 
 Runs scenes/wave3_stokes3_quick.toml (+ the validation gauges) for ``--periods``
-periods at ``--dp`` and checks, from results.h5 (services.broker.validate.
+periods at ``--dp`` and checks, from results.h5 (wavecouple.services.broker.validate.
 stability_analysis): the run completes; η_SPH and the far-field gauges stay
 finite and |η_SPH| < 2H (no blow-up); no particle is lost (``lost_particles``
 of the zone) and the particle count is constant; the zone's fluid volume between
@@ -27,7 +27,7 @@ sys.path.insert(0, str(HERE.parent))
 
 
 def main(argv=None) -> int:
-    from services.broker import validate as V
+    from wavecouple.services.broker import validate as V
 
     p = argparse.ArgumentParser()
     p.add_argument("--dp", type=float, default=0.05)
@@ -51,7 +51,7 @@ def main(argv=None) -> int:
     st = V.stability_analysis(res, data)
     # the same long run as a wave-III accuracy and reflection measurement (steady window:
     # the last 5 periods), against a far-field-alone run of the same scene
-    from schemas.scene import validate_scene
+    from wavecouple.schemas.scene import validate_scene
     ref_scene, _ = validate_scene({**json.loads(json.dumps(data)), "coupling": {**data["coupling"], "mode": "none"}})
     rc_r, wall_r, _ = V._run_scene(ref_scene, out / "reference", log, reuse=True)
     if rc_r != 0:

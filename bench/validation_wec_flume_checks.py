@@ -1,6 +1,6 @@
 """Is the stand-alone WEC flume a steady reference? (issue 6, WEC case)
 
-The campaign's stand-alone SPH piston flume (services.broker.validate.piston_flume) holds the body 10 m from
+The campaign's stand-alone SPH piston flume (wavecouple.services.broker.validate.piston_flume) holds the body 10 m from
 the piston, with the damping zone 1.5 m behind it (two wavelengths long since session 16, one before; a
 check keeps the campaign flume's length); its record ends before the paddle's re-reflection of the
 body's first radiated wave comes back (3 x_b / c_g - T/2). The flume is rerun here, at the campaign's dp and
@@ -39,7 +39,7 @@ def gap_fit(rows, H, T, depth, coupled):
     body and the damping zone: that zone's reflected wave comes back to the body with the phase 2 k g, so (to
     first order in its reflection coefficient) heave(g) = h0 + B cos 2kg + C sin 2kg. A least-squares fit
     over the gaps gives h0 (the reflection-free heave) and the modulation's relative amplitude |B + iC| / h0."""
-    from services.nearfield.wavemaker import wavenumber
+    from wavecouple.services.nearfield.wavemaker import wavenumber
 
     k = wavenumber(T, depth)
     g = np.array([r[3] for r in rows], float)
@@ -66,7 +66,7 @@ def _dw_key(dw):
 
 
 def main(argv=None) -> int:
-    from services.broker import validate as V
+    from wavecouple.services.broker import validate as V
     from validation_results import cached as _cached
 
     p = argparse.ArgumentParser()

@@ -9,7 +9,7 @@ wave flume makes before the model goes in:
 
 * coupled: the WEC scene with ``zones.0.bodies=[]`` (two-way, as the campaign), η_SPH at the x_req nearest
   the body's x;
-* stand-alone: the same piston flume (services.broker.validate.piston_flume) without the body, η at the
+* stand-alone: the same piston flume (wavecouple.services.broker.validate.piston_flume) without the body, η at the
   body's x (and the separation at the stand-alone's own gauges, to compare with its body run).
 
 Amplitudes are half the mean crest-to-trough over the steady window (validate.heave_amplitude).  With
@@ -36,7 +36,7 @@ sys.path.insert(0, str(HERE.parent))
 
 
 def main(argv=None) -> int:
-    from services.broker import validate as V
+    from wavecouple.services.broker import validate as V
 
     p = argparse.ArgumentParser()
     p.add_argument("--preset", default="fine")

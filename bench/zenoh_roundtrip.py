@@ -22,7 +22,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from services import transport  # noqa: E402
+from wavecouple.services import transport  # noqa: E402
 
 PING, PONG, STOP = "wavecouple-bench/ping", "wavecouple-bench/pong", b"stop"
 
@@ -30,7 +30,7 @@ PING, PONG, STOP = "wavecouple-bench/ping", "wavecouple-bench/pong", b"stop"
 def echo(endpoint: str) -> None:
     """Child: send every ping back on the pong key until told to stop."""
     s = transport.open_session("client", connect=endpoint, retries=50)
-    inbox: queue.SimpleQueue[bytes] = queue.SimpleQueue()  # as services.transport.Link's inbox
+    inbox: queue.SimpleQueue[bytes] = queue.SimpleQueue()  # as wavecouple.services.transport.Link's inbox
     s.declare_subscriber(PING, lambda sample: inbox.put(sample.payload.to_bytes()))
     pub = s.declare_publisher(PONG, express=True)
     pub.put(b"ready")

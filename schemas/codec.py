@@ -12,7 +12,7 @@ Anything else (object, complex, float16, unsigned, strings in an array, a trunca
 unknown ext type) is refused with :class:`ContractError`, which names what was wrong.
 
 :func:`encode_message` / :func:`decode_message` turn the pydantic message models of
-:mod:`schemas.messages` into bytes and back; decoding checks the schema version before anything
+:mod:`wavecouple.schemas.messages` into bytes and back; decoding checks the schema version before anything
 else and turns every pydantic error into a :class:`ContractError` naming the field.
 """
 from __future__ import annotations
@@ -143,7 +143,7 @@ def unpackb(data: bytes) -> Any:
 
 
 def encode_message(msg) -> bytes:
-    """A :class:`schemas.messages.Message` → bytes (its fields, arrays as ext type)."""
+    """A :class:`wavecouple.schemas.messages.Message` → bytes (its fields, arrays as ext type)."""
     return packb(msg)
 
 
@@ -153,6 +153,6 @@ def decode_message(data: bytes, expect: type | tuple[type, ...] | None = None):
     ``expect`` optionally restricts which message classes are acceptable.  Raises
     :class:`ContractError` on anything that breaks the contract.
     """
-    from schemas.messages import decode_dict  # late import: messages imports this module
+    from wavecouple.schemas.messages import decode_dict  # late import: messages imports this module
 
     return decode_dict(unpackb(data), expect=expect)

@@ -1,6 +1,6 @@
 """Write the JSON Schema of every message and of the scene to ``schemas/json/*.json``.
 
-``python -m schemas.export`` regenerates them; ``python -m schemas.export --check`` exits 1 when
+``python -m wavecouple.schemas.export`` regenerates them; ``python -m wavecouple.schemas.export --check`` exits 1 when
 any file is stale (tests/test_messages.py runs the same check).
 """
 from __future__ import annotations
@@ -14,8 +14,8 @@ JSON_DIR = Path(__file__).resolve().parent / "json"
 
 def schemas() -> dict[str, dict]:
     """file name → JSON Schema document."""
-    from schemas.messages import MESSAGES, SCHEMA_VERSION
-    from schemas.scene import Scene
+    from wavecouple.schemas.messages import MESSAGES, SCHEMA_VERSION
+    from wavecouple.schemas.scene import Scene
 
     out = {"scene.json": Scene.model_json_schema()}
     for kind, cls in MESSAGES.items():
@@ -57,7 +57,7 @@ def main(argv: list[str] | None = None) -> int:
     if "--check" in argv:
         bad = stale()
         if bad:
-            print("stale JSON Schema files (run `python -m schemas.export`): " + ", ".join(bad), file=sys.stderr)
+            print("stale JSON Schema files (run `python -m wavecouple.schemas.export`): " + ", ".join(bad), file=sys.stderr)
             return 1
         print("schemas/json is up to date")
         return 0

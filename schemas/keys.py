@@ -9,7 +9,7 @@ live in the broker's own channel ``wavecouple/@v1/<run>/broker/_``.
 
 Liveliness tokens: ``wavecouple/@v1/<run>/alive/<role>/<zone>``.
 
-Zone names match ``[A-Za-z][A-Za-z0-9_-]*`` (see ``schemas.scene``), so ``_`` never collides with one.
+Zone names match ``[A-Za-z][A-Za-z0-9_-]*`` (see ``wavecouple.schemas.scene``), so ``_`` never collides with one.
 """
 from __future__ import annotations
 

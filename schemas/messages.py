@@ -4,7 +4,7 @@ Every message carries ``kind`` (its name on the wire), ``schema_version``, ``run
 (the coupling step it belongs to; -1 before the first step), ``t`` (simulated time, s) and
 ``sender`` (``broker``, ``farfield`` or ``nearfield/<zone>``).
 
-Life cycle (keys in :mod:`schemas.keys`)::
+Life cycle (keys in :mod:`wavecouple.schemas.keys`)::
 
     broker   Announce  (repeated while waiting)                 -> anyone listening
     service  Register  (repeated until Configure or Error)       -> broker
@@ -15,7 +15,7 @@ Life cycle (keys in :mod:`schemas.keys`)::
     broker   Shutdown(reason); anyone: Error(message)
 
 Arrays are numpy arrays (1-D unless said otherwise) and travel through the msgpack extension
-of :mod:`schemas.codec`.  Validation refuses wrong dtypes, wrong shapes, and non-finite values
+of :mod:`wavecouple.schemas.codec`.  Validation refuses wrong dtypes, wrong shapes, and non-finite values
 except where a field allows them.  Cross-message shapes (a FarfieldState's velocities against
 the Step's sample points, a NearfieldState against the Drive's x_req) are checked by
 :func:`check_farfield_state` and :func:`check_nearfield_state`.
@@ -31,7 +31,7 @@ import numpy as np
 from pydantic import (BaseModel, ConfigDict, Field, PlainSerializer, PlainValidator, ValidationError,
                       WithJsonSchema, model_validator)
 
-from schemas.codec import ContractError
+from wavecouple.schemas.codec import ContractError
 
 SCHEMA_VERSION = 2  # 2: Points, Velocities and RelaxTarget carry their series as one (2|4, n) array
 SIDES = ("left", "right")

@@ -47,7 +47,7 @@ COURANT_SAFETY = 0.5
 MIN_POINTS_PER_WAVELENGTH = 30
 MIN_LEVELS = 10
 DP_PER_HEIGHT = 8  # the paper's rule dp ≤ H/8
-# the NearField options a zone's `sph` table may set (services.nearfield.NearField's keywords less those the
+# the NearField options a zone's `sph` table may set (wavecouple.services.nearfield.NearField's keywords less those the
 # scene sets itself; tests/test_scene.py checks the two lists agree), and the boundary methods
 SPH_OPTIONS = frozenset({
     "z_top", "coefsound", "cfl", "alpha", "delta", "h_factor", "gamma", "rho0", "g", "damping", "threads",

@@ -1,4 +1,4 @@
-__version__ = "0.1.0"
+from wavecouple import __version__  # noqa: F401  (one version, the package's)
 
 # One BLAS thread per service process: the far field's GMRES works on vectors of ~10⁴ points, too small
 # to share, and a second BLAS thread spins against the SPH's on the same cores (a far-field step over

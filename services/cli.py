@@ -1,8 +1,9 @@
 """The ``wavecouple`` command line (DESIGN.md §5).
 
-    wavecouple run SCENE.toml [--out DIR] [--set key=value ...]
+    wavecouple run SCENE [--out DIR] [--set key=value ...]     (SCENE: a TOML file or a shipped scene's name)
+    wavecouple scenes
     wavecouple serve {broker,farfield,nearfield} [--zone NAME] --connect/--listen ENDPOINT [--zenoh-config FILE]
-    wavecouple check SCENE.toml [--set key=value ...]
+    wavecouple check SCENE [--set key=value ...]
     wavecouple case {still-water,dam-break,piston,decay} [--set key=value ...] --out DIR
     wavecouple validate [--preset quick|fine|paper] [--cases I,II,III,IV,WEC,BAR,FLOAT] [--reuse] --out DIR
     wavecouple bench [--out FILE]
@@ -17,7 +18,7 @@ import importlib
 import sys
 from pathlib import Path
 
-from schemas.scene import SceneError, apply_overrides, load_scene, parse_set
+from wavecouple.schemas.scene import SceneError, apply_overrides, load_scene, parse_set
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_UNAVAILABLE = 0, 1, 2, 3
 
@@ -35,9 +36,21 @@ def _need(module: str, attr: str, what: str):
         raise SystemExit(EXIT_UNAVAILABLE)
 
 
+def _scene_path(name: str) -> str:
+    """A scene argument: an existing file, else a shipped scene's name (exit 2 naming the choices)."""
+    if Path(name).exists():
+        return name
+    from wavecouple import scenes
+    try:
+        return str(scenes.path(name))
+    except KeyError as e:
+        _err(f"scene {name!r}: no such file, and {e.args[0]}")
+        raise SystemExit(EXIT_BAD_INPUT)
+
+
 def _load(path: str, sets: list[str]):
     try:
-        scene, warnings = load_scene(path, sets)
+        scene, warnings = load_scene(_scene_path(path), sets)
     except SceneError as e:
         _err(str(e))
         raise SystemExit(EXIT_BAD_INPUT)
@@ -46,9 +59,20 @@ def _load(path: str, sets: list[str]):
     return scene, warnings
 
 
+def cmd_scenes(a) -> int:
+    from wavecouple import scenes
+    from wavecouple.schemas.scene import read_scene_dict
+    for name in scenes.names():
+        d = read_scene_dict(scenes.path(name))
+        mode = d.get("coupling", {}).get("mode", "two-way")
+        print(f"{name:28s} {mode:8s} {len(d.get('zones', [])) if mode != 'none' else 0} zone(s), "
+              f"{d.get('run', {}).get('duration', '?')} s")
+    return EXIT_OK
+
+
 def cmd_check(a) -> int:
     try:
-        scene, warnings = load_scene(a.scene, a.set)
+        scene, warnings = load_scene(_scene_path(a.scene), a.set)
     except SceneError as e:
         for p in e.problems:
             print(f"error: {p}")
@@ -56,7 +80,7 @@ def cmd_check(a) -> int:
         return EXIT_FAILED
     for w in warnings:
         print(f"warning: {w}")
-    from services.farfield.build import scene_path
+    from wavecouple.services.farfield.build import scene_path
     path = scene_path(scene)
     print(f"far field: {path.path} path ({path.reason})")
     print(f"{a.scene}: ok ({scene.name}: {len(scene.zones)} zone(s), mode {scene.coupling.mode}, "
@@ -67,7 +91,7 @@ def cmd_check(a) -> int:
 def cmd_run(a) -> int:
     scene, _ = _load(a.scene, a.set)
     out = Path(a.out) if a.out else Path("runs") / scene.name
-    run_scene = _need("services.broker.run", "run_scene", "the coupled run (issue 5)")
+    run_scene = _need("wavecouple.services.broker.run", "run_scene", "the coupled run")
     if a.checkpoint_every is not None and a.checkpoint_every < 1:
         print(f"error: --checkpoint-every = {a.checkpoint_every}: give a number of coupling steps >= 1",
               file=sys.stderr)
@@ -87,7 +111,7 @@ def cmd_serve(a) -> int:
         _err(f"serve {a.role}: give --connect ENDPOINT, --listen ENDPOINT or --zenoh-config FILE "
              "(e.g. --connect tcp/10.0.0.5:7447); multicast discovery is disabled by design")
         return EXIT_BAD_INPUT
-    serve = _need("services.broker.run", "serve", "serving a single service (issue 5)")
+    serve = _need("wavecouple.services.broker.run", "serve", "serving a single service")
     kw = dict(zone=a.zone, connect=a.connect or [], listen=a.listen or [], zenoh_config=a.zenoh_config,
               run_id=a.run_id)
     if a.role == "broker":
@@ -97,7 +121,7 @@ def cmd_serve(a) -> int:
 
 
 def cmd_case(a) -> int:
-    run_case = _need("services.nearfield.cases", "run_case", "stand-alone near-field cases (issue 4)")
+    run_case = _need("wavecouple.services.nearfield.cases", "run_case", "stand-alone near-field cases")
     try:
         settings = apply_overrides({}, parse_set(a.set))
     except SceneError as e:
@@ -114,19 +138,19 @@ def cmd_case(a) -> int:
 
 
 def cmd_validate(a) -> int:
-    validate = _need("services.broker.validate", "run_validation", "the validation campaign (issue 6)")
+    validate = _need("wavecouple.services.broker.validate", "run_validation", "the validation campaign")
     cases = [c.strip() for c in a.cases.split(",")] if a.cases else None
     return int(validate(preset=a.preset, cases=cases, out_dir=Path(a.out), reuse=a.reuse))
 
 
 def cmd_bench(a) -> int:
-    bench = _need("services.bench", "run_benchmarks", "the benchmark campaign")
+    bench = _need("wavecouple.services.bench", "run_benchmarks", "the benchmark campaign")
     return int(bench(out=Path(a.out) if a.out else None, quick=a.quick, merge_only=a.merge_only))
 
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="wavecouple", description="Coupled FNPF + SPH numerical wave flume over Zenoh")
-    p.add_argument("--version", action="version", version=f"wavecouple {importlib.import_module('services').__version__}")
+    p.add_argument("--version", action="version", version=f"wavecouple {importlib.import_module('wavecouple').__version__}")
     sub = p.add_subparsers(dest="command", required=True)
 
     def sets(sp):
@@ -156,6 +180,9 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--run-id", help="run id (default: derived from the scene; services take the broker's)")
     sets(sp)
     sp.set_defaults(func=cmd_serve)
+
+    sp = sub.add_parser("scenes", help="list the shipped scenes (run one by name: wavecouple run NAME)")
+    sp.set_defaults(func=cmd_scenes)
 
     sp = sub.add_parser("check", help="validate a scene and print every problem")
     sp.add_argument("scene")
@@ -189,7 +216,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     import os
 
-    from services import BLAS_THREADS
+    from wavecouple.services import BLAS_THREADS
     for k in BLAS_THREADS:   # before numpy loads its BLAS (services.BLAS_THREADS); the user's setting wins
         os.environ.setdefault(k, "1")
     args = build_parser().parse_args(argv)

@@ -4,7 +4,7 @@
   ``scouting.delay = 0``, explicit listen/connect endpoints; ``router`` mode for the broker,
   ``client`` mode for services.  A user file (TLS, auth) may be given; the rules above are
   still enforced on top of it.
-* :class:`Link` wraps a session: typed :meth:`Link.publish` of :mod:`schemas.messages` models
+* :class:`Link` wraps a session: typed :meth:`Link.publish` of :mod:`wavecouple.schemas.messages` models
   (RELIABLE, congestion control BLOCK, one declared publisher per key),
   :meth:`Link.subscribe` into a :class:`queue.SimpleQueue` (the Zenoh callback only enqueues raw
   bytes; decoding happens in the consumer; the C ``SimpleQueue`` wakes a waiting consumer in about
@@ -25,7 +25,7 @@ from typing import Iterable, NamedTuple
 
 import zenoh
 
-from schemas.codec import encode_message
+from wavecouple.schemas.codec import encode_message
 
 DEFAULT_PORT = 7447
 

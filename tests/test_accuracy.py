@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from services.broker.accuracy import acc_h, acc_percent, crest_trough, group_velocity, steady_window
+from wavecouple.services.broker.accuracy import acc_h, acc_percent, crest_trough, group_velocity, steady_window
 
 G = 9.81
 T = 2.0

@@ -1,5 +1,5 @@
 """``wavecouple bench``: the speed campaign runs end to end (quick sizes) and merges the results files."""
-from services import bench
+from wavecouple.services import bench
 
 
 def test_quick_speed_campaign_runs_and_merges(tmp_path, capsys):

@@ -9,11 +9,11 @@ import time
 import numpy as np
 import pytest
 
-from schemas import keys
-from schemas.codec import packb
-from schemas.messages import Diagnostics, Error, FarfieldState, NearfieldState
-from services.broker.protocol import BrokerLink, Refused, RunFailed, ServiceLink
-from services.transport import Link, open_router, open_session
+from wavecouple.schemas import keys
+from wavecouple.schemas.codec import packb
+from wavecouple.schemas.messages import Diagnostics, Error, FarfieldState, NearfieldState
+from wavecouple.services.broker.protocol import BrokerLink, Refused, RunFailed, ServiceLink
+from wavecouple.services.transport import Link, open_router, open_session
 
 RUN = "rp1"
 
@@ -107,8 +107,8 @@ def test_dead_member_and_error_fail_at_once(net):
 
 def test_registration_refusals_and_late_joiner():
     """form_run refuses a wrong version and a duplicate, accepts a service that joins late."""
-    from schemas.scene import validate_scene
-    from services.broker.lockstep import form_run
+    from wavecouple.schemas.scene import validate_scene
+    from wavecouple.services.broker.lockstep import form_run
 
     scene, _ = validate_scene({
         "name": "p", "flume": {"length": 5.0, "depth": 0.5}, "wave": {"theory": "airy", "height": 0.02, "period": 1.5},
@@ -127,7 +127,7 @@ def test_registration_refusals_and_late_joiner():
             out[name] = e
         finally:
             if not isinstance(out.get(name), Refused):
-                from schemas.messages import FarfieldReady
+                from wavecouple.schemas.messages import FarfieldReady
                 s.send(FarfieldReady(**s.header(-1, 0.0), nx=51, dx=0.1, levels=8, x_req={}, gauges=np.zeros(0),
                                      build_s=0.0))
                 time.sleep(1.0)

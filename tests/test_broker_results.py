@@ -15,9 +15,9 @@ import h5py
 import numpy as np
 import pytest
 
-from services.broker.fakes import tiny_scene
-from services.broker.results import VANISHED, ResultsProcess, ResultsWriter
-from services.broker.state import BrokerState
+from wavecouple.services.broker.fakes import tiny_scene
+from wavecouple.services.broker.results import VANISHED, ResultsProcess, ResultsWriter
+from wavecouple.services.broker.state import BrokerState
 
 
 WRITERS = {
@@ -99,7 +99,7 @@ def test_sigkill_broker_mid_run_leaves_finished_steps_readable(tmp_path):
     (tmp_path / "s.json").write_text(json.dumps(scene))
     out = tmp_path / "out"
     env = dict(os.environ, WAVECOUPLE_FAKE_SLEEP="0.02")
-    p = subprocess.Popen([sys.executable, "-m", "services.broker.run", str(tmp_path / "s.json"), "--out", str(out),
+    p = subprocess.Popen([sys.executable, "-m", "wavecouple.services.broker.run", str(tmp_path / "s.json"), "--out", str(out),
                           "--fake", "--no-report"], stderr=subprocess.PIPE, text=True, env=env)
     try:
         buf = ""

@@ -3,7 +3,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from services.cli import main
+from wavecouple.services.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
 BASE = str(ROOT / "scenes" / "wave2_stokes2.toml")
@@ -39,7 +39,7 @@ def test_missing_file(capsys):
 
 
 def test_console_script_entry_point():
-    r = subprocess.run([sys.executable, "-m", "services.cli", "--help"], capture_output=True, text=True)
+    r = subprocess.run([sys.executable, "-m", "wavecouple.services.cli", "--help"], capture_output=True, text=True)
     assert r.returncode == 0
     for cmd in ["run", "serve", "check", "case", "validate", "bench"]:
         assert cmd in r.stdout
@@ -53,11 +53,11 @@ def test_serve_requires_endpoint(capsys):
 
 
 def test_case_command_offers_every_registered_case():
-    """`wavecouple case NAME`: the parser's choices are exactly services.nearfield.cases.CASES."""
+    """`wavecouple case NAME`: the parser's choices are exactly wavecouple.services.nearfield.cases.CASES."""
     import argparse
 
-    from services.cli import build_parser
-    from services.nearfield.cases import CASES
+    from wavecouple.services.cli import build_parser
+    from wavecouple.services.nearfield.cases import CASES
     sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
     case = sub.choices["case"]
     name = next(a for a in case._actions if a.dest == "name")

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 from hypothesis.extra import numpy as hnp
 
-from schemas.codec import NDARRAY_EXT, ContractError, packb, unpackb
+from wavecouple.schemas.codec import NDARRAY_EXT, ContractError, packb, unpackb
 
 DTYPES = [np.float32, np.float64, np.int32, np.int64, np.bool_]
 
@@ -99,6 +99,6 @@ def test_refuses_unknown_ext_and_garbage():
 
 
 def test_no_pickle_anywhere():
-    import schemas.codec as c
+    import wavecouple.schemas.codec as c
     import inspect
     assert "pickle" not in inspect.getsource(c).replace("No pickle", "").replace("no pickle", "")

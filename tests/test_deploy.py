@@ -11,7 +11,7 @@ import pytest
 import yaml
 import zenoh
 
-from services.transport import Link, free_port, make_config
+from wavecouple.services.transport import Link, free_port, make_config
 
 DEPLOY = Path(__file__).resolve().parents[1] / "deploy"
 CONFIGS = sorted(DEPLOY.glob("*.json5"))

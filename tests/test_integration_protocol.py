@@ -1,7 +1,7 @@
 """Broker, far field and near field(s) as separate OS processes over loopback Zenoh, with the
-fake solvers of services.broker.fakes (the protocol, not the physics: seconds per test).
+fake solvers of wavecouple.services.broker.fakes (the protocol, not the physics: seconds per test).
 
-The broker runs as ``python -m services.broker.run`` (embedded default: it opens the router on
+The broker runs as ``python -m wavecouple.services.broker.run`` (embedded default: it opens the router on
 127.0.0.1 at a free port and starts one process per service)."""
 from __future__ import annotations
 
@@ -16,8 +16,8 @@ import h5py
 import numpy as np
 import pytest
 
-from services.broker.fakes import tiny_scene
-from services.transport import free_port
+from wavecouple.services.broker.fakes import tiny_scene
+from wavecouple.services.transport import free_port
 
 pytestmark = pytest.mark.integration
 FAKE = "--fake"
@@ -31,7 +31,7 @@ def write_scene(tmp: Path, d: dict) -> Path:
 
 def broker(tmp: Path, scene: dict, *extra: str, env: dict | None = None, timeout: float = 90, fake: bool = True):
     out = tmp / "out"
-    argv = [sys.executable, "-m", "services.broker.run", str(write_scene(tmp, scene)), "--out", str(out),
+    argv = [sys.executable, "-m", "wavecouple.services.broker.run", str(write_scene(tmp, scene)), "--out", str(out),
             "--no-report", *( [FAKE] if fake else []), *extra]
     e = dict(os.environ, **(env or {}))
     t0 = time.monotonic()
@@ -97,7 +97,7 @@ def test_modes_complete_with_documented_layout(tmp_path, mode, zones):
 
 
 def test_checkpoint_command(tmp_path):
-    from services.broker.state import BrokerState
+    from wavecouple.services.broker.state import BrokerState
 
     scene = tiny_scene("two-way", 2, duration=0.3)
     p, out, _ = broker(tmp_path, scene, "--checkpoint-at", "2", "--checkpoint-at", "5")
@@ -127,8 +127,8 @@ def test_killed_service_fails_the_run_fast_naming_it(tmp_path):
 def test_a_child_exit_names_the_service_in_the_same_words(tmp_path):
     """The embedded broker can see a killed service first as its process's exit (Children.check, polled every
     0.2 s) rather than as its vanished liveliness token: the message names it as 'died' either way."""
-    from services.broker.protocol import RunFailed
-    from services.broker.run import Children
+    from wavecouple.services.broker.protocol import RunFailed
+    from wavecouple.services.broker.run import Children
 
     kids = Children(tmp_path / "logs")
     kids.start("nearfield/z1", ["this_module_does_not_exist_here"])
@@ -148,11 +148,11 @@ def test_wrong_version_is_refused_and_the_right_one_joins(tmp_path):
     ep = f"tcp/127.0.0.1:{port}"
     scene = tiny_scene("none", 0, duration=0.2, timeout_s=40)
     out = tmp_path / "out"
-    b = subprocess.Popen([sys.executable, "-m", "services.broker.run", str(write_scene(tmp_path, scene)), "--serve",
+    b = subprocess.Popen([sys.executable, "-m", "wavecouple.services.broker.run", str(write_scene(tmp_path, scene)), "--serve",
                           "--listen", ep, "--out", str(out), "--no-report", "--no-progress"],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    svc = [sys.executable, "-m", "services.farfield.service", "--connect", ep, "--factory",
-           "services.broker.fakes:farfield", "--wait", "30"]
+    svc = [sys.executable, "-m", "wavecouple.services.farfield.service", "--connect", ep, "--factory",
+           "wavecouple.services.broker.fakes:farfield", "--wait", "30"]
     try:
         bad = subprocess.run(svc + ["--announce-version", "0.0.1"], capture_output=True, text=True, timeout=60)
         assert bad.returncode == 2, bad.stderr
@@ -174,7 +174,7 @@ def test_missing_service_times_out_naming_it(tmp_path):
     """A service that never comes: the registration wait names it."""
     scene = tiny_scene("two-way", 1, duration=0.2, timeout_s=3)
     port = free_port()
-    p = subprocess.run([sys.executable, "-m", "services.broker.run", str(write_scene(tmp_path, scene)), "--serve",
+    p = subprocess.run([sys.executable, "-m", "wavecouple.services.broker.run", str(write_scene(tmp_path, scene)), "--serve",
                         "--listen", f"tcp/127.0.0.1:{port}", "--out", str(tmp_path / "o"), "--no-report"],
                        capture_output=True, text=True, timeout=60)
     assert p.returncode == 1

@@ -1,4 +1,4 @@
-"""The real solvers (services.farfield.build, services.nearfield.build) behind the services, as
+"""The real solvers (wavecouple.services.farfield.build, wavecouple.services.nearfield.build) behind the services, as
 separate OS processes over loopback Zenoh: tiny scenes, a few coupling steps each."""
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import h5py
 import numpy as np
 import pytest
 
-from services.broker.fakes import tiny_scene
+from wavecouple.services.broker.fakes import tiny_scene
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
@@ -20,7 +20,7 @@ def run(tmp: Path, scene: dict, timeout=400):
     p = tmp / "scene.json"
     p.write_text(json.dumps(scene))
     out = tmp / "out"
-    r = subprocess.run([sys.executable, "-m", "services.broker.run", str(p), "--out", str(out), "--no-report",
+    r = subprocess.run([sys.executable, "-m", "wavecouple.services.broker.run", str(p), "--out", str(out), "--no-report",
                         "--no-progress"], capture_output=True, text=True, timeout=timeout)
     return r, out
 
@@ -57,7 +57,7 @@ def test_resume_from_checkpoint_continues_bit_identically(tmp_path):
     p = tmp_path / "scene.json"
     p.write_text(json.dumps(scene))
     out = tmp_path / "full"
-    cmd = [sys.executable, "-m", "services.broker.run", str(p), "--no-report", "--no-progress"]
+    cmd = [sys.executable, "-m", "wavecouple.services.broker.run", str(p), "--no-report", "--no-progress"]
     r = subprocess.run(cmd + ["--out", str(out), "--checkpoint-at", "3"], capture_output=True, text=True, timeout=400)
     assert r.returncode == 0, r.stderr[-3000:]
     assert sorted(q.name for q in (out / "checkpoint-3").iterdir()) == ["broker.json", "farfield.h5",

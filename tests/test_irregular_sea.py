@@ -21,17 +21,17 @@ def test_jonswap_two_way_hm0_at_the_zone_centre(tmp_path):
     centre the SPH surface's Hm0 over the window the report uses (from the sea's arrival, 16.6 s, to the
     end) is within 3 % of the far field alone at the same x and of the target sea (the scene's sea at that x
     over the same times); the report has the sea-state section and the spectra."""
-    from schemas.scene import load_scene
-    from services.broker.report import _Theory, _depth_at
-    from services.broker.sea_report import sea_state_rows
-    from services.broker.validate import run_farfield_inprocess
+    from wavecouple.schemas.scene import load_scene
+    from wavecouple.services.broker.report import _Theory, _depth_at
+    from wavecouple.services.broker.sea_report import sea_state_rows
+    from wavecouple.services.broker.validate import run_farfield_inprocess
 
     out = tmp_path / "run"
     sets = ["run.duration=30"]
     alone, _ = load_scene(SCENE, sets + ["coupling.mode=none", "run.gauges=[22.5]"])
     rc, _, why = run_farfield_inprocess(alone, out / "reference", lambda *a: None)
     assert rc == 0, why
-    cmd = [sys.executable, "-m", "services.cli", "run", str(SCENE), "--out", str(out), "--quiet"]
+    cmd = [sys.executable, "-m", "wavecouple.services.cli", "run", str(SCENE), "--out", str(out), "--quiet"]
     for s in sets:
         cmd += ["--set", s]
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=1500, cwd=ROOT)

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from schemas import keys
-from schemas.codec import ContractError, decode_message, encode_message, packb, unpackb
-from schemas.messages import (MESSAGES, SCHEMA_VERSION, Announce, BodyState, Checkpoint, CheckpointDone, Configure,
+from wavecouple.schemas import keys
+from wavecouple.schemas.codec import ContractError, decode_message, encode_message, packb, unpackb
+from wavecouple.schemas.messages import (MESSAGES, SCHEMA_VERSION, Announce, BodyState, Checkpoint, CheckpointDone, Configure,
                               Diagnostics, Drive, Error, FarfieldReady, FarfieldState, Feedback, NearfieldReady,
                               NearfieldState, Overwrite, Points, Register, RelaxTarget, Shutdown, Step, Surface, Velocities,
                               check_farfield_state, check_nearfield_state, scene_hash)
@@ -188,9 +188,9 @@ def test_scene_hash_is_canonical():
 
 
 def test_json_schema_files_are_fresh():
-    from schemas.export import stale
+    from wavecouple.schemas.export import stale
     bad = stale()
-    assert not bad, f"stale schemas/json files {bad}: run `python -m schemas.export`"
+    assert not bad, f"stale schemas/json files {bad}: run `python -m wavecouple.schemas.export`"
     assert SCHEMA_VERSION == 2
 
 

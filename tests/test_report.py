@@ -3,8 +3,8 @@
 The synthetic signals are two-harmonic (Stokes-2-like) waves whose crest and trough
 are known in closed form (A1 + A2 and −A1 + A2 for A2 < A1/4); the theory is this
 test's own finite-depth Stokes-2 (Dean & Dalrymple), patched in for
-services.waves.make_wave so that the expected acc % is computed independently of
-both the report and services.waves.
+wavecouple.services.waves.make_wave so that the expected acc % is computed independently of
+both the report and wavecouple.services.waves.
 """
 
 from __future__ import annotations
@@ -16,8 +16,8 @@ import h5py
 import numpy as np
 import pytest
 
-import services.broker.report as report
-from services.broker.report import write_report
+import wavecouple.services.broker.report as report
+from wavecouple.services.broker.report import write_report
 
 G = 9.81
 H, T, D, DP = 0.08, 2.0, 1.0, 0.01
@@ -211,7 +211,7 @@ def test_report_running_status_and_missing_file(tmp_path, own_theory):
 
 def test_report_without_theory(tmp_path, monkeypatch):
     def broken(**kw):
-        raise ImportError("services.waves.stokes not there yet")
+        raise ImportError("wavecouple.services.waves.stokes not there yet")
 
     monkeypatch.setattr(report, "_make_wave", broken)
     _write(tmp_path / "results.h5")
@@ -222,8 +222,8 @@ def test_report_without_theory(tmp_path, monkeypatch):
 
 
 def test_report_with_services_waves(tmp_path):
-    """With the real services.waves: the theory columns are its crest and trough."""
-    from services.waves import make_wave
+    """With the real wavecouple.services.waves: the theory columns are its crest and trough."""
+    from wavecouple.services.waves import make_wave
     wv = make_wave(theory="stokes2", height=H, period=T, depth=D)
     _write(tmp_path / "results.h5")
     md = write_report(tmp_path).read_text()

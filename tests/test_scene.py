@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pytest
 
-from schemas.scene import (
+from wavecouple.schemas.scene import (
     SceneError, apply_overrides, courant_dt_limit, load_scene, parse_set, read_scene_dict, validate_scene, wavenumber,
 )
 
@@ -161,12 +161,12 @@ def test_zone_sph_options_are_checked_at_load():
 
 
 def test_zone_sph_options_match_the_solver():
-    """schemas.scene.SPH_OPTIONS (kept free of the solver's imports) are NearField's keywords less those
+    """wavecouple.schemas.scene.SPH_OPTIONS (kept free of the solver's imports) are NearField's keywords less those
     the scene sets itself (and the relaxation pair, which the zone's velocity_relaxation sets)."""
     import inspect
 
-    from schemas.scene import SPH_BOUNDARY_METHODS, SPH_OPTIONS, SPH_SET_BY_SCENE
-    from services.nearfield.solver import BOUNDARY_METHODS, NearField
+    from wavecouple.schemas.scene import SPH_BOUNDARY_METHODS, SPH_OPTIONS, SPH_SET_BY_SCENE
+    from wavecouple.services.nearfield.solver import BOUNDARY_METHODS, NearField
 
     kw = set(inspect.signature(NearField.__init__).parameters) - {"self"}
     assert SPH_OPTIONS == kw - set(SPH_SET_BY_SCENE) - {"relax_length", "relax_rate"}

@@ -9,9 +9,9 @@ import json
 import h5py
 import numpy as np
 
-from schemas.messages import Checkpoint, Configure, Feedback, Overwrite, Points, Shutdown, Step, ZoneInfo
-from services.broker.fakes import farfield as fake_farfield, tiny_scene
-from services.farfield.service import _body
+from wavecouple.schemas.messages import Checkpoint, Configure, Feedback, Overwrite, Points, Shutdown, Step, ZoneInfo
+from wavecouple.services.broker.fakes import farfield as fake_farfield, tiny_scene
+from wavecouple.services.farfield.service import _body
 
 RUN = "ord1"
 

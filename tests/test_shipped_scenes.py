@@ -16,7 +16,7 @@ from pathlib import Path
 import h5py
 import pytest
 
-from schemas.scene import read_scene_dict
+from wavecouple.schemas.scene import read_scene_dict
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = sorted((ROOT / "scenes").glob("*.toml"))
@@ -28,7 +28,7 @@ def smoke_overrides(data: dict) -> tuple[list[str], int]:
     dt = float(data["farfield"]["dt"])
     sets = [f"run.duration={2 * dt!r}"]
     if data.get("coupling", {}).get("mode", "two-way") != "none":
-        from schemas.scene import Flume
+        from wavecouple.schemas.scene import Flume
         flume = Flume.model_validate(data["flume"])
         for i, z in enumerate(data.get("zones", [])):
             coarsest = min(COARSEST_DP, 0.25 * flume.depth_range(*z["x"])[0])   # 4 particles over the shallowest depth
@@ -42,7 +42,7 @@ def test_shipped_scene_runs_two_steps(path, tmp_path):
     data = read_scene_dict(path)
     sets, steps = smoke_overrides(data)
     out = tmp_path / "run"
-    cmd = [sys.executable, "-m", "services.cli", "run", str(path), "--out", str(out), "--quiet"]
+    cmd = [sys.executable, "-m", "wavecouple.services.cli", "run", str(path), "--out", str(out), "--quiet"]
     for s in sets:
         cmd += ["--set", s]
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=300, cwd=ROOT)

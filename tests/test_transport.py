@@ -11,19 +11,19 @@ import time
 import numpy as np
 import pytest
 
-from schemas import keys
-from schemas.codec import decode_message
-from schemas.messages import FarfieldState, Points, Step
-from services.transport import Link, make_config, open_router
+from wavecouple.schemas import keys
+from wavecouple.schemas.codec import decode_message
+from wavecouple.schemas.messages import FarfieldState, Points, Step
+from wavecouple.services.transport import Link, make_config, open_router
 
 RUN = "t1"
 
 CHILD = textwrap.dedent("""
     import sys, queue, numpy as np
-    from schemas import keys
-    from schemas.codec import decode_message
-    from schemas.messages import FarfieldState, Velocities, Surface, Shutdown, Step
-    from services.transport import Link, open_session
+    from wavecouple.schemas import keys
+    from wavecouple.schemas.codec import decode_message
+    from wavecouple.schemas.messages import FarfieldState, Velocities, Surface, Shutdown, Step
+    from wavecouple.services.transport import Link, open_session
     run, ep = sys.argv[1], sys.argv[2]
     link = Link(open_session("client", connect=[ep], retries=20))
     link.subscribe(keys.key(run, "farfield", None, "step"))

@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from services.broker import validate as V
-from services.waves import make_wave, solve_dispersion
+from wavecouple.services.broker import validate as V
+from wavecouple.services.waves import make_wave, solve_dispersion
 
 
 def test_reflection_gauges_follow_mansard_funke():
@@ -182,7 +182,7 @@ def test_effective_source_of_the_paper_generation_zone():
     xs = V.effective_source(scene)
     assert xs == pytest.approx(20.0 - 0.312 * 20.0, abs=0.01)
     # the exponential weight is 1 % there
-    from services.farfield.relaxation import relaxation_weight
+    from wavecouple.services.farfield.relaxation import relaxation_weight
     assert relaxation_weight(np.array([xs / 20.0]))[0] == pytest.approx(0.01, rel=1e-6)
 
 

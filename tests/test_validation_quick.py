@@ -1,11 +1,11 @@
 """The quick validation campaign (issue 6, Show), run for real: far field alone and
-two-way coupled, through ``wavecouple validate``'s code (services.broker.validate).
+two-way coupled, through ``wavecouple validate``'s code (wavecouple.services.broker.validate).
 
 Asserted for each wave run, against an independent reference:
 
 * crest and trough of the SPH surface η_SPH at the zone centre within 90–110 % of
   the finite-depth theory (Airy for I, Stokes 2nd order for II, the stream function
-  for III and IV; ``services.waves``), averaged over the steady window — the issue's
+  for III and IV; ``wavecouple.services.waves``), averaged over the steady window — the issue's
   tolerance, never loosened;
 * the zone's reflection coefficient, seen by the far field upstream by the
   3-gauge least-squares separation, below 10 %: both the total upstream Kr of the
@@ -30,7 +30,7 @@ from pathlib import Path
 
 import pytest
 
-from services.broker import validate as V
+from wavecouple.services.broker import validate as V
 
 pytestmark = pytest.mark.slow
 
@@ -60,7 +60,7 @@ def campaign(campaign_dir):
         load[i] += cost.get(c, 3.0)
     procs = []
     for k, part in enumerate(h for h in halves if h):
-        code = (f"from pathlib import Path; from services.broker import validate as V; "
+        code = (f"from pathlib import Path; from wavecouple.services.broker import validate as V; "
                 f"V.run_validation('quick', {part!r}, Path({str(out)!r}), reuse=True)")
         log = open(out / f"part{k}.log", "w")
         procs.append((subprocess.Popen([sys.executable, "-c", code], stdout=log, stderr=subprocess.STDOUT), log))
@@ -122,7 +122,7 @@ def test_far_field_5m_downstream_of_the_zone_within_3_percent_of_far_field_alone
     over the steady window, coupled two-way against the far-field-alone run of the same scene."""
     import numpy as np
 
-    from services.broker.accuracy import crest_trough, steady_window
+    from wavecouple.services.broker.accuracy import crest_trough, steady_window
 
     _case(campaign, "II")
     coupled = V.read_results(campaign_dir / "II" / "coupled" / "results.h5")

@@ -1,9 +1,9 @@
 """Accuracy measures of the paper's Table III: crest, trough, acc % (eq. 12), acc_h (eq. 13).
 
-Used by the run report (:mod:`services.broker.report`) and by the validation
+Used by the run report (:mod:`wavecouple.services.broker.report`) and by the validation
 campaign.  Pure functions on numpy arrays; SI units (t in s, η in m from the
 still-water level).  Reflection coefficients live in
-:mod:`services.farfield.analysis`, not here.
+:mod:`wavecouple.services.farfield.analysis`, not here.
 """
 
 from __future__ import annotations

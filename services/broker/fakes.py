@@ -3,8 +3,8 @@ coupling-overhead benchmark (they do almost nothing, so what is measured is mess
 
 Use them through the services' ``--factory`` option::
 
-    python -m services.farfield.service --connect tcp/127.0.0.1:7447 --factory services.broker.fakes:farfield
-    python -m services.nearfield.service --zone z1 --connect ... --factory services.broker.fakes:nearfield
+    python -m wavecouple.services.farfield.service --connect tcp/127.0.0.1:7447 --factory wavecouple.services.broker.fakes:farfield
+    python -m wavecouple.services.nearfield.service --zone z1 --connect ... --factory wavecouple.services.broker.fakes:nearfield
 
 Environment knobs (tests): ``WAVECOUPLE_FAKE_DIE_AT=<step>`` makes a fake near field exit
 abruptly (``os._exit``) when driven at that step; ``WAVECOUPLE_FAKE_SLEEP=<s>`` adds a sleep per step;

@@ -14,15 +14,15 @@ from typing import Callable
 
 import numpy as np
 
-from schemas.messages import (Announce, Checkpoint, CheckpointDone, Configure, Drive, FarfieldReady, FarfieldState,
+from wavecouple.schemas.messages import (Announce, Checkpoint, CheckpointDone, Configure, Drive, FarfieldReady, FarfieldState,
                               Feedback, NearfieldReady, NearfieldState, Overwrite, Points, Register, RelaxTarget, Step, ZoneInfo,
                               check_farfield_state, check_nearfield_state, scene_hash)
-from schemas.codec import ContractError
-from services import __version__
-from services.broker.protocol import BrokerLink, RunFailed, log
-from services.broker.state import SIDES, BrokerState
+from wavecouple.schemas.codec import ContractError
+from wavecouple.services import __version__
+from wavecouple.services.broker.protocol import BrokerLink, RunFailed, log
+from wavecouple.services.broker.state import SIDES, BrokerState
 
-# scene.coupling.layer_update → services.broker.interface.update_layers(method=...)
+# scene.coupling.layer_update → wavecouple.services.broker.interface.update_layers(method=...)
 LAYER_METHOD = {"euler": "euler", "heun": "ab2", "ab2": "ab2"}  # 'heun' (older scenes) = the 2nd-order update
 
 
@@ -53,30 +53,30 @@ class ZonePlan:
             out[f"relax_{side}"] = Points(x=X.ravel(), z=Z.ravel())
         return out
 
-    # the interface maths' linear operators on x_req, fixed for the run (services.broker.interface)
+    # the interface maths' linear operators on x_req, fixed for the run (wavecouple.services.broker.interface)
     @cached_property
     def weights(self) -> np.ndarray:
         """Eq. 5's w on x_req (1: the SPH surface, 0: the far field's)."""
-        from services.broker.interface import relax_weights
+        from wavecouple.services.broker.interface import relax_weights
         return relax_weights(self.x_req, self.x0, self.x1, self.relaxation)
 
     @cached_property
     def surface_filter(self) -> np.ndarray | None:
         """The Savitzky–Golay filter of features shorter than h as a matrix; None where it is a no-op."""
-        from services.broker.interface import savgol_operator, smoothing_length
+        from wavecouple.services.broker.interface import savgol_operator, smoothing_length
         S = savgol_operator(self.x_req, smoothing_length(self.dp))
         return None if np.array_equal(S, np.eye(len(self.x_req))) else S
 
     @cached_property
     def phi_filter(self) -> np.ndarray:
         """The 5-point quadratic Savitzky–Golay filter (±2 dx) of the far field's Φ̃ under η-only feedback."""
-        from services.broker.interface import savgol_operator
+        from wavecouple.services.broker.interface import savgol_operator
         return savgol_operator(self.x_req, 2.0 * (self.x_req[1] - self.x_req[0]))
 
     @cached_property
     def potential_ops(self) -> tuple[np.ndarray, np.ndarray] | None:
         """(D, Q) of eq. 4's integral on x_req; None with fewer than 4 points (the trapezoid rule)."""
-        from services.broker.interface import potential_operators
+        from wavecouple.services.broker.interface import potential_operators
         return potential_operators(self.x_req) if len(self.x_req) >= 4 else None
 
     @cached_property
@@ -91,7 +91,7 @@ class ZonePlan:
     def potential(self, u_s, w_s, eta, phi_upstream: float) -> np.ndarray:
         """Eq. 4: Φ̃ on x_req from the surface velocities (interface.surface_potential, operators cached)."""
         if self.potential_ops is None:
-            from services.broker.interface import surface_potential
+            from wavecouple.services.broker.interface import surface_potential
             return surface_potential(self.x_req, u_s, w_s, eta, phi_upstream)
         D, Q = self.potential_ops
         return phi_upstream + Q @ (u_s + w_s * (D @ eta))
@@ -355,7 +355,7 @@ def run_lockstep(bl: BrokerLink, plan: Plan, state: BrokerState, results=None, *
     Step n is recorded (its results handed to the writer, the progress shown) just after Step n+1 has
     gone to the far field, so that this work overlaps the far field's compute instead of delaying it;
     before a checkpoint, at the end and when a step fails, the finished step is recorded at once."""
-    from services.broker.interface import update_layers
+    from wavecouple.services.broker.interface import update_layers
 
     scene, dt, timeout = plan.scene, plan.dt, plan.scene.coupling.timeout_s
     method = LAYER_METHOD[scene.coupling.layer_update]

@@ -1,4 +1,4 @@
-"""Both sides of the conversation, on top of :mod:`services.transport`.
+"""Both sides of the conversation, on top of :mod:`wavecouple.services.transport`.
 
 * :class:`BrokerLink` — the broker's side: send to a service's channel, broadcast, and
   :meth:`BrokerLink.wait_for`, the one blocking wait of the broker.  Every wait has a timeout
@@ -21,11 +21,11 @@ import uuid
 from collections import Counter
 from typing import Callable, Iterable
 
-from schemas import keys
-from schemas.codec import ContractError, decode_message
-from schemas.messages import (Announce, Configure, Error, Message, Register, Shutdown, sender_name)
-from services import __version__
-from services.transport import Inbound, Link, open_session
+from wavecouple.schemas import keys
+from wavecouple.schemas.codec import ContractError, decode_message
+from wavecouple.schemas.messages import (Announce, Configure, Error, Message, Register, Shutdown, sender_name)
+from wavecouple.services import __version__
+from wavecouple.services.transport import Inbound, Link, open_session
 
 
 class RunFailed(RuntimeError):
@@ -384,7 +384,7 @@ def service_argparser(role: str):
     p.add_argument("--listen", action="append", default=[], help="endpoint to listen on (rarely needed)")
     p.add_argument("--zenoh-config", default=None, help="Zenoh JSON5 config (TLS, auth)")
     p.add_argument("--run-id", default=None, help="run to join (default: the first broker that announces)")
-    p.add_argument("--factory", default=None, help="solver factory 'module:function' (tests: services.broker.fakes:...)")
+    p.add_argument("--factory", default=None, help="solver factory 'module:function' (tests: wavecouple.services.broker.fakes:...)")
     p.add_argument("--announce-version", default=None, help=argparse.SUPPRESS)  # tests: pose as another version
     p.add_argument("--wait", type=float, default=600.0, help="seconds to wait for a broker (default 600)")
     if role == "nearfield":

@@ -67,6 +67,7 @@ class RunData:
     zones: dict[str, ZoneData] = field(default_factory=dict)
     farfield_path: str = ""
     farfield_path_reason: str = ""
+    notes: list[str] = field(default_factory=list)
 
 
 def _s(v) -> str:
@@ -193,8 +194,8 @@ def _zone_scene(scene: dict, name: str) -> dict:
 
 
 def _make_wave(**kw):
-    """The wave theory (services.waves.make_wave); a seam for tests."""
-    from services.waves import make_wave
+    """The wave theory (wavecouple.services.waves.make_wave); a seam for tests."""
+    from wavecouple.services.waves import make_wave
     return make_wave(**kw)
 
 
@@ -224,7 +225,7 @@ class _Theory:
             try:
                 self.cache[d] = _make_wave(theory=self.theory, height=float(self.height),
                                            period=float(self.period), depth=d, **sea)
-            except Exception as e:  # noqa: BLE001 - services.waves may be missing or fail
+            except Exception as e:  # noqa: BLE001 - wavecouple.services.waves may be missing or fail
                 self.notes.append(f"wave theory {self.theory!r} unavailable ({type(e).__name__}: {e}); "
                                   "no theory curves or theory columns")
                 self.failed = True
@@ -450,7 +451,7 @@ def _plot_bodies(z: ZoneData, path: Path) -> Path | None:
 
 def _sea_section(run: RunData, ref: RunData | None, theory: _Theory, scene: dict, out_dir: Path,
                  figures: list) -> list[str]:
-    """The sea-state section (services.broker.sea_report) for a jonswap scene."""
+    """The sea-state section (wavecouple.services.broker.sea_report) for a jonswap scene."""
     from .sea_report import plot_spectra, sea_state_rows, sea_state_table
 
     series = [("far-field gauge", float(x), run.gauge_time, run.gauge_eta[:, j]) for j, x in enumerate(run.gauge_x)]
@@ -660,7 +661,7 @@ def write_report(out_dir: Path, *, reference: Path | None = None) -> Path:
               + " |",
               f"| far-field-alone reference | {reference if ref is not None else 'none'} |", ""]
     lines += ["## Accuracy (the paper's Table III form)", "",
-              "Crest and trough are averaged over the steady window (services.broker.accuracy.steady_window: "
+              "Crest and trough are averaged over the steady window (wavecouple.services.broker.accuracy.steady_window: "
               "after the ramp, the travel from the generation zone at the group velocity and two periods of "
               "start-up; the last five periods when the record allows). acc % = 100·a_model/a_theory (eq. 12), "
               "acc_h = |a_model − a_theory| / h, h = 1.2·√2·dp of the zone (eq. 13; the paper's smoothing "

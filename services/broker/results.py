@@ -339,7 +339,7 @@ class ResultsProcess:
         root = str(Path(__file__).resolve().parents[2])  # the directory holding the services package
         env = dict(os.environ, PYTHONPATH=os.pathsep.join([root] + [p for p in [os.environ.get("PYTHONPATH")] if p]))
         self._proc = subprocess.Popen(
-            [sys.executable, "-c", f"from services.broker.results import _serve; _serve({to_child_r}, {from_child_w})"],
+            [sys.executable, "-c", f"from wavecouple.services.broker.results import _serve; _serve({to_child_r}, {from_child_w})"],
             pass_fds=(to_child_r, from_child_w), env=env, stdin=subprocess.DEVNULL)
         os.close(to_child_r)
         os.close(from_child_w)

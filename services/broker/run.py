@@ -17,13 +17,13 @@ import uuid
 from pathlib import Path
 from typing import Callable
 
-from schemas.messages import Shutdown
-from services import BLAS_THREADS
-from services import __version__
-from services.broker.lockstep import checkpoint, form_run, initial_state, resume_files, run_lockstep
-from services.broker.protocol import BrokerLink, RunFailed, log
-from services.broker.results import open_results
-from services.transport import Link, open_router
+from wavecouple.schemas.messages import Shutdown
+from wavecouple.services import BLAS_THREADS
+from wavecouple.services import __version__
+from wavecouple.services.broker.lockstep import checkpoint, form_run, initial_state, resume_files, run_lockstep
+from wavecouple.services.broker.protocol import BrokerLink, RunFailed, log
+from wavecouple.services.broker.results import open_results
+from wavecouple.services.transport import Link, open_router
 
 
 def new_run_id() -> str:
@@ -102,7 +102,7 @@ def broker_main(link: Link, scene, run_id: str, out_dir: Path, *, progress: bool
             log(f"resumed from {resume} at step {state.step} (t = {state.t:g} s)")
         else:
             state = initial_state(plan)
-        import services.broker.interface  # noqa: F401 - its scipy import is not the first step's wall time
+        import wavecouple.services.broker.interface  # noqa: F401 - its scipy import is not the first step's wall time
         bar.t0 = time.perf_counter()
         run_lockstep(bl, plan, state, results, progress=bar, checkpoint_at=checkpoint_at)
         status, ok = "complete", True
@@ -134,9 +134,9 @@ def broker_main(link: Link, scene, run_id: str, out_dir: Path, *, progress: bool
 
 def _write_report(out_dir: Path) -> None:
     try:
-        from services.broker.report import write_report
+        from wavecouple.services.broker.report import write_report
     except ImportError as e:
-        log(f"no report: services.broker.report is not available ({e})")
+        log(f"no report: wavecouple.services.broker.report is not available ({e})")
         return
     try:
         write_report(out_dir)
@@ -234,7 +234,7 @@ def run_scene(scene, out_dir: Path, *, progress: bool = True, listen: str | None
     ``child_env``: extra environment per service name (tests).  ``checkpoint_every``: every that many
     steps every service saves its state into ``out_dir/checkpoint-<step>``; ``resume``: such a folder
     of an interrupted run of this scene into this ``out_dir`` (results.h5 is continued from it)."""
-    from services.broker.lockstep import needed_services
+    from wavecouple.services.broker.lockstep import needed_services
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -242,7 +242,7 @@ def run_scene(scene, out_dir: Path, *, progress: bool = True, listen: str | None
     child_env = child_env or {}
     run_id = new_run_id()
     if checkpoint_every:
-        from services.broker.lockstep import number_of_steps
+        from wavecouple.services.broker.lockstep import number_of_steps
         checkpoint_at = dict(checkpoint_at or {})
         checkpoint_at.update({n: out_dir / f"checkpoint-{n}"
                               for n in range(checkpoint_every, number_of_steps(scene), checkpoint_every)})
@@ -294,7 +294,7 @@ def serve(role: str, *, zone: str | None = None, connect: list[str] | None = Non
             return 2
         if isinstance(scene, (str, Path)):
             scene = load_any_scene(scene)
-        from services.transport import make_config
+        from wavecouple.services.transport import make_config
         import zenoh
         if not listen and not zenoh_config:
             listen = ["tcp/0.0.0.0:7447"]
@@ -315,13 +315,13 @@ def serve(role: str, *, zone: str | None = None, connect: list[str] | None = Non
               file=sys.stderr)
         return 2
     if role == "farfield":
-        from services.farfield.service import serve as ff_serve
+        from wavecouple.services.farfield.service import serve as ff_serve
         return ff_serve(connect=connect, listen=listen, zenoh_config=zenoh_config, run_id=run_id, factory=factory)
     if role == "nearfield":
         if not zone:
             print("serve nearfield: --zone NAME is required", file=sys.stderr)
             return 2
-        from services.nearfield.service import serve as nf_serve
+        from wavecouple.services.nearfield.service import serve as nf_serve
         return nf_serve(zone=zone, connect=connect, listen=listen, zenoh_config=zenoh_config, run_id=run_id,
                         factory=factory)
     print(f"serve: unknown role {role!r} (broker, farfield, nearfield)", file=sys.stderr)
@@ -332,7 +332,7 @@ def load_any_scene(path, overrides=None):
     """A scene from TOML (the user format) or JSON (``scene.model_dump(mode='json')``, as tests write it)."""
     import json
 
-    from schemas.scene import apply_overrides, load_scene, parse_set, validate_scene
+    from wavecouple.schemas.scene import apply_overrides, load_scene, parse_set, validate_scene
 
     if str(path).endswith(".json"):
         data = apply_overrides(json.loads(Path(path).read_text()), parse_set(overrides))
@@ -341,17 +341,17 @@ def load_any_scene(path, overrides=None):
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m services.broker.run SCENE [--out DIR] [--fake] [--listen EP]`` (tests and debugging;
+    """``python -m wavecouple.services.broker.run SCENE [--out DIR] [--fake] [--listen EP]`` (tests and debugging;
     the user-facing command is ``wavecouple run``)."""
     import argparse
 
-    from schemas.scene import load_scene
+    from wavecouple.schemas.scene import load_scene
 
-    p = argparse.ArgumentParser(prog="python -m services.broker.run")
+    p = argparse.ArgumentParser(prog="python -m wavecouple.services.broker.run")
     p.add_argument("scene")
     p.add_argument("--out", default="out")
     p.add_argument("--set", action="append", default=[])
-    p.add_argument("--fake", action="store_true", help="fake solvers (services.broker.fakes)")
+    p.add_argument("--fake", action="store_true", help="fake solvers (wavecouple.services.broker.fakes)")
     p.add_argument("--listen", default=None)
     p.add_argument("--no-progress", action="store_true")
     p.add_argument("--serve", action="store_true", help="broker only (like `wavecouple serve broker`)")
@@ -361,7 +361,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--resume", default=None, help="continue an interrupted run from OUT/checkpoint-<n>")
     a = p.parse_args(argv)
     scene = load_any_scene(a.scene, a.set)
-    fac = {"farfield": "services.broker.fakes:farfield", "nearfield": "services.broker.fakes:nearfield"} if a.fake else None
+    fac = {"farfield": "wavecouple.services.broker.fakes:farfield", "nearfield": "wavecouple.services.broker.fakes:nearfield"} if a.fake else None
     if a.serve:  # the broker alone, as `wavecouple serve broker`: services are started by someone else
         return serve("broker", scene=scene, listen=[a.listen] if a.listen else None, out_dir=a.out,
                      progress=not a.no_progress, report=not a.no_report)

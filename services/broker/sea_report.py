@@ -1,11 +1,11 @@
 """The irregular-sea section of the run report: Hm0, Tp and wave statistics at every far-field
 gauge and at each zone centre, against the target sea, and their spectra (``spectra.png``).
 
-The target is the scene's own sea (services.waves.make_wave with its Hs, Tp, γ, seed and order)
+The target is the scene's own sea (wavecouple.services.waves.make_wave with its Hs, Tp, γ, seed and order)
 evaluated at the same x and the same times as the model, so that model and target share one
 realisation: their difference is the model's error, not the sampling variability of a short
 record.  Each record is taken from the sea's arrival to its end: the ramp, the travel from the
-generation zone's effective source (services.broker.accuracy.effective_source) at the group
+generation zone's effective source (wavecouple.services.broker.accuracy.effective_source) at the group
 velocity of the frequency below which 95 % of the target's variance lies (the short components
 travel slowest; timed by the peak's speed the target would hold components the model has not
 yet brought), and two peak periods.
@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from services.waves.sea_state import sea_state
+from wavecouple.services.waves.sea_state import sea_state
 
 from .accuracy import DEFAULT_START_EXTRA_PERIODS, effective_source, group_velocity
 
@@ -29,7 +29,7 @@ MIN_PERIODS = 5          # a record shorter than this many peak periods after th
 def energy_frequency(*, hs: float, tp: float, gamma: float, share: float = ARRIVAL_ENERGY,
                      f_range: tuple[float, float] = (0.5, 3.0)) -> float:
     """The frequency (Hz) below which ``share`` of the JONSWAP variance over ``f_range`` × 1/Tp lies."""
-    from services.waves import jonswap_spectrum
+    from wavecouple.services.waves import jonswap_spectrum
 
     f = np.linspace(f_range[0] / tp, f_range[1] / tp, 4001)
     c = np.cumsum(jonswap_spectrum(f, hs=hs, tp=tp, gamma=gamma))
@@ -119,11 +119,11 @@ def sea_state_table(rows: list[dict]) -> list[str]:
 
 def plot_spectra(rows: list[dict], path: Path, *, hs: float, tp: float, gamma: float) -> Path | None:
     """S(f) of each row's model record against its target record, the far-field-alone run's and
-    the JONSWAP spectrum of the scene (services.waves.jonswap_spectrum), one panel per row."""
+    the JONSWAP spectrum of the scene (wavecouple.services.waves.jonswap_spectrum), one panel per row."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    from services.waves import jonswap_spectrum
+    from wavecouple.services.waves import jonswap_spectrum
 
     rows = [r for r in rows if "model" in r]
     if not rows:

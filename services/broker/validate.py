@@ -8,7 +8,7 @@ folder per case with its own ``report.md``).
 
 Waves (Table II)
 ----------------
-For each wave the scene is run twice with :func:`services.broker.run.run_scene`:
+For each wave the scene is run twice with :func:`wavecouple.services.broker.run.run_scene`:
 the far field alone (``coupling.mode = "none"``, the paper's stand-alone
 OceanWave3D reference) and two-way coupled.  At the zone centre we measure
 
@@ -34,7 +34,7 @@ paper's domain the generation zone ends where the SPH zone begins (20 m): the
 upstream gauges then lie in the last 1.4 m of the generation zone, where the
 relaxation weight (Engsig-Karup's exponential) is below 6e-5 per RK stage
 (< 0.5 %/s on a passing wave), i.e. effectively free.  The separation
-(``services.farfield.analysis.separate_incident_reflected``, least squares over
+(``wavecouple.services.farfield.analysis.separate_incident_reflected``, least squares over
 the three gauges) is done on a whole number of periods at the end of the record,
 after the wave reflected by the zone has had time to reach the gauges, in the
 band 0.7–1.3 f_p.  Reported, for coupled and far-field-alone runs:
@@ -55,7 +55,7 @@ back to the gauges, so Kr_up of the coupled run is the zone's reflection alone.
 WEC (section III.C)
 -------------------
 The heaving cylinder-hemisphere (scenes/wec*.toml).  With
-:class:`services.nearfield.NearField` directly, at the coupled zone's dp:
+:class:`wavecouple.services.nearfield.NearField` directly, at the coupled zone's dp:
 a still-water run (equilibrium draft), a free-decay run (released 1 dp below
 equilibrium; natural period and damping ratio from a least-squares damped
 cosine), and a stand-alone SPH piston flume (linear Biesel piston, damping zone
@@ -89,6 +89,7 @@ import subprocess
 import time
 import traceback
 from dataclasses import dataclass, field
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -101,12 +102,11 @@ __all__ = ["run_validation", "TABLE_II", "PAPER_TABLE_III", "REFERENCE_THEORY", 
            "reflection_gauges", "analyse_wave_case", "reflection_analysis", "fit_decay",
            "piston_stroke", "heave_amplitude", "preset_scene", "flume_record_end"]
 
-REPO = Path(__file__).resolve().parents[2]
-SCENES = REPO / "scenes"
+SCENES = Path(str(resources.files("wavecouple.scenes")))   # the shipped scenes, installed with the package
 
 WAVE_CASES = ("I", "II", "III", "IV")
 ALL_CASES = WAVE_CASES + ("WEC",)
-# against laboratory measurements: services.validation's case modules
+# against laboratory measurements: wavecouple.services.validation's case modules
 EXPERIMENT_CASES = ("BAR", "FLOAT")
 
 # Table II of the paper: theory, H (m), T (s), d (m), dp (m)
@@ -238,7 +238,7 @@ def reflection_gauges(wavelength: float, zone_x: tuple[float, float], *, gap_up:
 
 
 def _wave_of(scene_dict: dict, theory: str | None = None):
-    from services.waves import make_wave
+    from wavecouple.services.waves import make_wave
 
     w = scene_dict["wave"]
     return make_wave(theory=theory or w["theory"], height=float(w["height"]), period=float(w["period"]),
@@ -248,7 +248,7 @@ def _wave_of(scene_dict: dict, theory: str | None = None):
 def preset_scene(case: str, preset: str, extra: list[str] | None = None) -> tuple[Any, dict]:
     """(Scene, its dict) for a case and preset, with the reflection gauges and the
     zone-centre gauge added to ``run.gauges``; ``extra``: further "key=value" overrides."""
-    from schemas.scene import apply_overrides, parse_set, read_scene_dict, validate_scene
+    from wavecouple.schemas.scene import apply_overrides, parse_set, read_scene_dict, validate_scene
 
     if preset not in PRESETS:
         raise ValueError(f"unknown preset {preset!r}: expected one of {', '.join(PRESETS)}")
@@ -388,7 +388,7 @@ def reflection_analysis(t, eta_up, x_up, depth: float, period: float, t_start: f
     alone record (``eta_ref`` at the same gauges, ``t_ref``) also the difference of
     the reflected amplitudes, Kr_zone = |Z_R − Z_R,ref| / |Z_I|.
     Returns dict(Kr, a_I, a_R, n_periods[, Kr_ref, a_I_ref, Kr_zone])."""
-    from services.farfield.analysis import separate_incident_reflected
+    from wavecouple.services.farfield.analysis import separate_incident_reflected
 
     def sep(tt, ee):
         tt = np.asarray(tt, float)
@@ -582,7 +582,7 @@ def fit_decay(t, z) -> dict:
 def piston_stroke(height: float, period: float, depth: float, g: float = 9.81) -> tuple[float, float]:
     """Linear (Biesel) piston wavemaker: stroke S (m, peak to peak) giving waves of
     height H, from H/S = 2 (cosh 2kd − 1) / (sinh 2kd + 2kd); returns (S, k)."""
-    from services.waves import solve_dispersion
+    from wavecouple.services.waves import solve_dispersion
 
     k = float(solve_dispersion(2 * math.pi / period, depth, g))
     kd2 = 2 * k * depth
@@ -624,7 +624,7 @@ def run_wec_standalone(scene: dict, out_dir: Path, *, decay_time: float = 4.0, s
     of the WEC scene, with NearField directly at the zone's dp.  See the module doc.
     The result is kept in ``out_dir/standalone.json`` and reused (``reuse``) when the
     zone, wave and durations are the same: it does not depend on the coupling."""
-    from services.nearfield import NearField
+    from wavecouple.services.nearfield import NearField
 
     out_dir.mkdir(parents=True, exist_ok=True)
     key = _standalone_key(dict(zone=scene["zones"][0], wave=scene["wave"], depth=scene["flume"]["depth"],
@@ -671,7 +671,7 @@ def piston_flume(scene: dict, *, mass: float | None, log=print, extra_gauges: li
     Returns the run's record: heave (with the body), the separation of the incident wave at the gauges
     1.5–2.4 m upstream of the body (its ``Kr_body``: in the empty flume, the damping zone's reflection), and
     ``extra_gauges`` (m) recorded as ``eta_extra``."""
-    from services.nearfield import NearField
+    from wavecouple.services.nearfield import NearField
 
     zone = scene["zones"][0]
     body = zone["bodies"][0]
@@ -744,7 +744,7 @@ def piston_flume(scene: dict, *, mass: float | None, log=print, extra_gauges: li
 
 
 def _wec_standalone(scene: dict, decay_time: float, still_time: float, log) -> dict:
-    from services.nearfield import NearField
+    from wavecouple.services.nearfield import NearField
 
     zone = scene["zones"][0]
     body = zone["bodies"][0]
@@ -846,7 +846,7 @@ def _mark(scene, out: Path, wall: float) -> None:
 
 
 def _run_scene(scene, out: Path, log, reuse: bool = False) -> tuple[int, float, str]:
-    from services.broker.run import run_scene
+    from wavecouple.services.broker.run import run_scene
 
     out.mkdir(parents=True, exist_ok=True)
     if reuse:
@@ -875,8 +875,8 @@ def run_farfield_inprocess(scene, out: Path, log, reuse: bool = False) -> tuple[
     ``none`` fails.  Same solver, same scene."""
     import h5py
 
-    from services.farfield.analysis import record_gauges
-    from services.farfield.build import farfield_from_scene
+    from wavecouple.services.farfield.analysis import record_gauges
+    from wavecouple.services.farfield.build import farfield_from_scene
 
     out.mkdir(parents=True, exist_ok=True)
     if reuse:
@@ -911,7 +911,7 @@ def run_farfield_inprocess(scene, out: Path, log, reuse: bool = False) -> tuple[
 
 def run_wave_case(case: str, preset: str, out_dir: Path, extra: list[str] | None = None, log=print,
                   reuse: bool = False) -> dict:
-    from schemas.scene import validate_scene
+    from wavecouple.schemas.scene import validate_scene
 
     scene, data = preset_scene(case, preset, extra)
     src = data.pop("_source")
@@ -929,7 +929,7 @@ def run_wave_case(case: str, preset: str, out_dir: Path, extra: list[str] | None
     info.update(rc_reference=rc_r, rc_coupled=rc_c, wall_reference_s=wall_r, wall_coupled_s=wall_c,
                 error_reference=why_r, error_coupled=why_c)
     try:
-        from services.broker.report import write_report
+        from wavecouple.services.broker.report import write_report
         write_report(cdir / "coupled", reference=cdir / "reference" / "results.h5")
     except Exception as e:  # noqa: BLE001
         info["report_error"] = f"{type(e).__name__}: {e}"
@@ -951,7 +951,7 @@ def linear_wec_reference(scene: dict, decay: dict | None = None) -> dict:
     heave per incident amplitude at the wave's period, and the freely heaving body's |R| and |T|.
     With a free ``decay`` fit (T_n, ζ of an SPH free-decay run) the same again with the damping the
     decay shows beyond the radiation damping added as a linear damper, b_extra = 2 (ζ − ζ_rad)(m + a) ω_n."""
-    from services.waves.floating import Section, heave_response, natural_period
+    from wavecouple.services.waves.floating import Section, heave_response, natural_period
 
     body = scene["zones"][0]["bodies"][0]
     sec = Section(shape=str(body["shape"]), width=float(body["width"]), draft=float(body["draft"]))
@@ -981,7 +981,7 @@ def run_wec_case(preset: str, out_dir: Path, extra: list[str] | None = None, log
     rc, wall, why = _run_scene(scene, cdir / "coupled", log, reuse)
     info.update(rc_coupled=rc, wall_coupled_s=wall, error_coupled=why)
     try:
-        from services.broker.report import write_report
+        from wavecouple.services.broker.report import write_report
         write_report(cdir / "coupled")
     except Exception as e:  # noqa: BLE001
         info["report_error"] = f"{type(e).__name__}: {e}"
@@ -1051,7 +1051,7 @@ def _fig8(results: dict, path: Path) -> Path | None:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    from services.waves import make_wave
+    from wavecouple.services.waves import make_wave
 
     fig = Figure(figsize=(10, 2.4 * len(cases) + 0.6))
     FigureCanvasAgg(fig)
@@ -1137,7 +1137,7 @@ def render_markdown(preset: str, results: dict, meta: dict) -> str:
           "Machine:", "", "```", meta.get("machine", "?"), "```", ""]
     if preset in NOTES:
         L += [NOTES[preset], ""]
-    L += ["Method: crest and trough are the means over the steady window (services.broker.accuracy."
+    L += ["Method: crest and trough are the means over the steady window (wavecouple.services.broker.accuracy."
           "steady_window: ramp + travel from the generation zone's edge at c_g + 2 periods of zone start-up; "
           "the last 5 periods when the record allows) of the SPH surface η_SPH at the x_req nearest the zone "
           "centre, of the coupled run's far-field gauge there, and of the far-field-alone run's; the theory is "
@@ -1260,7 +1260,7 @@ def render_markdown(preset: str, results: dict, meta: dict) -> str:
             L += ["", f"![WEC]({meta['wec_fig']})", ""]
     for c in EXPERIMENT_CASES:
         if c in results:
-            from services.validation import case_module
+            from wavecouple.services.validation import case_module
             try:
                 L += case_module(c).render(results[c]) + [""]
             except Exception as e:  # noqa: BLE001 - one case's rendering must not lose the others
@@ -1312,7 +1312,7 @@ def run_validation(preset: str = "quick", cases: list[str] | None = None, out_di
             if c == "WEC":
                 results[c] = run_wec_case(preset, out_dir, extra.get(c), log=log, reuse=reuse)
             elif c in EXPERIMENT_CASES:
-                from services.validation import case_module
+                from wavecouple.services.validation import case_module
                 results[c] = case_module(c).run_case(preset, out_dir, extra.get(c), log=log, reuse=reuse)
             else:
                 results[c] = run_wave_case(c, preset, out_dir, extra.get(c), log=log, reuse=reuse)

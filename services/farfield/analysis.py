@@ -28,7 +28,7 @@ __all__ = ["separate_incident_reflected", "reflection_coefficient", "crest_troug
 
 
 def _wavenumbers(omega: np.ndarray, depth: float, g: float) -> np.ndarray:
-    from services.waves import solve_dispersion
+    from wavecouple.services.waves import solve_dispersion
 
     return np.asarray(solve_dispersion(np.asarray(omega, float), depth, g), float)
 

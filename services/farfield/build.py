@@ -1,4 +1,4 @@
-"""Build a :class:`~services.farfield.solver.FarField` from a scene (schemas.scene.Scene).
+"""Build a :class:`~wavecouple.services.farfield.solver.FarField` from a scene (wavecouple.schemas.scene.Scene).
 
 Attribute names used (see ``schemas/scene.py``): ``scene.flume.length``,
 ``.depth`` (m or None), ``.bathymetry`` ([[x, depth], ...] or None);
@@ -54,9 +54,9 @@ def scene_path(scene) -> PathChoice:
 
 
 def farfield_from_scene(scene, **overrides) -> FarField:
-    """The far field of ``scene`` (its wave built by :func:`services.waves.make_wave`);
+    """The far field of ``scene`` (its wave built by :func:`wavecouple.services.waves.make_wave`);
     ``overrides`` are passed on to :class:`FarField` (e.g. ``solver="direct"``)."""
-    from services.waves import make_wave
+    from wavecouple.services.waves import make_wave
 
     f, w, ff = scene.flume, scene.wave, scene.farfield
     wave_kw = dict(theory=w.theory, height=w.height, period=w.period, depth=wave_depth(scene),

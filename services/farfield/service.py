@@ -1,6 +1,6 @@
 """The far-field service: a thin adapter from protocol messages to :class:`FarField` calls.
 
-``python -m services.farfield.service --connect tcp/HOST:7447`` (or ``wavecouple serve farfield``).
+``python -m wavecouple.services.farfield.service --connect tcp/HOST:7447`` (or ``wavecouple serve farfield``).
 The scene comes from the broker's Configure: a service host needs no scene file.
 
 Per step n (DESIGN.md §2): Step(n, t_n, points) → sample u, w at the layers' points (t_n) →
@@ -15,19 +15,19 @@ from pathlib import Path
 
 import numpy as np
 
-from schemas.messages import (Checkpoint, CheckpointDone, Configure, FarfieldReady, FarfieldState, Feedback,
+from wavecouple.schemas.messages import (Checkpoint, CheckpointDone, Configure, FarfieldReady, FarfieldState, Feedback,
                               Shutdown, Step, Surface, Velocities)
-from services import __version__
-from services.broker.protocol import RunFailed, ServiceLink, load_factory, run_service, service_argparser
+from wavecouple.services import __version__
+from wavecouple.services.broker.protocol import RunFailed, ServiceLink, load_factory, run_service, service_argparser
 
-DEFAULT_FACTORY = "services.farfield.build:farfield_from_scene"
+DEFAULT_FACTORY = "wavecouple.services.farfield.build:farfield_from_scene"
 
 
 def restore_farfield(path: str):
     """(FarField, next step) from a checkpoint file this service wrote (``farfield.h5``)."""
     import h5py
 
-    from services.farfield.solver import FarField
+    from wavecouple.services.farfield.solver import FarField
 
     try:
         with h5py.File(path, "r") as f:
@@ -37,7 +37,7 @@ def restore_farfield(path: str):
 
 
 def _body(link: ServiceLink, cfg: Configure, factory) -> int:
-    from schemas.scene import validate_scene
+    from wavecouple.schemas.scene import validate_scene
 
     scene, _ = validate_scene(cfg.scene, "scene from the broker")
     t0 = time.perf_counter()

@@ -88,10 +88,10 @@ _WAVE_ARRAYS = ("frequencies", "amplitudes", "phases")
 
 
 def wave_spec(wave) -> dict | None:
-    """The :func:`services.waves.make_wave` arguments that rebuild ``wave`` (plain
+    """The :func:`wavecouple.services.waves.make_wave` arguments that rebuild ``wave`` (plain
     numbers and strings), or None for a wave that make_wave did not build."""
     name = str(getattr(wave, "name", "")).lower()
-    from services.waves import THEORIES
+    from wavecouple.services.waves import THEORIES
     if name not in THEORIES:
         return None
     spec: dict[str, Any] = dict(theory=name, height=float(wave.height), period=float(wave.period),
@@ -113,7 +113,7 @@ def wave_spec(wave) -> dict | None:
 
 def _wave_from_group(group):
     """The wave of a checkpoint group, rebuilt by make_wave from its parameters."""
-    from services.waves import THEORIES, make_wave
+    from wavecouple.services.waves import THEORIES, make_wave
     a = group.attrs
     if "wave_theory" not in a:
         # an older checkpoint (its ``wave_pickle`` is never read) or a custom wave
@@ -152,7 +152,7 @@ class FarField:
     levels : number of σ levels (bed and surface included).
     order : finite-difference order, 2, 4 or 6.
     dt : time step (s).
-    wave : incident wave (an object of :mod:`services.waves`), the target of
+    wave : incident wave (an object of :mod:`wavecouple.services.waves`), the target of
         the generation zone; ``ramp`` its start-up ramp (s).
     generation, absorption : (x0, x1) relaxation zones (m), or None.
     smoothing : smoothing of η, Φ̃ every ``smoothing_every`` steps, by
@@ -302,7 +302,7 @@ class FarField:
         name = str(getattr(wave, "name", "")).lower()
         if mode == "theory" or wave is None or name not in ("stokes2", "stokes3", "stokes5"):
             return wave
-        from services.waves import make_wave
+        from wavecouple.services.waves import make_wave
         return make_wave(theory="stream", height=wave.height, period=wave.period, depth=wave.depth,
                          g=wave.g, current=wave.current, direction=wave.direction)
 
@@ -548,7 +548,7 @@ class FarField:
     def save_checkpoint(self, group) -> None:
         """Write the full state into an h5py group (datasets + attributes).
 
-        The wave is stored as the parameters of :func:`services.waves.make_wave`
+        The wave is stored as the parameters of :func:`wavecouple.services.waves.make_wave`
         (attributes ``wave_theory``, ``wave_height``, ``wave_period``,
         ``wave_depth``, ``wave_g``, ``wave_current``, ``wave_direction``, and
         ``wave_n_fourier`` / ``wave_seed``, ``wave_gamma``, ``wave_n_components``,
@@ -588,7 +588,7 @@ class FarField:
         """Rebuild a FarField from :meth:`save_checkpoint` output; stepping the
         result continues bit-identically.  ``wave`` overrides the stored wave.
 
-        The wave is rebuilt with :func:`services.waves.make_wave` from its stored
+        The wave is rebuilt with :func:`wavecouple.services.waves.make_wave` from its stored
         parameters (plain attributes ``wave_theory``, ``wave_height``, ...); no
         code or pickled object is ever read from the file (a ``wave_pickle``
         attribute of an old checkpoint is ignored).  A JONSWAP sea is checked

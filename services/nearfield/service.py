@@ -1,6 +1,6 @@
 """The near-field service for one SPH zone: a thin adapter from protocol messages to :class:`NearField` calls.
 
-``python -m services.nearfield.service --zone z1 --connect tcp/HOST:7447`` (or ``wavecouple serve nearfield``).
+``python -m wavecouple.services.nearfield.service --zone z1 --connect tcp/HOST:7447`` (or ``wavecouple serve nearfield``).
 
 Per step n: Drive(n, t_n → t_{n+1}, layer displacements at both ends, x_req) →
 ``nf.advance`` → η_SPH and surface u, w at x_req, body states, diagnostics → NearfieldState.
@@ -12,19 +12,19 @@ from pathlib import Path
 
 import numpy as np
 
-from schemas.messages import (BodyInfo, BodyState, Checkpoint, CheckpointDone, Configure, Diagnostics, Drive,
+from wavecouple.schemas.messages import (BodyInfo, BodyState, Checkpoint, CheckpointDone, Configure, Diagnostics, Drive,
                               NearfieldReady, NearfieldState, Shutdown)
-from services import __version__
-from services.broker.protocol import RunFailed, ServiceLink, load_factory, run_service, service_argparser
+from wavecouple.services import __version__
+from wavecouple.services.broker.protocol import RunFailed, ServiceLink, load_factory, run_service, service_argparser
 
-DEFAULT_FACTORY = "services.nearfield.build:nearfield_from_zone"
+DEFAULT_FACTORY = "wavecouple.services.nearfield.build:nearfield_from_zone"
 
 
 def restore_nearfield(path: str, zone: str):
     """(NearField, next step) from a checkpoint file this service wrote (``nearfield-<zone>.h5``)."""
     import h5py
 
-    from services.nearfield.solver import NearField
+    from wavecouple.services.nearfield.solver import NearField
 
     try:
         with h5py.File(path, "r") as f:
@@ -36,7 +36,7 @@ def restore_nearfield(path: str, zone: str):
 
 
 def _body(link: ServiceLink, cfg: Configure, factory) -> int:
-    from schemas.scene import validate_scene
+    from wavecouple.schemas.scene import validate_scene
 
     scene, _ = validate_scene(cfg.scene, "scene from the broker")
     zone = scene.zone(link.zone)

@@ -1,7 +1,7 @@
 """NearField: one 2D weakly-compressible SPH zone with moving end layers,
 floating bodies and surface gauges (DualSPHysics v5 wave defaults).
 
-Equations (see :mod:`services.nearfield.kernels` for one function per equation):
+Equations (see :mod:`wavecouple.services.nearfield.kernels` for one function per equation):
 Wendland C2 kernel, h = 1.2 sqrt(2) dp; Tait EOS (gamma 7, c0 = coefsound
 sqrt(g d_max), B = c0^2 rho0 / gamma); Monaghan artificial viscosity (alpha
 0.01); Fourtakas et al. (2019) density diffusion (delta 0.1, coefficient
@@ -14,7 +14,7 @@ summed boundary-particle forces.
 
 Precision: float64 master state (positions, velocities, densities,
 integration); the pair loop works in float32 on r_ij formed in float64 (see
-:mod:`services.nearfield.kernels`).  The whole sub-step loop of ``advance``
+:mod:`wavecouple.services.nearfield.kernels`).  The whole sub-step loop of ``advance``
 is one compiled call (``kernels.run_steps``).  Speed: bench/RESULTS_nearfield.md.
 """
 from __future__ import annotations

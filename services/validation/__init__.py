@@ -18,7 +18,7 @@ from pathlib import Path
 
 DATA = Path(__file__).resolve().parent / "data"
 
-# case name → module (under services.validation)
+# case name → module (under wavecouple.services.validation)
 EXPERIMENT_CASES = {"BAR": "submerged_bar", "FLOAT": "floating_section"}
 
 

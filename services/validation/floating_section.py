@@ -44,13 +44,13 @@ from typing import Any
 
 import numpy as np
 
+from wavecouple import scenes
+
 from . import DATA
 
 CASE = "FLOAT"
-REPO = Path(__file__).resolve().parents[2]
-SCENES = {"quick": REPO / "scenes" / "floating_section_quick.toml",
-          "fine": REPO / "scenes" / "floating_section.toml",
-          "paper": REPO / "scenes" / "floating_section.toml"}
+SCENES = {"quick": scenes.path("floating_section_quick"), "fine": scenes.path("floating_section"),
+          "paper": scenes.path("floating_section")}
 # the periods run per preset (s): the CI-sized one near the heave resonance; the recommended one also both sides
 PERIODS = {"quick": (1.158,), "fine": (1.072, 1.158, 1.210), "paper": (1.072, 1.158, 1.210)}
 # per period: the tank's period index, its sway-restrained runs (6PPH) and its calibration runs (1PPH), height 1
@@ -92,7 +92,7 @@ def first_harmonic(t, y, period: float, window) -> dict:
 
 
 def _cg(period: float) -> float:
-    from services.broker.accuracy import group_velocity
+    from wavecouple.services.broker.accuracy import group_velocity
     return float(group_velocity(period, DEPTH))
 
 
@@ -175,7 +175,7 @@ def tank_rao(period: float, runs=None, tank=None) -> dict:
 
 
 def _k(period: float) -> float:
-    from services.waves.linear import solve_dispersion
+    from wavecouple.services.waves.linear import solve_dispersion
     return float(solve_dispersion(2 * math.pi / period, DEPTH))
 
 
@@ -207,7 +207,7 @@ def linear_reference(body: dict, period: float, depth: float = DEPTH) -> dict:
     """Linear potential flow (services/waves/floating.py) for the scene's body: heave and roll RAOs (m/m, rad/m)
     and phases against the incident crest at the body, natural periods, radiation damping ratios, and the moving
     body's |R|, |T|."""
-    from services.waves.floating import Section, motion_response, natural_period_dof
+    from wavecouple.services.waves.floating import Section, motion_response, natural_period_dof
 
     sec = Section(shape=str(body["shape"]), width=float(body["width"]), draft=float(body["draft"]),
                   bilge_radius=float(body.get("bilge_radius") or 0.0))
@@ -232,8 +232,8 @@ def scene_data(preset: str, period: float, extra: list[str] | None = None) -> tu
     """The scene dict of ``preset`` at ``period``: the ramp MODEL_RAMP_PERIODS periods, the record long enough for
     MODEL_WINDOW_PERIODS whole periods after the front, the ramp and MODEL_SETTLE_PERIODS, the reflection gauges
     and the gauge at the body added; ``extra``: further "key=value" overrides (as --set)."""
-    from schemas.scene import apply_overrides, parse_set, read_scene_dict
-    from services.broker.validate import effective_source, reflection_gauges
+    from wavecouple.schemas.scene import apply_overrides, parse_set, read_scene_dict
+    from wavecouple.services.broker.validate import effective_source, reflection_gauges
 
     if preset not in SCENES:
         raise ValueError(f"unknown preset {preset!r}: expected one of {', '.join(SCENES)}")
@@ -247,7 +247,7 @@ def scene_data(preset: str, period: float, extra: list[str] | None = None) -> tu
     data = apply_overrides(data, parse_set(ovr + list(extra or [])))
     z = data["zones"][0]
     zx = (float(z["x"][0]), float(z["x"][1]))
-    from services.waves.linear import solve_dispersion
+    from wavecouple.services.waves.linear import solve_dispersion
     L = 2 * math.pi / float(solve_dispersion(2 * math.pi / float(data["wave"]["period"]), float(data["flume"]["depth"])))
     up, down = reflection_gauges(L, zx)
     gen, absn = data["farfield"].get("generation"), data["farfield"].get("absorption")
@@ -260,7 +260,7 @@ def scene_data(preset: str, period: float, extra: list[str] | None = None) -> tu
 def model_window(data: dict, t_end: float) -> tuple[float, float]:
     """The model's window (s): the last whole periods of the record after the front's arrival at the body (from
     the generation zone's effective source at c_g) + the ramp + MODEL_SETTLE_PERIODS; at least two."""
-    from services.broker.validate import effective_source
+    from wavecouple.services.broker.validate import effective_source
 
     T = float(data["wave"]["period"])
     xb = float(data["zones"][0]["bodies"][0]["x"])
@@ -278,7 +278,7 @@ def _gauge(res, x: float) -> int:
 def analyse_period(data: dict, coupled, alone, tank=None) -> dict:
     """Model against tank and linear theory at one period, from the coupled run's and the far-field-alone run's
     results (validate.Results)."""
-    from services.broker.validate import reflection_analysis
+    from wavecouple.services.broker.validate import reflection_analysis
 
     T = float(data["wave"]["period"])
     zone = data["zones"][0]
@@ -362,8 +362,8 @@ def analyse_period(data: dict, coupled, alone, tank=None) -> dict:
 def run_case(preset: str, out_dir, extra: list[str] | None = None, log=print, reuse: bool = False) -> dict:
     """Run the case at ``preset`` (quick | fine | paper) into ``out_dir/FLOAT/T<period>/{coupled,alone}`` and
     compare with the tank (see the module doc).  Returns dict(ok, periods: {T: analysis}, wall_s, ...)."""
-    from schemas.scene import validate_scene
-    from services.broker.validate import _run_scene, read_results, run_farfield_inprocess
+    from wavecouple.schemas.scene import validate_scene
+    from wavecouple.services.broker.validate import _run_scene, read_results, run_farfield_inprocess
 
     out_dir = Path(out_dir)
     cdir = out_dir / CASE
@@ -474,7 +474,7 @@ def render(result: dict) -> list[str]:
          "Sundsdal, Greco, Hanssen & Lugni (2025), NTNU 2D Lewis-form section (beam 0.40 m, draft 0.20 m, bilge "
          "radius 0.0512 m, KG 0.106 m, roll radius of gyration 0.144 m) in 1.0 m of water, H = 0.024 m, sway "
          "restrained, free in heave and roll (runs 6PPH; services/validation/data/README.md). Model: "
-         f"`{Path(result.get('scene_file') or '?').relative_to(REPO) if result.get('scene_file') else '?'}` "
+         f"`scenes/{Path(result.get('scene_file') or '?').name}` "
          "two-way coupled, one run per period. RAO = first-harmonic amplitude over the window / the incident "
          "amplitude at the body without it (the tank's calibration runs; the model's far field alone); the window: "
          f"whole periods from the front + the ramp + {MODEL_SETTLE_PERIODS:g} (model) / {START_PERIODS:g} (tank) "

@@ -16,7 +16,7 @@ Measured references (``data/``, provenance in ``data/README.md``):
   Beji & Battjes' published case-A records (about two periods at ten and eight gauges).
 
 At each gauge the first three harmonic amplitudes are fitted to each source's record at the wave
-period (services.waves.sea_state.harmonics); the reference is the mean over the sources and
+period (wavecouple.services.waves.sea_state.harmonics); the reference is the mean over the sources and
 their spread is the experiment's scatter.  The model is the shipped far-field scene
 (``scenes/bar_farfield.toml``), run alone, its harmonics over its last five periods.
 """
@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from services.waves.sea_state import harmonics
+from wavecouple.services.waves.sea_state import harmonics
 
 from . import DATA
 
@@ -111,8 +111,8 @@ def compare(model: dict[float, np.ndarray], measured: dict[float, dict[str, np.n
 
 def bar_scene(preset: str = "quick", extra: list[str] | None = None):
     """The shipped scene at the preset's resolution (``extra``: more ``key=value`` overrides)."""
-    from schemas.scene import load_scene
-    from services.broker.validate import SCENES
+    from wavecouple.schemas.scene import load_scene
+    from wavecouple.services.broker.validate import SCENES
 
     if preset not in PRESETS:
         raise ValueError(f"BAR: unknown preset {preset!r}; one of {', '.join(PRESETS)}")
@@ -122,7 +122,7 @@ def bar_scene(preset: str = "quick", extra: list[str] | None = None):
 
 def run_case(preset: str, out_dir: Path, extra: list[str] | None = None, log=print, reuse: bool = False) -> dict:
     """Run the far field over the bar at the preset's resolution and compare (module docstring)."""
-    from services.broker.validate import read_results, run_farfield_inprocess
+    from wavecouple.services.broker.validate import read_results, run_farfield_inprocess
 
     scene = bar_scene(preset, extra)
     out = Path(out_dir) / "BAR"

@@ -4,7 +4,7 @@ Use :func:`make_wave`; every returned object is a :class:`WaveTheory` with
 ``eta(x, t)``, ``phi_surface(x, t)``, ``potential(x, z, t)``, ``velocity(x, z, t)``
 (numpy broadcasting over x, z, t), and attributes ``k``, ``omega``, ``wavelength``,
 ``period``, ``height``, ``depth``, ``celerity``, ``name`` (+ ``crest``/``trough``
-for regular waves).  Conventions: see :mod:`services.waves.base`.
+for regular waves).  Conventions: see :mod:`wavecouple.services.waves.base`.
 """
 
 from __future__ import annotations
@@ -47,9 +47,9 @@ def make_wave(*, theory: str, height: float, period: float, depth: float, g: flo
         definition of celerity (zero mean horizontal velocity below the trough).
     direction : +1 (waves towards +x) or -1 (towards −x)
     n_fourier : number of Fourier modes of the stream-function solution (default
-        chosen from the steepness, see :class:`services.waves.stream.StreamFunction`)
+        chosen from the steepness, see :class:`wavecouple.services.waves.stream.StreamFunction`)
     order : 1 (linear superposition) or 2 (with the bound second-order sub- and
-        super-harmonics, :mod:`services.waves.second_order`); "jonswap" only — the
+        super-harmonics, :mod:`wavecouple.services.waves.second_order`); "jonswap" only — the
         regular theories have their own order (a ValueError otherwise)
     """
     theory = theory.lower()

@@ -1,4 +1,4 @@
-"""Common machinery for the wave theories of :mod:`services.waves`.
+"""Common machinery for the wave theories of :mod:`wavecouple.services.waves`.
 
 Conventions (shared by every theory, and by the far field and the reports):
 

@@ -137,7 +137,7 @@ class Jonswap(WaveTheory):
 
     ``order=2`` adds the bound second-order sub- and super-harmonics of every pair of
     components (Sharma & Dean 1981; Schäffer 1996; Dalzell 1999), see
-    :mod:`services.waves.second_order`: η = η1 + η2, Φ = Φ1 + φ2 and (u, w) from Φ,
+    :mod:`wavecouple.services.waves.second_order`: η = η1 + η2, Φ = Φ1 + φ2 and (u, w) from Φ,
     with the mean level at z = 0 and the Eulerian mean current U.  The components
     and their phases are those of ``order=1`` (the linear amplitudes set Hs of η1).
     ``phi_surface`` is Φ1 + φ2 evaluated at z = η1 + η2 (the analytic expressions
@@ -145,7 +145,7 @@ class Jonswap(WaveTheory):
     difference terms repeat after 1/Δf, the sum terms only where 2 f_1/Δf is an
     integer.  ``bernoulli`` (m²/s², both orders) is the second-order Bernoulli
     constant C of Φ_t + ½|∇Φ|² + gη = C on the surface
-    (:func:`services.waves.second_order.bernoulli_constant`).
+    (:func:`wavecouple.services.waves.second_order.bernoulli_constant`).
     """
 
     name = "jonswap"

@@ -70,7 +70,7 @@ symmetric, H− antisymmetric), :func:`sum_transfer`, :func:`difference_transfer
   wave of amplitude a (Dean & Dalrymple 1991, §11.3, with H = 2a).
 * m = n, difference: a constant.  It is left out (G−_nn = H−_nn = 0): the still-water
   level is the mean level and the Eulerian mean current is U, as in
-  :mod:`services.waves.base`; the constant goes into the Bernoulli constant,
+  :mod:`wavecouple.services.waves.base`; the constant goes into the Bernoulli constant,
   C = ½U² + Σ a_n² σ_n² / (4 sinh² k_n d) (:func:`bernoulli_constant`).
 * Δσ → 0 at finite depth: 2 G−_mn → −g (2 c_g/c − ½) / (g d − c_g²), the bound long
   wave of Longuet-Higgins & Stewart (1962).

@@ -21,7 +21,7 @@ Stokes' first definition: U is the mean Eulerian current, B0 the celerity
 relative to it).  Newton iteration with the analytic Jacobian, height
 stepping with linear extrapolation for steep waves.
 
-Earth-frame fields (our representation, :class:`services.waves.base.FourierWave`):
+Earth-frame fields (our representation, :class:`wavecouple.services.waves.base.FourierWave`):
 η(θ) = Σ E_j cos jθ (cosine interpolation through the nodes, DCT-I), and
 Φ = U x + Σ B_j cosh(jk(z+d))/cosh(jkd) sin jθ (B_j in m²/s).
 """

@@ -1,11 +1,11 @@
-"""services.farfield.analysis: incident/reflected separation on synthetic
+"""wavecouple.services.farfield.analysis: incident/reflected separation on synthetic
 records, crest/trough statistics, the RK4 dt limit of the scene validator."""
 
 import numpy as np
 import pytest
 
-from services.farfield.analysis import crest_trough, reflection_coefficient, rk4_dt_limit
-from services.waves import solve_dispersion
+from wavecouple.services.farfield.analysis import crest_trough, reflection_coefficient, rk4_dt_limit
+from wavecouple.services.waves import solve_dispersion
 
 
 def synthetic(Kr, x, depth=1.0, T=2.0, a=0.04, nper=8, dt=0.05, harmonic=0.2, phase=0.7):
@@ -52,7 +52,7 @@ def test_documented_dt_rule_is_inside_the_linear_rk4_limit(order):
     """Eigenvalues of the still-water semi-discrete system (10 σ levels, dx 0.1 m,
     d 1 m and 0.3 m): the measured RK4 limit is ≥ 1.1 × 2.83·sqrt(dx/(πg)), so the
     validator's 0.5 × that keeps a ≥ 2.2× margin (measured 1.13–1.27×)."""
-    from services.farfield.solver import FarField, courant_dt_limit
+    from wavecouple.services.farfield.solver import FarField, courant_dt_limit
 
     for d in (1.0, 0.3):
         ff = FarField(length=10.0, dx=0.1, depth=d, levels=10, order=order, dt=0.01, solver="linear")

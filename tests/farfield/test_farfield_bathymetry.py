@@ -3,7 +3,7 @@ basin (issue 3): stable, and the water volume conserved."""
 
 import numpy as np
 
-from services.farfield.solver import FarField
+from wavecouple.services.farfield.solver import FarField
 
 BAR = [[0.0, 0.5], [8.0, 0.5], [9.0, 0.2], [11.0, 0.2], [12.0, 0.5], [20.0, 0.5]]
 

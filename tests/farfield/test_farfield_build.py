@@ -4,7 +4,7 @@ from types import SimpleNamespace as NS
 
 import numpy as np
 
-from services.farfield.build import farfield_from_scene, wave_depth
+from wavecouple.services.farfield.build import farfield_from_scene, wave_depth
 
 
 def scene(depth=1.0, bathymetry=None, theory="stokes2"):

@@ -1,8 +1,8 @@
-"""Smoothing filters of services.farfield.filters: amplitude responses."""
+"""Smoothing filters of wavecouple.services.farfield.filters: amplitude responses."""
 
 import numpy as np
 
-from services.farfield.filters import highorder_smooth, savgol_smooth
+from wavecouple.services.farfield.filters import highorder_smooth, savgol_smooth
 
 
 def _response(f, ppw, n=120):

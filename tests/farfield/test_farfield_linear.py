@@ -5,7 +5,7 @@ import h5py
 import numpy as np
 import pytest
 
-from services.farfield.solver import FarField
+from wavecouple.services.farfield.solver import FarField
 
 G = 9.81
 
@@ -73,7 +73,7 @@ def test_linear_path_velocity_matches_airy():
     """u, w from FarField.velocity at 200 random interior points of an Airy wave
     (H 0.02 m, T 1.5 s, d 1 m; periodic 2 wavelengths, 20 points per wavelength,
     10 σ levels) within 2e-4 of the maximum speed (measured 6e-5)."""
-    from services.waves import make_wave
+    from wavecouple.services.waves import make_wave
 
     w = make_wave(theory="airy", height=0.02, period=1.5, depth=1.0)
     L = w.wavelength
@@ -98,7 +98,7 @@ def test_nonlinear_path_velocity_matches_stokes2_interior():
     """Nonlinear path, a Stokes-2 wave (H 0.04 m, T 2 s, d 1 m) on a periodic
     grid of 40 points per wavelength: interior u, w within 2 % of the maximum
     speed of the theory (the theory itself is only 2nd order)."""
-    from services.waves import make_wave
+    from wavecouple.services.waves import make_wave
 
     w = make_wave(theory="stokes2", height=0.04, period=2.0, depth=1.0)
     L = w.wavelength
@@ -139,7 +139,7 @@ def test_surface_interpolation_and_grid_points_and_overwrite():
 
 @pytest.mark.parametrize("solver", ["gmres", "direct", "linear"])
 def test_checkpoint_restore_continue_bit_identical(tmp_path, solver):
-    from services.waves import make_wave
+    from wavecouple.services.waves import make_wave
 
     w = make_wave(theory="stokes2", height=0.06, period=1.5, depth=0.6)
     kw = dict(length=12.0, dx=0.1, depth=0.6, levels=8, dt=0.04, wave=w, ramp=1.5,
@@ -168,7 +168,7 @@ def test_checkpoint_restore_continue_bit_identical(tmp_path, solver):
 def test_checkpoint_rebuilds_wave_from_parameters(tmp_path, theory):
     """The wave is stored as make_wave parameters (no pickle) and rebuilt on load;
     JONSWAP's phases come back from the seed; restore-and-continue bit-identical."""
-    from services.waves import make_wave
+    from wavecouple.services.waves import make_wave
 
     w = make_wave(theory=theory, height=0.06, period=1.5, depth=0.6, seed=7, gamma=2.0,
                   n_components=32)
@@ -203,7 +203,7 @@ def test_checkpoint_never_unpickles(tmp_path):
         def __reduce__(self):
             return (exec, ("raise RuntimeError('unpickled')",))
 
-    from services.waves import make_wave
+    from wavecouple.services.waves import make_wave
 
     w = make_wave(theory="stokes2", height=0.06, period=1.5, depth=0.6)
     a = FarField(length=12.0, dx=0.1, depth=0.6, levels=8, dt=0.04, wave=w,

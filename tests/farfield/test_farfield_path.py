@@ -1,14 +1,14 @@
-"""The far field's path (services.farfield.path): linear only where the whole flume is linear."""
+"""The far field's path (wavecouple.services.farfield.path): linear only where the whole flume is linear."""
 import math
 from types import SimpleNamespace as NS
 
 import pytest
 
-from schemas.scene import SceneError, validate_scene
-from services.farfield.build import farfield_from_scene, scene_path
-from services.farfield.path import LINEAR_BOUND_HARMONIC_MAX, bound_harmonic_ratio, choose_path
-from services.waves import make_wave
-from services.waves.linear import solve_dispersion
+from wavecouple.schemas.scene import SceneError, validate_scene
+from wavecouple.services.farfield.build import farfield_from_scene, scene_path
+from wavecouple.services.farfield.path import LINEAR_BOUND_HARMONIC_MAX, bound_harmonic_ratio, choose_path
+from wavecouple.services.waves import make_wave
+from wavecouple.services.waves.linear import solve_dispersion
 
 BAR = [[0.0, 0.4], [6.0, 0.4], [12.0, 0.1], [14.0, 0.1], [17.0, 0.4], [40.0, 0.4]]
 
@@ -23,7 +23,7 @@ def scene(*, theory="stokes2", height=0.02, period=2.02, depth=None, bathymetry=
 
 
 def test_bound_harmonic_ratio_is_stokes_second_order():
-    """a2/a1 equals the second harmonic of services.waves' Stokes-2 wave over a1 = H/2 (an
+    """a2/a1 equals the second harmonic of wavecouple.services.waves' Stokes-2 wave over a1 = H/2 (an
     independent implementation), from shallow to deep water, to 1e-9; and its two limits."""
     for H, T, d in [(0.02, 2.02, 0.1), (0.02, 2.02, 0.4), (0.08, 2.0, 1.0), (0.05, 1.0, 5.0)]:
         w = make_wave(theory="stokes2", height=H, period=T, depth=d)

@@ -7,9 +7,9 @@ of the absorbing zone (three-gauge Mansard & Funke separation) for wave II."""
 import numpy as np
 import pytest
 
-from services.farfield.analysis import crest_trough, record_gauges, reflection_coefficient
-from services.farfield.solver import FarField
-from services.waves import make_wave
+from wavecouple.services.farfield.analysis import crest_trough, record_gauges, reflection_coefficient
+from wavecouple.services.farfield.solver import FarField
+from wavecouple.services.waves import make_wave
 
 FLUME = dict(length=50.0, dx=0.1, levels=10, order=6, dt=0.05, generation=(0.0, 20.0),
              absorption=(30.0, 50.0))
@@ -75,7 +75,7 @@ def test_shipped_scenes_use_the_far_field_measured_here(name, theory):
     """The accuracy asserted above is at the shipped scenes' far-field resolution and settings."""
     from pathlib import Path
 
-    from schemas.scene import load_scene
+    from wavecouple.schemas.scene import load_scene
 
     root = Path(__file__).resolve().parents[2]
     for suffix in ("", "_quick"):

@@ -13,9 +13,9 @@ import math
 import numpy as np
 import pytest
 
-from services.nearfield import NearField
-from services.nearfield import kernels as K
-from services.nearfield.geometry import BodySpec
+from wavecouple.services.nearfield import NearField
+from wavecouple.services.nearfield import kernels as K
+from wavecouple.services.nearfield.geometry import BodySpec
 
 LAB = dict(shape="box", x=0.0, width=0.4, draft=0.2, height=0.256, bilge_radius=0.0512)
 
@@ -158,7 +158,7 @@ def test_bad_body_fields_are_refused_by_name(kw, field):
 def test_decay_case_takes_the_section_and_a_roll_release(tmp_path):
     import h5py
 
-    from services.nearfield.cases import run_case
+    from wavecouple.services.nearfield.cases import run_case
 
     with pytest.raises(ValueError, match="dof"):
         run_case("decay", {"dof": "roll"}, tmp_path / "bad")

@@ -3,7 +3,7 @@ import h5py
 import numpy as np
 import pytest
 
-from services.nearfield.cases import A_MM, CASES, case_settings, run_case
+from wavecouple.services.nearfield.cases import A_MM, CASES, case_settings, run_case
 
 # Martin, J.C. & Moyce, W.J. (1952) "Part IV. An experimental study of the
 # collapse of liquid columns on a rigid horizontal plane", Phil. Trans. R. Soc.
@@ -63,7 +63,7 @@ def test_dam_break_front_vs_martin_moyce(tmp_path):
 def test_piston_case_passes_visco_bound_factor(tmp_path, monkeypatch):
     """``--set visco_bound_factor=0`` (free-slip walls, for comparing with inviscid wavemaker theory) reaches
     the solver; a negative value is refused with the solver's message naming it, and the failure is recorded."""
-    import services.nearfield.cases as C
+    import wavecouple.services.nearfield.cases as C
 
     seen, real = {}, C.NearField
 
@@ -87,7 +87,7 @@ def test_every_case_passes_the_boundary_method(tmp_path, monkeypatch, case):
     """``--set boundary=...`` reaches the solver of every case (the solver is stopped as soon as it is
     built: this checks the wiring, test_nf_mdbc.py the method); the default is DualSPHysics' DBC but for
     the piston (mDBC, test_nf_piston.py)."""
-    import services.nearfield.cases as C
+    import wavecouple.services.nearfield.cases as C
 
     assert CASES[case]["boundary"] == ("mdbc" if case == "piston" else "dbc")
     seen = {}

@@ -3,8 +3,8 @@ import h5py
 import numpy as np
 import pytest
 
-from services.nearfield import NearField
-from services.nearfield.solver import BOUNDARY_METHODS
+from wavecouple.services.nearfield import NearField
+from wavecouple.services.nearfield.solver import BOUNDARY_METHODS
 
 
 pytestmark = pytest.mark.usefixtures("one_thread")  # tests/nearfield/conftest.py
@@ -58,7 +58,7 @@ def test_fluid_volume_counts_the_fluid_between_the_layer_stacks():
     nf.advance(0.05, left=(0.0, np.full(nl, 0.01)))
     v1 = nf.diagnostics()["fluid_volume"]
     assert abs(v1 / v0 - 1) < 5e-3, (v0, v1)
-    from services.nearfield import kernels as K
+    from wavecouple.services.nearfield import kernels as K
     i = int(np.flatnonzero(nf.I[K.KIND] == K.FLUID)[0])
     rho_i = nf.F[K.RHO, i]
     nf.F[K.X, i] = -0.5 * dp            # behind the left stack (now at x = +0.01 m)
@@ -108,7 +108,7 @@ def test_surface_gauge_recovers_prescribed_sine():
 
 
 def test_shepard_velocity_recovers_linear_field():
-    from services.nearfield import kernels as K
+    from wavecouple.services.nearfield import kernels as K
     dp = 0.02
     nf = NearField(x0=0.0, x1=1.0, dp=dp, depth=0.4, z_top=0.1)
     fl = nf.I[K.KIND] == K.FLUID
@@ -157,7 +157,7 @@ def test_visco_bound_factor_scales_the_wall_drag_only():
     -0.11 m/s², opposing the motion) and none with 0 (< 1 % of it: only the pressure terms
     remain, which cancel over a uniform lattice); mid-depth rows, beyond the bed's kernel
     reach, feel neither."""
-    from services.nearfield import kernels as K
+    from wavecouple.services.nearfield import kernels as K
     acc = {}
     for vbf in (1.0, 0.0):
         nf = NearField(x0=0.0, x1=0.6, dp=0.02, depth=0.2, z_top=0.1, visco_bound_factor=vbf)
@@ -185,7 +185,7 @@ def test_body_extents_cover_the_hull_and_its_kernel_reach():
                    bodies=[dict(shape="box", x=0.25, width=0.1, draft=0.05, dof=["heave"])])
     (lo, hi), = nf.body_extents()
     assert 0.2 - nf.h - 0.5 * dp <= lo <= 0.2 and 0.3 <= hi <= 0.3 + nf.h + 0.5 * dp, (lo, hi, nf.h)
-    from services.nearfield import kernels as K
+    from wavecouple.services.nearfield import kernels as K
     body = nf.I[K.KIND, :nf.N] == K.BODY
     nf.F[K.X, :nf.N][body] += 0.02
     (lo2, hi2), = nf.body_extents()

@@ -3,7 +3,7 @@
 Linear estimate of the period: T_n = 2 pi sqrt((M + a33(omega_n)) / (rho g B)),
 M = rho B D, with a33 at the natural frequency itself, computed by matched
 eigenfunction expansions for the actual box and depth
-(services.nearfield.hydro; B = 0.2 m, D = 0.1 m, d = 0.4 m):
+(wavecouple.services.nearfield.hydro; B = 0.2 m, D = 0.1 m, d = 0.4 m):
 a33 = 0.792 rho B D at omega_n = 7.40 rad/s (omega sqrt(B/2g) = 0.75), so
 T_n = 0.849 s.  For B/D = 2 in deep water the same code gives 0.81-0.89 rho B D
 over omega sqrt(B/2g) = 0.5-0.9, the range of Vugts (1968, Int. Shipbuilding
@@ -20,8 +20,8 @@ import numpy as np
 import pytest
 from scipy.optimize import curve_fit
 
-from services.nearfield.cases import run_case
-from services.nearfield.hydro import box_heave_coefficients, heave_natural_period
+from wavecouple.services.nearfield.cases import run_case
+from wavecouple.services.nearfield.hydro import box_heave_coefficients, heave_natural_period
 
 
 def test_added_mass_limits():

@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from services.nearfield import NearField
-from services.nearfield import kernels as K
-from services.nearfield.geometry import BodySpec, bed_ghost_vectors, depth_function
+from wavecouple.services.nearfield import NearField
+from wavecouple.services.nearfield import kernels as K
+from wavecouple.services.nearfield.geometry import BodySpec, bed_ghost_vectors, depth_function
 
 pytestmark = pytest.mark.usefixtures("one_thread")  # tests/nearfield/conftest.py
 

@@ -56,8 +56,8 @@ import h5py
 import numpy as np
 import pytest
 
-from services.nearfield.cases import run_case
-from services.nearfield.wavemaker import piston_stroke
+from wavecouple.services.nearfield.cases import run_case
+from wavecouple.services.nearfield.wavemaker import piston_stroke
 
 
 def zero_crossing_heights(t, eta, t_start):

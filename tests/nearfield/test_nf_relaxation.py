@@ -13,10 +13,10 @@ for the coarse dp's gauge noise (±0.1 dp ≈ 0.03 H) but fail the piston-only z
 import numpy as np
 import pytest
 
-from services.farfield.analysis import reflection_coefficient
-from services.nearfield import NearField
-from services.nearfield.drive import FieldDrive
-from services.waves import make_wave
+from wavecouple.services.farfield.analysis import reflection_coefficient
+from wavecouple.services.nearfield import NearField
+from wavecouple.services.nearfield.drive import FieldDrive
+from wavecouple.services.waves import make_wave
 
 
 def test_relaxation_pulls_toward_the_target_at_the_ramped_rate(one_thread):

@@ -14,7 +14,7 @@ import h5py
 import numpy as np
 import pytest
 
-from services.nearfield.cases import run_case, standing_wave_analysis
+from wavecouple.services.nearfield.cases import run_case, standing_wave_analysis
 
 
 @pytest.fixture(scope="module")

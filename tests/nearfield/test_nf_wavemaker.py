@@ -3,7 +3,7 @@ import math
 
 import numpy as np
 
-from services.nearfield.wavemaker import (piston_displacement, piston_height_to_stroke,
+from wavecouple.services.nearfield.wavemaker import (piston_displacement, piston_height_to_stroke,
                                           piston_stroke, wavenumber)
 
 

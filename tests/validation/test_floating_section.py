@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from services.validation import floating_section as F
+from wavecouple.services.validation import floating_section as F
 
 # the module doc's budget: fine's error, quick against fine, the tank's scatter, the coupled run's noise
 TANK_SCATTER = 0.015
@@ -66,7 +66,7 @@ def test_tank_records_repeat_and_the_incident_wave_is_the_nominal_one():
 
 
 def test_scene_of_each_preset_validates_and_leaves_its_window():
-    from schemas.scene import validate_scene
+    from wavecouple.schemas.scene import validate_scene
 
     for preset in ("quick", "fine"):
         for T in F.PERIODS[preset]:

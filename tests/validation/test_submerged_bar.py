@@ -1,8 +1,8 @@
-"""Case BAR: the far field over a submerged bar against the laboratory (services.validation.submerged_bar)."""
+"""Case BAR: the far field over a submerged bar against the laboratory (wavecouple.services.validation.submerged_bar)."""
 import numpy as np
 import pytest
 
-from services.validation import submerged_bar as bar
+from wavecouple.services.validation import submerged_bar as bar
 
 
 def test_measured_sources_agree_and_hold_the_incident_wave():

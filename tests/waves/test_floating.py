@@ -15,8 +15,8 @@ import math
 import numpy as np
 import pytest
 
-from services.waves.floating import Section, _boundary, _panel_integrals, heave_response, natural_period
-from services.waves.linear import solve_dispersion
+from wavecouple.services.waves.floating import Section, _boundary, _panel_integrals, heave_response, natural_period
+from wavecouple.services.waves.linear import solve_dispersion
 
 # the WEC case of the paper (section III.C): a 0.315 m wide cylinder-hemisphere section at 0.3232 m draft
 WEC = Section(shape="cylinder-hemisphere", width=0.315, draft=0.3232)
@@ -122,7 +122,7 @@ LAB_MASS = dict(kg=0.106, radius_of_gyration=0.144)
 def test_rounded_section_hydrostatics_match_its_outline():
     """Area and buoyancy centre from the near field's exact formula against the panel outline's polygon (the
     waterline closes it): the two describe one section."""
-    from services.nearfield.geometry import BodySpec
+    from wavecouple.services.nearfield.geometry import BodySpec
 
     p = LAB.outline(0.001)
     x, z = np.r_[p[:, 0], p[0, 0]], np.r_[p[:, 1], p[0, 1]]
@@ -139,12 +139,12 @@ def test_rounded_section_hydrostatics_match_its_outline():
 
 @pytest.fixture(scope="module")
 def lab3():
-    from services.waves.floating import motion_response
+    from wavecouple.services.waves.floating import motion_response
     return motion_response(LAB, omega=2 * math.pi / 1.158, depth=1.0, dofs=("surge", "heave", "pitch"), **LAB_MASS)
 
 
 def test_motion_response_heave_is_heave_response_and_roll_is_decoupled(lab3):
-    from services.waves.floating import motion_response
+    from wavecouple.services.waves.floating import motion_response
 
     h = heave_response(LAB, omega=2 * math.pi / 1.158, depth=1.0)
     i = lab3.dofs.index("heave")
@@ -161,7 +161,7 @@ def test_motion_response_heave_is_heave_response_and_roll_is_decoupled(lab3):
 
 
 def test_motion_response_conserves_energy_and_damping_matches_the_radiated_flux(lab3):
-    from services.waves.floating import motion_response
+    from wavecouple.services.waves.floating import motion_response
 
     k, d, w = lab3.k, 1.0, lab3.omega
     cg = 0.5 * w / k * (1 + 2 * k * d / math.sinh(2 * k * d))
@@ -178,7 +178,7 @@ def test_the_linear_section_is_the_laboratorys():
     """GM and the natural periods of heave and of roll with sway held, against the tank's documented values
     (GM 0.0629 m from its heel test; decay periods 1.17 s and 1.28 s): the section, KG and radius of gyration
     modelled are the experiment's."""
-    from services.waves.floating import motion_response, natural_period_dof
+    from wavecouple.services.waves.floating import motion_response, natural_period_dof
 
     r = motion_response(LAB, omega=5.0, depth=1.0, dofs=("heave", "pitch"), panel=0.02, **LAB_MASS)
     assert r.gm == pytest.approx(0.0629, rel=0.01)
@@ -190,8 +190,8 @@ def test_free_decay_rings_at_the_natural_period_and_the_radiation_damping():
     """Cummins' equation from the frequency-domain coefficients: the fitted decay has the natural period and
     radiation damping ratio of natural_period_dof within what a decay's frequency-dependent damping allows
     (measured with the default grid and panels: T −2.2 %, ζ −7 %; with this coarse one −2.5 %, −3.6 %)."""
-    from services.broker.validate import fit_decay
-    from services.waves.floating import free_decay, natural_period_dof
+    from wavecouple.services.broker.validate import fit_decay
+    from wavecouple.services.waves.floating import free_decay, natural_period_dof
 
     tn, zeta = natural_period_dof(LAB, "heave", depth=0.6, panel=0.04)
     om = np.r_[np.geomspace(0.05, 3.0, 4), np.linspace(3.5, 11.0, 10), np.geomspace(13.0, 40.0, 3)]

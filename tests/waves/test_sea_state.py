@@ -1,8 +1,8 @@
-"""Sea-state statistics (services.waves.sea_state) against exact values of synthetic records."""
+"""Sea-state statistics (wavecouple.services.waves.sea_state) against exact values of synthetic records."""
 import numpy as np
 import pytest
 
-from services.waves.sea_state import hm0, peak_period, sea_state, spectrum, zero_crossing_stats
+from wavecouple.services.waves.sea_state import hm0, peak_period, sea_state, spectrum, zero_crossing_stats
 
 
 def test_sine_record():
@@ -45,7 +45,7 @@ def test_degenerate_records():
 def test_harmonics_of_an_unevenly_sampled_record():
     """Three harmonics with a mean and a trend, sampled at random times over two periods: the fit
     returns them to round-off; without the trend term a trend-free record is fitted the same."""
-    from services.waves.sea_state import harmonics
+    from wavecouple.services.waves.sea_state import harmonics
 
     rng = np.random.default_rng(5)
     T = 2.02

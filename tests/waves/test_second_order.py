@@ -1,7 +1,7 @@
-"""Tests of the second-order irregular sea (services.waves.second_order, Jonswap(order=2)).
+"""Tests of the second-order irregular sea (wavecouple.services.waves.second_order, Jonswap(order=2)).
 
 Every assertion compares with a reference that does not share the code under test:
-Stokes' second-order wave (Dean & Dalrymple 1991, and services.waves.stokes.Stokes2),
+Stokes' second-order wave (Dean & Dalrymple 1991, and wavecouple.services.waves.stokes.Stokes2),
 Longuet-Higgins & Stewart's (1962) bound long wave, the deep-water limit of
 Longuet-Higgins (1963) / Tayfun (1980), the free-surface conditions themselves
 (finite differences of the evaluated fields), an explicit pair-by-pair sum, and a
@@ -15,10 +15,10 @@ import math
 import numpy as np
 import pytest
 
-import services.waves.second_order as so
-from services.waves import Jonswap, make_wave, solve_dispersion
-from services.waves.base import cosh_ratio, sinh_cosh_ratio
-from services.waves.stokes import Stokes2
+import wavecouple.services.waves.second_order as so
+from wavecouple.services.waves import Jonswap, make_wave, solve_dispersion
+from wavecouple.services.waves.base import cosh_ratio, sinh_cosh_ratio
+from wavecouple.services.waves.stokes import Stokes2
 
 G = 9.81
 

@@ -1,4 +1,4 @@
-"""Tests of services.waves: every assertion compares a number with an independent reference.
+"""Tests of wavecouple.services.waves: every assertion compares a number with an independent reference.
 
 Residual scales used below (ε = kH/2, n = order of the theory):
 * continuity u_x + w_z by central differences, relative to ω·H — every theory is an
@@ -19,9 +19,9 @@ import math
 import numpy as np
 import pytest
 
-from services.waves import make_wave, paper_eq7_eta, paper_eq11_eta, solve_dispersion
-from services.waves.stokes import fenton1985_coefficients
-from services.waves.stream import (_jacobian, _jacobian_complex_step, max_height,
+from wavecouple.services.waves import make_wave, paper_eq7_eta, paper_eq11_eta, solve_dispersion
+from wavecouple.services.waves.stokes import fenton1985_coefficients
+from wavecouple.services.waves.stream import (_jacobian, _jacobian_complex_step, max_height,
                                    miche_breaking_height)
 
 G = 9.81
