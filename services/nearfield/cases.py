@@ -219,7 +219,7 @@ def piston_flume(*, depth, kd, height, dp, wavelengths, damping_wavelengths, **n
     ``nearfield_kw`` go to :class:`NearField` (coefsound, threads, visco_bound_factor, ...).
     Returns (NearField, period T s, wavelength L m)."""
     k = kd / depth
-    T = 2 * math.pi / math.sqrt(9.81 * k * math.tanh(k * depth))
+    T = 2 * math.pi / float(intrinsic_frequency(k, depth))
     L = 2 * math.pi / k
     length = wavelengths * L + damping_wavelengths * L
     nf = NearField(x0=0.0, x1=length, dp=dp, depth=depth, wave_height=height,

@@ -3,15 +3,15 @@ far field: for stand-alone validation of the zone (tests/nearfield/test_nf_relax
 bench/nearfield_wave_decay.py).
 
 Each coupling step of ``dt`` (s): the end layers move by eq. 3 (2nd-order Adams–Bashforth,
-:func:`wavecouple.services.broker.interface.update_layers`, with the same Stokes-drift restoring time
+:func:`wavecouple.services.coupling.interface.update_layers`, with the same Stokes-drift restoring time
 the broker uses) on the field's horizontal velocity at their current positions, and the
 velocity-relaxation zones get the field's (u, w) at t_n and t_{n+1} on a grid over each
-relaxation length (the broker's ``relax_grids``)."""
+relaxation length (the coupling's ``zone.relax_grids``)."""
 from __future__ import annotations
 
 import numpy as np
 
-from wavecouple.services.broker.interface import update_layers
+from wavecouple.services.coupling.interface import update_layers
 
 __all__ = ["FieldDrive"]
 

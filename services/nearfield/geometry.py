@@ -80,7 +80,7 @@ def bed_particles(xa, xb, x0, dp, depth_fn, nlayers):
 
 
 def bed_ghost_vectors(x, z, depth_fn, dp):
-    """mDBC ghost vectors of bed particles (kernels.mdbc_density): each particle's
+    """mDBC ghost vectors of bed particles (boundaries.mdbc_density): each particle's
     mirror image across the bed line z = -d(x), along its local normal
     n = (d'(x), 1)/sqrt(1 + d'^2) (d' by central difference over dp); the
     distance to the line along n is (-d(x) - z) cos(slope).  Returns gx, gz (m)."""
@@ -239,7 +239,7 @@ class BodySpec:
                         bilge_radius=max(self.bilge_radius - e, 0.0) if self.bilge_radius > 0 else 0.0)
 
     def ghost_vectors(self, px, pz, dp, inset=0.5):
-        """mDBC ghost vectors (kernels.mdbc_density) of the particles at (px, pz)
+        """mDBC ghost vectors (boundaries.mdbc_density) of the particles at (px, pz)
         (rest frame) made by :meth:`particles` with the same ``inset``: the
         vector from each particle to its mirror image across the wall, the
         outline half a spacing outside the outer particle row, through the

@@ -15,7 +15,7 @@ import numpy as np
 from wavecouple.schemas.messages import (BodyInfo, BodyState, Checkpoint, CheckpointDone, Configure, Diagnostics, Drive,
                               NearfieldReady, NearfieldState, Shutdown)
 from wavecouple.services import __version__
-from wavecouple.services.broker.protocol import RunFailed, ServiceLink, load_factory, run_service, service_argparser
+from wavecouple.services.protocol import RunFailed, ServiceLink, load_factory, run_service, service_argparser
 
 DEFAULT_FACTORY = "wavecouple.services.nearfield.build:nearfield_from_zone"
 

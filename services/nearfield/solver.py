@@ -1,7 +1,7 @@
 """NearField: one 2D weakly-compressible SPH zone with moving end layers,
 floating bodies and surface gauges (DualSPHysics v5 wave defaults).
 
-Equations (see :mod:`wavecouple.services.nearfield.kernels` for one function per equation):
+Equations (see :mod:`wavecouple.services.nearfield.equations` for one function per equation):
 Wendland C2 kernel, h = 1.2 sqrt(2) dp; Tait EOS (gamma 7, c0 = coefsound
 sqrt(g d_max), B = c0^2 rho0 / gamma); Monaghan artificial viscosity (alpha
 0.01); Fourtakas et al. (2019) density diffusion (delta 0.1, coefficient
@@ -9,13 +9,13 @@ delta 2h c0); Symplectic predictor-corrector with variable dt = CFL min(dt_f,
 dt_cv) (DualSPHysics: dt_f = sqrt(h/|a|max), dt_cv = h/(c_max + h max_ij
 v_ij.r_ij/(r^2+eta^2))); dynamic boundary particles (DBC) for bed, layers
 and bodies, or mDBC (``boundary="mdbc"``: their densities from the fluid at
-mirrored ghost nodes, kernels.mdbc_density); rigid floating bodies from the
+mirrored ghost nodes, boundaries.mdbc_density); rigid floating bodies from the
 summed boundary-particle forces.
 
 Precision: float64 master state (positions, velocities, densities,
 integration); the pair loop works in float32 on r_ij formed in float64 (see
-:mod:`wavecouple.services.nearfield.kernels`).  The whole sub-step loop of ``advance``
-is one compiled call (``kernels.run_steps``).  Speed: bench/RESULTS_nearfield.md.
+:mod:`wavecouple.services.nearfield.interaction`).  The whole sub-step loop of ``advance``
+is one compiled call (``integrator.run_steps``).  Speed: bench/RESULTS_nearfield.md.
 """
 from __future__ import annotations
 
@@ -26,9 +26,14 @@ import time
 import numba
 import numpy as np
 
-from . import kernels as K
+from . import layout as K
+from .boundaries import set_boundaries
+from .equations import eos
 from .geometry import (BodySpec, bed_ghost_vectors, bed_particles, depth_function, fluid_lattice,
                        layer_centres, layer_particles, surface_function)
+from .integrator import run_steps
+from .neighbours import build_list, sort_by_cell
+from .probes import gauge_swl, shepard_velocity
 
 __all__ = ["NearField", "BOUNDARY_METHODS"]
 
@@ -97,7 +102,7 @@ class NearField:
     relaxation zones inside each end, [x0, x0 + relax_length] and [x1 - relax_length, x1],
     where the fluid velocity is pulled toward a target field that :meth:`advance` receives
     (the coupled run: the far field's u, w there), with a rate ramped as f^2 from 0 at the
-    inner edge to ``relax_rate`` at the layers (kernels.corrector).  The moving layers alone
+    inner edge to ``relax_rate`` at the layers (integrator.corrector).  The moving layers alone
     generate and absorb like pistons, and any mismatch between the SPH wave and the far-field
     motion at the downstream layers reflects; the zones make both ends follow the far field
     smoothly (relaxation zones for SPH wave generation/absorption: Altomare et al. 2017,
@@ -107,8 +112,8 @@ class NearField:
     with the fluid, as fluid does, so the wall's pressure rises only as the fluid approaches it
     (the fluid keeps a gap of ~1.5 dp and the wall's pressure is noisy).  "mdbc", modified DBC
     (English et al. 2022): extrapolated from the fluid at each particle's ghost node, its mirror
-    image across the wall (kernels.mdbc_density).
-    ``neighbour_skin`` (in units of h, default 0.1): the neighbour list's skin s (kernels.run_steps):
+    image across the wall (boundaries.mdbc_density).
+    ``neighbour_skin`` (in units of h, default 0.1): the neighbour list's skin s (integrator.run_steps):
     the list holds the pairs within 2h + s, from cells of size h + s/2, and is rebuilt (with a sort)
     when a particle could drift s/2 from where it was built; a numerical choice, not physics (the
     pairs within 2h are the same; only the order of the sums changes).  Measured at 54 556 particles,
@@ -164,8 +169,8 @@ class NearField:
         self.threads = threads
         self._build(bodies)
         self._alloc()
-        K.eos(self.F, self.I, self.N, self.rho0, self.B, self.c0, self.gamma)
-        K.set_boundaries(self.F, self.I, self.N, self._ld, self._lv, self._bpos, self._bvel)
+        eos(self.F, self.I, self.N, self.rho0, self.B, self.c0, self.gamma)
+        set_boundaries(self.F, self.I, self.N, self._ld, self._lv, self._bpos, self._bvel)
         self._sort()
 
     # ------------------------------------------------------------------ setup
@@ -200,7 +205,7 @@ class NearField:
         self.z_top = kw["z_top"] if kw["z_top"] is not None else 2.0 * kw["wave_height"] + 4.0 * self.dp
         self._damp = np.array([[d["x_start"], d["x_end"], d["redumax"]] for d in kw["damping"]],
                               dtype=np.float64).reshape(-1, 3)
-        # velocity relaxation rows (left, right) for kernels.corrector; switched on per advance
+        # velocity relaxation rows (left, right) for integrator.corrector; switched on per advance
         self.relax_length = kw.get("relax_length", 0.0)
         self._rlx = np.zeros((2, K.NRLX))
         for r, (xin, xedge) in enumerate(((self.x0 + self.relax_length, self.x0),
@@ -210,7 +215,7 @@ class NearField:
         self._rgrid = np.zeros((2, 4, 2, 2))
         self._gauge_limit = kw["gauge_mass_limit"] / (self.dp * self.dp)
         self._gauge_offset = _surface_offset(self.h, self.dp, kw["gauge_mass_limit"])
-        # neighbour list radius 2h + skin from 5 x 5 cells of size h + skin/2 (kernels.run_steps)
+        # neighbour list radius 2h + skin from 5 x 5 cells of size h + skin/2 (integrator.run_steps)
         self.skin = kw.get("neighbour_skin", 0.1) * self.h
         self.cs = self.h + 0.5 * self.skin
 
@@ -378,7 +383,7 @@ class NearField:
         self._bpos0 = np.zeros((nb, 3))
         self._bvel0 = np.zeros((nb, 3))
 
-    # a half neighbour list row (K.build_list): ~20 fluid entries in a uniform lattice (half of
+    # a half neighbour list row (build_list): ~20 fluid entries in a uniform lattice (half of
     # pi (2.1 h)^2 / dp^2 with h = 1.2 sqrt(2) dp), up to ~36 next to the bed; grown by
     # run_steps' overflow report when a row needs more
     _LIST0 = 48
@@ -396,9 +401,9 @@ class NearField:
         r2list = 4.0 / (self._inv_cs * self._inv_cs)  # as run_steps forms it
         xr, zr = self._ref[0].copy(), self._ref[1].copy()
         while True:
-            m = K.build_list(xr, zr, self.I, self._cell_start,
-                             self.ncx, self.ncz, self._nfl, self._nact, r2list, self._nbr,
-                             self._nnf, self._nn, self._ref, self._lmax)
+            m = build_list(xr, zr, self.I, self._cell_start,
+                           self.ncx, self.ncz, self._nfl, self._nact, r2list, self._nbr,
+                           self._nnf, self._nn, self._ref, self._lmax)
             if m <= self._nbr.shape[1]:
                 break
             self._alloc_list(8 * math.ceil(1.25 * m / 8))
@@ -406,9 +411,9 @@ class NearField:
 
     # ------------------------------------------------------------ stepping
     def _sort(self):
-        nfl, nact = K.sort_by_cell(self.F, self.I, self.Q, self.gx0, self.gz0, self._inv_cs,
-                                   self.ncx, self.ncz, self.rho0, self._cell_start, self._cursor,
-                                   self._dest, self._fscr, self._iscr)
+        nfl, nact = sort_by_cell(self.F, self.I, self.Q, self.gx0, self.gz0, self._inv_cs,
+                                 self.ncx, self.ncz, self.rho0, self._cell_start, self._cursor,
+                                 self._dest, self._fscr, self._iscr)
         self._nfl, self._nact = int(nfl), int(nact)
 
     def _side_pair(self, side, pair):
@@ -485,21 +490,21 @@ class NearField:
         self._set_relax(relax)
         self._lv[:] = (d1 - d0) / T
         self._ld[:] = d0
-        K.set_boundaries(self.F, self.I, self.N, self._ld, self._lv, self._bpos, self._bvel)
+        set_boundaries(self.F, self.I, self.N, self._ld, self._lv, self._bpos, self._bvel)
         ldh = np.empty_like(self._ld)
         tt = self._tt
         tt[K.T_START], tt[K.T_NOW], tt[K.T_END] = t0, t0, float(t_end)
         tt[K.T_DTNEXT], tt[K.T_DTLAST] = self._dt_next, self._dt_last
         n = 0
         while True:
-            ns, nfl, nact = K.run_steps(self.F, self.I, self.A, self.Q, self._cell_start,
-                                        self._cursor, self._dest, self._fscr, self._iscr, self._red,
-                                        self.ncx, self.ncz, self._par, tt, d0, d1, self._lv, self._ld,
-                                        ldh, self._bpos, self._bvel, self._bforce, self._bpos0,
-                                        self._bvel0, self._bacc, self._bmass, self._binertia,
-                                        self._bdof, self._damp, self._rlx, self._rgrid, self._nbr,
-                                        self._nnf, self._nn, self._ref, self._lmax, self._nfl,
-                                        self._nact)
+            ns, nfl, nact = run_steps(self.F, self.I, self.A, self.Q, self._cell_start,
+                                      self._cursor, self._dest, self._fscr, self._iscr, self._red,
+                                      self.ncx, self.ncz, self._par, tt, d0, d1, self._lv, self._ld,
+                                      ldh, self._bpos, self._bvel, self._bforce, self._bpos0,
+                                      self._bvel0, self._bacc, self._bmass, self._binertia,
+                                      self._bdof, self._damp, self._rlx, self._rgrid, self._nbr,
+                                      self._nnf, self._nn, self._ref, self._lmax, self._nfl,
+                                      self._nact)
             n += ns
             if ns:
                 self._nfl, self._nact = int(nfl), int(nact)
@@ -515,7 +520,7 @@ class NearField:
             self._substeps += int(n)
         self.t = float(t_end)
         self._ld[:] = d1
-        K.set_boundaries(self.F, self.I, self.N, self._ld, self._lv, self._bpos, self._bvel)
+        set_boundaries(self.F, self.I, self.N, self._ld, self._lv, self._bpos, self._bvel)
         self._compute_s += time.perf_counter() - tw
         return n
 
@@ -556,13 +561,13 @@ class NearField:
         zstart = np.ascontiguousarray(bed + 0.5 * self.dp + 2.0 * self.h)
         zstop = self.gz0 + self.ncz * self.cs
         out = np.empty(xs.size)
-        K.gauge_swl(*self._probe_args(), xs, zstart, zstop, 0.25 * self.dp, self._gauge_limit, out)
+        gauge_swl(*self._probe_args(), xs, zstart, zstop, 0.25 * self.dp, self._gauge_limit, out)
         bad = np.isnan(out)
         if bad.any():  # shallow spots: start next to the bed
             z2 = np.ascontiguousarray(bed[bad] + self.dp)
             o2 = np.empty(int(bad.sum()))
-            K.gauge_swl(*self._probe_args(), np.ascontiguousarray(xs[bad]), z2, zstop,
-                        0.25 * self.dp, self._gauge_limit, o2)
+            gauge_swl(*self._probe_args(), np.ascontiguousarray(xs[bad]), z2, zstop,
+                      0.25 * self.dp, self._gauge_limit, o2)
             out[bad] = o2
         if not raw:
             out -= self._gauge_offset
@@ -574,7 +579,7 @@ class NearField:
         zs = np.ascontiguousarray(np.broadcast_to(np.atleast_1d(zs), xs.shape), dtype=float)
         u = np.empty(xs.size)
         w = np.empty(xs.size)
-        K.shepard_velocity(*self._probe_args(), xs, zs, u, w)
+        shepard_velocity(*self._probe_args(), xs, zs, u, w)
         return u, w
 
     def surface_velocity(self, xs, below=None, extrapolate=False):

@@ -4,15 +4,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.optimize import brentq
 
-__all__ = ["wavenumber", "piston_height_to_stroke", "piston_stroke", "piston_displacement"]
+from ..waves.linear import wavenumber
 
-
-def wavenumber(period, depth, g=9.81):
-    """k solving the linear dispersion relation omega^2 = g k tanh(k d)."""
-    w2 = (2 * math.pi / period) ** 2
-    return brentq(lambda k: g * k * math.tanh(k * depth) - w2, 1e-9, 10 * w2 / g + 10 / depth)
+__all__ = ["piston_height_to_stroke", "piston_stroke", "piston_displacement"]
 
 
 def piston_height_to_stroke(k, depth):

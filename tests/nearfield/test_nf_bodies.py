@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from wavecouple.services.nearfield import NearField
-from wavecouple.services.nearfield import kernels as K
+from wavecouple.services.nearfield import layout as K
 from wavecouple.services.nearfield.geometry import BodySpec
 
 LAB = dict(shape="box", x=0.0, width=0.4, draft=0.2, height=0.256, bilge_radius=0.0512)

@@ -58,7 +58,7 @@ def test_fluid_volume_counts_the_fluid_between_the_layer_stacks():
     nf.advance(0.05, left=(0.0, np.full(nl, 0.01)))
     v1 = nf.diagnostics()["fluid_volume"]
     assert abs(v1 / v0 - 1) < 5e-3, (v0, v1)
-    from wavecouple.services.nearfield import kernels as K
+    from wavecouple.services.nearfield import layout as K
     i = int(np.flatnonzero(nf.I[K.KIND] == K.FLUID)[0])
     rho_i = nf.F[K.RHO, i]
     nf.F[K.X, i] = -0.5 * dp            # behind the left stack (now at x = +0.01 m)
@@ -108,7 +108,7 @@ def test_surface_gauge_recovers_prescribed_sine():
 
 
 def test_shepard_velocity_recovers_linear_field():
-    from wavecouple.services.nearfield import kernels as K
+    from wavecouple.services.nearfield import layout as K
     dp = 0.02
     nf = NearField(x0=0.0, x1=1.0, dp=dp, depth=0.4, z_top=0.1)
     fl = nf.I[K.KIND] == K.FLUID
@@ -157,7 +157,7 @@ def test_visco_bound_factor_scales_the_wall_drag_only():
     -0.11 m/s², opposing the motion) and none with 0 (< 1 % of it: only the pressure terms
     remain, which cancel over a uniform lattice); mid-depth rows, beyond the bed's kernel
     reach, feel neither."""
-    from wavecouple.services.nearfield import kernels as K
+    from wavecouple.services.nearfield import layout as K
     acc = {}
     for vbf in (1.0, 0.0):
         nf = NearField(x0=0.0, x1=0.6, dp=0.02, depth=0.2, z_top=0.1, visco_bound_factor=vbf)
@@ -185,8 +185,34 @@ def test_body_extents_cover_the_hull_and_its_kernel_reach():
                    bodies=[dict(shape="box", x=0.25, width=0.1, draft=0.05, dof=["heave"])])
     (lo, hi), = nf.body_extents()
     assert 0.2 - nf.h - 0.5 * dp <= lo <= 0.2 and 0.3 <= hi <= 0.3 + nf.h + 0.5 * dp, (lo, hi, nf.h)
-    from wavecouple.services.nearfield import kernels as K
+    from wavecouple.services.nearfield import layout as K
     body = nf.I[K.KIND, :nf.N] == K.BODY
     nf.F[K.X, :nf.N][body] += 0.02
     (lo2, hi2), = nf.body_extents()
     assert lo2 == pytest.approx(lo + 0.02, abs=1e-12) and hi2 == pytest.approx(hi + 0.02, abs=1e-12)
+
+
+@pytest.mark.parametrize("boundary", BOUNDARY_METHODS)
+def test_cell_pass_fallback_matches_the_list_pass(boundary):
+    """The corrector's cell pass (interaction.interact), taken when the predictor drifted past half the
+    neighbour list's skin: with skin 0 every corrector step takes it, and the run must match the list pass's
+    (skin 0.1 h) particle for particle.  Both sum the same pairs within 2h in a different order, so they differ
+    by float64 rounding grown over the run: measured 1.8e-9 m, 2.6e-8 m/s, 2.7e-7 kg/m^3 after 836 steps of a
+    moving paddle; the bounds are 50x that, far below what one missed or doubled pair gives (~1e-3 m/s)."""
+    from wavecouple.services.nearfield import layout as K
+    runs = {}
+    for skin in (0.0, 0.1):
+        nf = NearField(x0=0.0, x1=0.5, dp=0.02, depth=0.2, wave_height=0.02, neighbour_skin=skin,
+                       boundary=boundary)
+        steps = nf.advance(0.2, left=(0.0, 0.01))
+        fluid = nf.I[K.KIND] == K.FLUID
+        order = np.argsort(nf.I[K.PID, fluid])
+        runs[skin] = {k: nf.F[getattr(K, k), fluid][order] for k in ("X", "Z", "U", "W", "RHO")}
+        runs[skin]["fallbacks"] = nf.diagnostics()["list_fallbacks"]
+        runs[skin]["steps"] = steps
+    assert runs[0.0]["fallbacks"] == runs[0.0]["steps"] > 100
+    assert runs[0.1]["fallbacks"] == 0
+    cell, lst = runs[0.0], runs[0.1]
+    assert np.abs(lst["U"]).max() > 0.02  # the paddle made a flow to compare
+    for k, tol in (("X", 1e-7), ("Z", 1e-7), ("U", 1e-6), ("W", 1e-6), ("RHO", 1e-5)):
+        assert np.abs(cell[k] - lst[k]).max() < tol, (k, np.abs(cell[k] - lst[k]).max())

@@ -1,12 +1,13 @@
 """mDBC (modified dynamic boundary conditions, English et al. 2022): the ghost nodes and the
-density extrapolation of kernels.mdbc_density, against exact geometry and an exact linear field."""
+density extrapolation of boundaries.mdbc_density, against exact geometry and an exact linear field."""
 import math
 
 import numpy as np
 import pytest
 
 from wavecouple.services.nearfield import NearField
-from wavecouple.services.nearfield import kernels as K
+from wavecouple.services.nearfield import layout as K
+from wavecouple.services.nearfield.boundaries import mdbc_density
 from wavecouple.services.nearfield.geometry import BodySpec, bed_ghost_vectors, depth_function
 
 pytestmark = pytest.mark.usefixtures("one_thread")  # tests/nearfield/conftest.py
@@ -78,8 +79,8 @@ def test_mdbc_extrapolates_a_linear_density_field_exactly():
         return 1000.0 + 20.0 - 30.0 * z + 4.0 * x
 
     F[K.RHO, fl] = field(F[K.X, fl], F[K.Z, fl])
-    K.mdbc_density(F, I, nf.Q, nf._cell_start, nf.ncx, nf.ncz, nf._nfl, nf._nact, nf._par, nf._bpos, nf._nnf,
-                   False)
+    mdbc_density(F, I, nf.Q, nf._cell_start, nf.ncx, nf.ncz, nf._nfl, nf._nact, nf._par, nf._bpos, nf._nnf,
+                 False)
     kind, x, z, rho = I[K.KIND], F[K.X], F[K.Z], F[K.RHO]
     bed = (kind == K.FIXED) & (x > 0.1) & (x < 0.5)
     lay = (kind == K.LAYER) & (z < -0.1)
@@ -119,8 +120,8 @@ def test_mdbc_skips_only_boundary_particles_that_touch_no_fluid():
     runs = {}
     for skip in (True, False):
         F, Q = nf.F.copy(), nf.Q.copy()
-        K.mdbc_density(F, nf.I, Q, nf._cell_start, nf.ncx, nf.ncz, nf._nfl, nf._nact, nf._par, nf._bpos,
-                       nf._nnf, skip)
+        mdbc_density(F, nf.I, Q, nf._cell_start, nf.ncx, nf.ncz, nf._nfl, nf._nact, nf._par, nf._bpos,
+                     nf._nnf, skip)
         runs[skip] = F[K.RHO, nf._nfl:nf._nact]
     dry = nf._nnf[nf._nfl:nf._nact] == 0
     assert 0 < dry.sum() < dry.size

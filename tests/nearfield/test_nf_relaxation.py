@@ -1,4 +1,4 @@
-"""SPH velocity-relaxation zones (NearField relax_length / relax_rate, kernels.corrector).
+"""SPH velocity-relaxation zones (NearField relax_length / relax_rate, integrator.corrector).
 
 Unit: the velocity is pulled toward the target at the ramped rate, and not beyond the zone.
 Validation: an SPH zone the size of the paper's (5 m, d 0.7 m) driven at both ends by the

@@ -1,5 +1,5 @@
 """The SPH's own free wave against linear theory: a standing wave in a closed tank (cases.py
-``standing-wave``; bench/nearfield_standing_wave.py; bench/VALIDATION_HISTORY.md, addendum 13).
+``standing-wave``; bench/nearfield_standing_wave.py).
 
 Wave I's tank of the paper's Table II (d 1 m, L 3.3514 m: T 1.5 s by linear dispersion; a = H/2 = 0.01 m),
 two wavelengths long, at the quick preset's dp 0.04 m (d/dp 25, a/dp 0.25), for 6 linear periods, once

@@ -3,8 +3,8 @@ import math
 
 import numpy as np
 
-from wavecouple.services.nearfield.wavemaker import (piston_displacement, piston_height_to_stroke,
-                                          piston_stroke, wavenumber)
+from wavecouple.services.nearfield.wavemaker import piston_displacement, piston_height_to_stroke, piston_stroke
+from wavecouple.services.waves.linear import wavenumber
 
 
 def test_transfer_function_limits_and_value():
