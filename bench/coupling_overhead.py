@@ -27,12 +27,10 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from wavecouple.schemas.scene import validate_scene  # noqa: E402
-from wavecouple.services.broker.fakes import tiny_scene  # noqa: E402
-from wavecouple.services.broker.results import writer_kind  # noqa: E402
-from wavecouple.services.broker.run import run_scene  # noqa: E402
+from wavecouple.schemas.scene import validate_scene
+from wavecouple.services.broker.fakes import tiny_scene
+from wavecouple.services.broker.results import writer_kind
+from wavecouple.services.broker.run import run_scene
 
 FAKES = {"farfield": "wavecouple.services.broker.fakes:farfield", "nearfield": "wavecouple.services.broker.fakes:nearfield"}
 

@@ -23,7 +23,8 @@ import time
 import numpy as np
 
 from wavecouple.schemas.scene import load_scene
-from wavecouple.services.farfield.analysis import crest_trough, record_gauges
+from wavecouple.services.broker.accuracy import crest_trough
+from wavecouple.services.farfield.analysis import record_gauges
 from wavecouple.services.farfield.build import farfield_from_scene
 from wavecouple.services.waves import make_wave
 
@@ -53,7 +54,7 @@ def run(case: str, start: str, duration: float = 40.0) -> dict:
     t0 = time.perf_counter()
     t, eta = record_gauges(ff, duration, list(GAUGES))
     wall = time.perf_counter() - t0
-    c, tr = crest_trough(t, eta[:, 0], w.period)
+    c, tr, _ = crest_trough(t, eta[:, 0], w.period, last_periods=5)
     win = t >= t[-1] - 5 * w.period - 1e-9
     _, m27 = period_mean(t, eta[:, 1], w.period)
     return dict(case=case, start=start, crest=100 * c / ref.crest, trough=100 * tr / ref.trough,

@@ -25,7 +25,8 @@ import time
 
 import numpy as np
 
-from wavecouple.services.farfield.analysis import crest_trough, record_gauges
+from wavecouple.services.broker.accuracy import crest_trough
+from wavecouple.services.farfield.analysis import record_gauges
 from wavecouple.services.farfield.solver import FarField
 from wavecouple.services.waves import make_wave
 
@@ -82,7 +83,7 @@ def main():
             return
         ts.extend(t[1:]); es.extend(e[1:])
         ts, es = ts[-int(3 * T / a.dt):], es[-int(3 * T / a.dt):]
-        c, tr = crest_trough(np.array(ts), np.array(es)[:, 0], T, n_periods=1)
+        c, tr, _ = crest_trough(np.array(ts), np.array(es)[:, 0], T, last_periods=1)
         heights.append(c - tr)
         if n % 10 == 0 or n <= 5:
             print(f"period {n:4d}  H/H_theory - 1 = {(heights[-1] / w.height - 1) * 100:+.3f} %  "

@@ -7,7 +7,7 @@ boundary treatment varied, against linear potential flow for the same section in
 Each run is ``wavecouple case decay`` (services/nearfield/cases.py): the body built ``offset`` above its rest
 draft (heave) or rotated ``pitch_offset`` about its centre of mass (roll, sway held: the experiment's restrained
 rig), the fluid at rest around it, released; a tank ``tank_length`` long, ``depth`` deep, with velocity-damping
-zones ``damping_length`` long at both ends; one numba thread.  The record is fitted by validate.fit_decay
+zones ``damping_length`` long at both ends; one numba thread.  The record is fitted by waves.decay.fit_decay
 (z_eq + A e^{-ζ ω_n t} cos(ω_d t + φ)).  Reported per run: ζ and ζ/ζ_rad, T_n and its error against linear
 theory, the heave equilibrium's offset from Archimedes in dp, the wall time and the SPH work (particles ×
 sub-steps).  Finished runs are kept in ``bench/floating_decay_study.json`` (keyed by their settings) and reused.
@@ -36,7 +36,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from wavecouple.services.bench import parse_variants  # noqa: E402
-from wavecouple.services.broker.validate import fit_decay, machine_description  # noqa: E402
+from wavecouple.services.validation.render import machine_description  # noqa: E402
+from wavecouple.services.waves.decay import fit_decay  # noqa: E402
 from wavecouple.services.nearfield.cases import run_case  # noqa: E402
 from wavecouple.services.waves.floating import Section, free_decay, natural_period_dof  # noqa: E402
 

@@ -9,8 +9,7 @@ period at x = L, 1.5 L, 2 L, 2.5 L against the target.
 
 Without ``--out`` the run goes to a new temporary folder (printed), not the current directory.
 
-The case's own defaults (services/nearfield/cases.py) are mDBC and free-slip walls since
-session 8; the DBC results in RESULTS_nearfield.md were made with
+The case's own defaults (services/nearfield/cases.py) are mDBC and free-slip walls; the DBC results in RESULTS_nearfield.md were made with
 ``--set boundary=dbc --set visco_bound_factor=1``.  Values are JSON, or plain strings.
 """
 import argparse

@@ -1,5 +1,5 @@
 """Where the coupled zone's SPH wave loses height: the hand-over at the upstream velocity relaxation's
-inner edge (issue 6; bench/VALIDATION_HISTORY.md, addendum 12).
+inner edge.
 
 The coupled campaign finds the SPH wave at ~100 % of the far field's inside the zone's upstream
 velocity relaxation and 4-5 % lower half a metre past its inner edge (wave I), whatever the dp and the
@@ -115,17 +115,17 @@ def coupled(folder, case):
     """The same fit on a coupled campaign's record (``wavecouple validate --out FOLDER``): the zone's SPH surface
     over the case's steady window (its last 3 periods), against the theory's first harmonic."""
     from wavecouple.schemas.scene import load_scene
-    from wavecouple.services.broker.validate import read_results
+    from wavecouple.services.broker.results import open_results
     from wavecouple.services.waves import make_wave
     r = json.loads((Path(folder) / "validation.json").read_text())["results"][case]
-    zd = read_results(Path(folder) / case / "coupled" / "results.h5").zones
+    zd = open_results(Path(folder) / case / "coupled" / "results.h5").zones
     zd = zd[next(iter(zd))]
     w = make_wave(theory=r["theory_reference"], height=r["H"], period=r["T"], depth=r["d"])
     T, t1 = float(r["T"]), float(r["rows"]["sph"]["window"][1])
-    m = (zd["time"] > t1 - 3 * T - 1e-9) & (zd["time"] <= t1 + 1e-9)
-    tm, xq = zd["time"][m], np.asarray(zd["x"], float)
+    m = (zd.time > t1 - 3 * T - 1e-9) & (zd.time <= t1 + 1e-9)
+    tm, xq = zd.time[m], np.asarray(zd.x, float)
     omega, k = 2 * np.pi / T, 2 * np.pi / w.wavelength
-    ratio = (_first_harmonic(tm, zd["eta_sph"][m], omega)
+    ratio = (_first_harmonic(tm, zd.eta_sph[m], omega)
              / _first_harmonic(tm, np.array([w.eta(xx, tm) for xx in xq]).T, omega))
     x0, x1 = r["zone"]
     scene, _ = load_scene(r["scene_file"], list(r.get("overrides") or []))
@@ -136,7 +136,7 @@ def coupled(folder, case):
 def run(case="I", dp=0.04, length=2.0, rate=200.0, duration=14.0, threads=1, zone_length=5.0, **nf_kw):
     import numba
 
-    from wavecouple.services.broker.validate import TABLE_II
+    from wavecouple.services.validation.presets import TABLE_II
     from wavecouple.services.nearfield import NearField
     from wavecouple.services.nearfield.drive import FieldDrive
     from wavecouple.services.waves import make_wave

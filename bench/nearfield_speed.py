@@ -88,7 +88,7 @@ def main(argv=None):
                                text=True).stdout
     except Exception:
         lscpu = platform.processor()
-    txt = ["", f"### Speed run {time.strftime('%Y-%m-%d %H:%M')}", "",
+    txt = ["", f"### Speed ({time.strftime('%Y-%m-%d %H:%M')})", "",
            f"Command: `python {' '.join(['bench/nearfield_speed.py'] + sys.argv[1:])}`  ",
            f"numba {numba.__version__}, threading layer {numba.threading_layer()}, float32 pair "
            f"terms, float64 sums and state; load average before: {load0}; after: {_load()}",
@@ -101,10 +101,21 @@ def main(argv=None):
                    f"{r['wall'] * 1e3:.1f} | {r['psps'] / 1e6:.2f} | {r['cpu'] * 1e3:.1f} | "
                    f"{r['cpsps'] / 1e6:.2f} |")
     if not a.no_write:
-        with open(a.out, "a") as f:
-            f.write("\n".join(txt) + "\n")
+        _write(Path(a.out), "\n".join(txt).strip())
     print("\n".join(txt))
     return rows
+
+
+def _write(path: Path, body: str) -> None:
+    """Replace the ``speed`` section of the results file (append it when there is none): current figures only."""
+    text = path.read_text() if path.exists() else ""
+    start, end = "<!-- speed -->", "<!-- /speed -->"
+    block = f"{start}\n{body}\n{end}"
+    if start in text and end in text:
+        text = text[:text.index(start)] + block + text[text.index(end) + len(end):]
+    else:
+        text = text.rstrip() + "\n\n" + block + "\n"
+    path.write_text(text)
 
 
 if __name__ == "__main__":

@@ -1,5 +1,4 @@
-"""The SPH's own free wave against linear theory: a standing wave in a closed tank (issue 6;
-bench/VALIDATION_HISTORY.md, addendum 13).
+"""The SPH's own free wave against linear theory: a standing wave in a closed tank.
 
 Linear potential flow in a tank of depth d and length n L (walls at both ends) holds the standing mode
 
@@ -49,7 +48,7 @@ def run(case="I", dp=0.04, periods=8.0, wavelengths=2, amplitude=None, threads=1
     """One standing-wave run (wavecouple.services.nearfield.cases, ``standing-wave``) in the tank of Table II's wave
     ``case``; ``nf_kw``: alpha, delta, coefsound, visco_bound_factor, boundary."""
     from wavecouple.services.broker.accuracy import group_velocity
-    from wavecouple.services.broker.validate import TABLE_II
+    from wavecouple.services.validation.presets import TABLE_II
     from wavecouple.services.nearfield.cases import run_case, standing_wave_analysis
     from wavecouple.services.waves import make_wave
     spec = TABLE_II[case]

@@ -1,4 +1,4 @@
-"""How fast an SPH wave loses height along a flume (bench/VALIDATION_HISTORY.md, addendum 3).
+"""How fast an SPH wave loses height along a flume.
 
 A 12 m SPH flume (d 1 m) driven at both ends by the stream-function wave II of Table II
 (H 0.08 m, T 2 s): the end layers follow the theory's horizontal velocity (eq. 3, as the

@@ -23,7 +23,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def main(argv=None) -> int:
     from wavecouple.schemas.scene import load_scene
-    from wavecouple.services.broker.validate import read_results, run_farfield_inprocess
+    from wavecouple.services.broker.results import open_results
+    from wavecouple.services.validation.campaign import run_farfield_inprocess
     from wavecouple.services.validation.submerged_bar import GAUGES, measured_harmonics, model_harmonics
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -44,10 +45,10 @@ def main(argv=None) -> int:
     if rc != 0:
         print(f"far field alone failed: {why}", file=sys.stderr)
         return 1
-    ref = read_results(out / "alone" / "results.h5")
-    ff_alone = model_harmonics(ref.gt, ref.geta, ref.gx)
-    cp = read_results(out / "coupled" / "results.h5")
-    ff_coupled = model_harmonics(cp.gt, cp.geta, cp.gx)
+    ref = open_results(out / "alone" / "results.h5")
+    ff_alone = model_harmonics(ref.gauge_time, ref.gauge_eta, ref.gauge_x)
+    cp = open_results(out / "coupled" / "results.h5")
+    ff_coupled = model_harmonics(cp.gauge_time, cp.gauge_eta, cp.gauge_x)
     with h5py.File(out / "coupled" / "results.h5", "r") as f:
         zone = next(iter(f["zones"]))
         z = f["zones"][zone]

@@ -1,8 +1,8 @@
-"""Convergence of the coupled model with dp (issue 6, Build 4): wave II at three dp,
+"""Convergence of the coupled model with dp: wave II at three dp,
 halving, in the quick preset's scene (scenes/wave2_stokes2_quick.toml + the
 validation gauges, coefsound 10, 18 s).  For each dp: crest and trough acc % and
 acc_h of η_SPH at the zone centre and their absolute errors (m), from
-``wavecouple validate``'s machinery (wavecouple.services.broker.validate.run_validation).
+``wavecouple validate``'s machinery (wavecouple.services.validation.campaign.run_validation).
 
     python bench/validation_convergence.py [--dps 0.1,0.05,0.025] [--out runs/validation_convergence]
         [--reuse DIR]   # a quick campaign folder whose II run is the dp it was run at
@@ -23,7 +23,9 @@ sys.path.insert(0, str(HERE.parent))
 
 
 def main(argv=None) -> int:
-    from wavecouple.services.broker import validate as V
+    from wavecouple.services.validation.campaign import run_validation
+    from wavecouple.services.validation.presets import preset_scene
+    from wavecouple.services.validation.render import fmt, json_clean
 
     p = argparse.ArgumentParser()
     p.add_argument("--dps", default="0.1,0.05,0.025")
@@ -33,17 +35,17 @@ def main(argv=None) -> int:
     a = p.parse_args(argv)
     more = [] if a.duration is None else [f"run.duration={a.duration:g}"]
     dps = [float(v) for v in a.dps.split(",")]
-    _, base = V.preset_scene("II", "quick")
+    _, base = preset_scene("II", "quick")
     dp_quick = float(base["zones"][0]["dp"])
     log = lambda m: print(time.strftime("%H:%M:%S"), m, flush=True)  # noqa: E731
     rows = []
     for dp in dps:
         if a.reuse and abs(dp - dp_quick) < 1e-12 and not more:
             out = Path(a.reuse)
-            V.run_validation("quick", ["II"], out, reuse=True, log=log)
+            run_validation("quick", ["II"], out, reuse=True, log=log)
         else:
             out = Path(a.out) / f"dp{dp:g}"
-            V.run_validation("quick", ["II"], out, extra={"II": [f"zones.0.dp={dp}"] + more}, reuse=True, log=log)
+            run_validation("quick", ["II"], out, extra={"II": [f"zones.0.dp={dp}"] + more}, reuse=True, log=log)
         r = json.loads((out / "validation.json").read_text())["results"]["II"]
         s = (r.get("rows") or {}).get("sph") or {}
         rows.append(dict(dp=dp, H_over_dp=0.08 / dp, crest_acc=s.get("crest_acc"), trough_acc=s.get("trough_acc"),
@@ -53,8 +55,8 @@ def main(argv=None) -> int:
                          n_waves=s.get("n_waves"), wall_s=r.get("wall_coupled_s"),
                          Kr_zone=(r.get("upstream") or {}).get("Kr_zone"), status=r.get("status_coupled")))
     Path(a.out).mkdir(parents=True, exist_ok=True)
-    (Path(a.out) / "convergence.json").write_text(json.dumps(V._json_clean(rows), indent=1))
-    f = V._f
+    (Path(a.out) / "convergence.json").write_text(json.dumps(json_clean(rows), indent=1))
+    f = fmt
     dur = "18 s" if a.duration is None else f"{a.duration:g} s instead of 18"
     lines = [f"Command: `python bench/validation_convergence.py --dps {a.dps}"
              + ("" if a.duration is None else f" --duration {a.duration:g}") + "`; wave II (stokes2 H 0.08 T 2 d 1), "

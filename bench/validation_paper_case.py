@@ -1,8 +1,8 @@
-"""Wave cases at Table II's dp: the ``paper`` preset, one case at a time, with a shorter record (issue 6);
+"""Wave cases at Table II's dp: the ``paper`` preset, one case at a time, with a shorter record;
 or the ``fine`` preset at a dp finer than its own (``--preset fine --dp``)
 
 The paper preset's 40 s records cost 2.9–906 h per run on one core (bench/validation_paper_cost.py), more
-than a session. Of the four waves, III (dp 0.01 m) is the one whose run fits: ~1 h on 2 SPH threads for an
+than a working day. Of the four waves, III (dp 0.01 m) is the one whose run fits: ~1 h on 2 SPH threads for an
 18 s record, which holds the 3 steady waves the fine preset's 18 s records hold (same steady window:
 wavecouple.services.broker.accuracy.steady_window). This runs ``wavecouple validate --preset paper`` for the named
 cases with ``run.duration``, the SPH's threads and its ``coefsound`` overridden (one run per coefsound, in
@@ -38,14 +38,14 @@ def height_profile(h5: Path, r: dict) -> list | None:
     """Mean crest-to-trough height (% of H) of the SPH surface at PROFILE_X over the case's steady window."""
     import numpy as np
 
-    from wavecouple.services.broker.validate import read_results
+    from wavecouple.services.broker.results import open_results
     try:
-        zones = read_results(h5).zones
+        zones = open_results(h5).zones
         zd = zones[next(iter(zones))]
         win = r["rows"]["sph"]["window"]
     except (OSError, KeyError, StopIteration):
         return None
-    t, x, e, T = zd["time"], zd["x"], zd["eta_sph"], float(r["T"])
+    t, x, e, T = zd.time, zd.x, zd.eta_sph, float(r["T"])
     n = int(np.floor((win[1] - win[0]) / T + 1e-9))
     out = []
     for xp in PROFILE_X:
@@ -67,8 +67,9 @@ def _pairs(text: str) -> dict[str, str]:
 
 
 def main(argv=None) -> int:
-    from wavecouple.services.broker.validate import PAPER_TABLE_III, run_validation
-    from wavecouple.services.broker.validate import _f as _fmt   # "–" for a missing or non-finite figure
+    from wavecouple.services.validation.campaign import run_validation
+    from wavecouple.services.validation.presets import PAPER_TABLE_III
+    from wavecouple.services.validation.render import fmt as _fmt   # "–" for a missing or non-finite figure
 
     p = argparse.ArgumentParser()
     p.add_argument("--cases", default="III")

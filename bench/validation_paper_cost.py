@@ -32,7 +32,7 @@ sys.path.insert(0, str(HERE.parent))
 def measure(case: str, steps: int, threads: int, ff_seconds: float) -> dict:
     import numpy as np
 
-    from wavecouple.services.broker.validate import preset_scene
+    from wavecouple.services.validation.presets import preset_scene
     from wavecouple.services.farfield.analysis import record_gauges
     from wavecouple.services.farfield.build import farfield_from_scene
     from wavecouple.services.nearfield.build import nearfield_kwargs_from_zone

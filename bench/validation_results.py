@@ -8,8 +8,8 @@ from pathlib import Path
 from typing import Any, Callable
 
 RESULTS = Path(__file__).resolve().parent / "RESULTS_validation.md"
-HEAD = ("# Validation benches (issue 6)\n\nWritten by bench/validation_*.py; the campaign itself is "
-        "`wavecouple validate` (services/broker/validate.py), its paper-preset result is VALIDATION.md.\n")
+HEAD = ("# Validation benches\n\nWritten by bench/validation_*.py; the campaign itself is "
+        "`wavecouple validate` (services/validation/campaign.py), its paper-preset result is VALIDATION.md.\n")
 
 
 def write_section(name: str, body: str) -> Path:
@@ -30,7 +30,7 @@ def cached(path: Path, key: str, make: Callable[[], Any]) -> Any:
         old = json.loads(path.read_text())
         if old.get("key") == key:
             return old["result"]
-    from wavecouple.services.broker.validate import _json_clean
+    from wavecouple.services.validation.render import json_clean
     res = make()
-    path.write_text(json.dumps(_json_clean(dict(key=key, result=res))))
+    path.write_text(json.dumps(json_clean(dict(key=key, result=res))))
     return res

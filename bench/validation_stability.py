@@ -1,7 +1,7 @@
-"""Stability of a long coupled run (issue 6, Show): wave III, two-way, 50 periods.
+"""Stability of a long coupled run: wave III, two-way, 50 periods.
 
 Runs scenes/wave3_stokes3_quick.toml (+ the validation gauges) for ``--periods``
-periods at ``--dp`` and checks, from results.h5 (wavecouple.services.broker.validate.
+periods at ``--dp`` and checks, from results.h5 (wavecouple.services.validation.analysis.
 stability_analysis): the run completes; η_SPH and the far-field gauges stay
 finite and |η_SPH| < 2H (no blow-up); no particle is lost (``lost_particles``
 of the zone) and the particle count is constant; the zone's fluid volume between
@@ -27,7 +27,11 @@ sys.path.insert(0, str(HERE.parent))
 
 
 def main(argv=None) -> int:
-    from wavecouple.services.broker import validate as V
+    from wavecouple.services.broker.results import open_results
+    from wavecouple.services.validation.analysis import analyse_wave_case, stability_analysis
+    from wavecouple.services.validation.campaign import run_case_scene, run_farfield_inprocess
+    from wavecouple.services.validation.presets import QUICK_OVERRIDES, preset_scene
+    from wavecouple.services.validation.render import fmt, json_clean, strip_series
 
     p = argparse.ArgumentParser()
     p.add_argument("--dp", type=float, default=0.05)
@@ -38,32 +42,32 @@ def main(argv=None) -> int:
     a = p.parse_args(argv)
     periods = 10.0 if a.quick else a.periods
     extra = [f"zones.0.dp={a.dp}", f"run.duration={periods * 2.0:g}"]
-    scene, data = V.preset_scene("III", "quick", extra)
+    scene, data = preset_scene("III", "quick", extra)
     data.pop("_source")
     out = Path(a.out)
     log = lambda m: print(time.strftime("%H:%M:%S"), m, flush=True)  # noqa: E731
     if a.analyse_only and (out / "coupled" / "results.h5").exists():
-        r0 = V.read_results(out / "coupled" / "results.h5")
+        r0 = open_results(out / "coupled" / "results.h5")
         rc, wall, why = (0 if r0.status.startswith("complete") else 1), float(r0.wall_time_s or 0.0), r0.status[:200]
     else:
-        rc, wall, why = V._run_scene(scene, out / "coupled", log, reuse=True)
-    res = V.read_results(out / "coupled" / "results.h5")
-    st = V.stability_analysis(res, data)
+        rc, wall, why = run_case_scene(scene, out / "coupled", log, reuse=True)
+    res = open_results(out / "coupled" / "results.h5")
+    st = stability_analysis(res, data)
     # the same long run as a wave-III accuracy and reflection measurement (steady window:
     # the last 5 periods), against a far-field-alone run of the same scene
     from wavecouple.schemas.scene import validate_scene
     ref_scene, _ = validate_scene({**json.loads(json.dumps(data)), "coupling": {**data["coupling"], "mode": "none"}})
-    rc_r, wall_r, _ = V._run_scene(ref_scene, out / "reference", log, reuse=True)
+    rc_r, wall_r, _ = run_case_scene(ref_scene, out / "reference", log, reuse=True)
     if rc_r != 0:
-        rc_r, wall_r, _ = V.run_farfield_inprocess(ref_scene, out / "reference", log, reuse=True)
+        rc_r, wall_r, _ = run_farfield_inprocess(ref_scene, out / "reference", log, reuse=True)
     try:
-        acc = V.analyse_wave_case("III", data, res, V.read_results(out / "reference" / "results.h5"))
-        st["accuracy"] = V._strip_series(acc)
+        acc = analyse_wave_case("III", data, res, open_results(out / "reference" / "results.h5"))
+        st["accuracy"] = strip_series(acc)
     except Exception as e:  # noqa: BLE001
         st["accuracy_error"] = f"{type(e).__name__}: {e}"
     st.update(rc=rc, wall_s=wall, error=str(why).splitlines()[0] if why else "", dp=a.dp,
-              overrides=[o for o in V.QUICK_OVERRIDES["III"] if o.split("=")[0] not in ("zones.0.dp", "run.duration")] + extra)
-    (out / "stability.json").write_text(json.dumps(V._json_clean(st), indent=1))
+              overrides=[o for o in QUICK_OVERRIDES["III"] if o.split("=")[0] not in ("zones.0.dp", "run.duration")] + extra)
+    (out / "stability.json").write_text(json.dumps(json_clean(st), indent=1))
     from validation_results import write_section
     lines = [f"Command: `python bench/validation_stability.py --dp {a.dp:g} --periods {periods:g}` "
              f"(wave III, two-way, scenes/wave3_stokes3_quick.toml with {' '.join(st['overrides'])}).", "",
@@ -89,17 +93,17 @@ def main(argv=None) -> int:
                   "far field alone run for the same 100 s):", "",
                   "| series | crest acc % | crest acc_h | trough acc % | trough acc_h |", "|---|---|---|---|---|"]
         for k, r in rows.items():
-            lines.append(f"| {r.get('series', k)} | {V._f(r.get('crest_acc'))} | {V._f(r.get('crest_acc_h'), '.3f')} | "
-                         f"{V._f(r.get('trough_acc'))} | {V._f(r.get('trough_acc_h'), '.3f')} |")
+            lines.append(f"| {r.get('series', k)} | {fmt(r.get('crest_acc'))} | {fmt(r.get('crest_acc_h'), '.3f')} | "
+                         f"{fmt(r.get('trough_acc'))} | {fmt(r.get('trough_acc_h'), '.3f')} |")
         u, dn = acc.get("upstream") or {}, acc.get("downstream") or {}
-        lines += ["", f"Reflection (3-gauge separation): upstream Kr coupled {V._f(u.get('Kr'), '.3f')}, far field alone "
-                  f"{V._f(u.get('Kr_ref'), '.3f')}, the zone's own Kr_zone {V._f(u.get('Kr_zone'), '.3f')}; downstream Kr "
-                  f"coupled {V._f(dn.get('Kr'), '.3f')}, alone {V._f(dn.get('Kr_ref'), '.3f')}; transmission Kt "
-                  f"{V._f(acc.get('Kt'), '.3f')}."]
+        lines += ["", f"Reflection (3-gauge separation): upstream Kr coupled {fmt(u.get('Kr'), '.3f')}, far field alone "
+                  f"{fmt(u.get('Kr_ref'), '.3f')}, the zone's own Kr_zone {fmt(u.get('Kr_zone'), '.3f')}; downstream Kr "
+                  f"coupled {fmt(dn.get('Kr'), '.3f')}, alone {fmt(dn.get('Kr_ref'), '.3f')}; transmission Kt "
+                  f"{fmt(acc.get('Kt'), '.3f')}."]
     if st.get("why"):
         lines.append(f"\nNote: {st.get('why')}")
     write_section("stability", "\n".join(lines))
-    print(json.dumps(V._json_clean({k: v for k, v in st.items() if k != 'volume_rel_series_every_period'})))
+    print(json.dumps(json_clean({k: v for k, v in st.items() if k != 'volume_rel_series_every_period'})))
     return 0 if st.get("ok") else 1
 
 

@@ -1,7 +1,7 @@
-"""Is the stand-alone WEC flume a steady reference? (issue 6, WEC case)
+"""Is the stand-alone WEC flume a steady reference? (the WEC case)
 
-The campaign's stand-alone SPH piston flume (wavecouple.services.broker.validate.piston_flume) holds the body 10 m from
-the piston, with the damping zone 1.5 m behind it (two wavelengths long since session 16, one before; a
+The campaign's stand-alone SPH piston flume (wavecouple.services.validation.wec_flume.wec_piston_flume) holds the body 10 m from
+the piston, with the damping zone 1.5 m behind it (two wavelengths long, one in its first form; a
 check keeps the campaign flume's length); its record ends before the paddle's re-reflection of the
 body's first radiated wave comes back (3 x_b / c_g - T/2). The flume is rerun here, at the campaign's dp and
 calibrated stroke, with one thing changed each time:
@@ -12,7 +12,7 @@ calibrated stroke, with one thing changed each time:
   reflection taken out, the reference the coupled heave is then set against;
 * ``late``: the same flume with its record run 4 s past its end, so that the re-reflection arrives; the
   heave of each period, before and after it, is listed (what an end reckoned from the full-height front,
-  ramp + 3 x_b / c_g, let into the session-9 window at 6 m).
+  ramp + 3 x_b / c_g, let into the window of the flume's first form, body at 6 m).
 
     python bench/validation_wec_flume_checks.py --campaign DIR [--checks gap2.36,gap3,gap3.86,gap4.5,late]
         [--out runs/wec_flume]
@@ -61,12 +61,14 @@ def gap_fit(rows, H, T, depth, coupled):
 
 def _dw_key(dw):
     """The damping zone's length in a check's cache key; left out at one wavelength, so that the
-    session-10 checks' caches (made with it) keep their keys."""
+    older checks' caches (made with it) keep their keys."""
     return {} if dw == 1.0 else dict(damping_wavelengths=dw)
 
 
 def main(argv=None) -> int:
-    from wavecouple.services.broker import validate as V
+    from wavecouple.services.validation.analysis import heave_amplitude
+    from wavecouple.services.validation.presets import preset_scene
+    from wavecouple.services.validation.wec_flume import COUPLING_ONLY_ZONE_KEYS, WEC_FLUME_BODY_X, flume_record_end, wec_piston_flume
     from validation_results import cached as _cached
 
     p = argparse.ArgumentParser()
@@ -79,17 +81,17 @@ def main(argv=None) -> int:
     log = lambda m: print(time.strftime("%H:%M:%S"), m, flush=True)  # noqa: E731
     camp = json.loads((Path(a.campaign) / "validation.json").read_text())
     w, preset = (camp.get("results") or camp)["WEC"], camp.get("preset", "fine")
-    _, data = V.preset_scene("WEC", preset)
+    _, data = preset_scene("WEC", preset)
     data.pop("_source")
     sa = w["standalone"]
     mass, scale0 = float(sa["mass_per_width"]), float((sa.get("calibration") or {}).get("stroke_scale", 1.0))
     H, T = float(data["wave"]["height"]), float(data["wave"]["period"])
-    zone = {k: v for k, v in data["zones"][0].items() if k not in V._COUPLING_ONLY_ZONE_KEYS}  # the flume reads none
+    zone = {k: v for k, v in data["zones"][0].items() if k not in COUPLING_ONLY_ZONE_KEYS}  # the flume reads none
     key = lambda **k: json.dumps(dict(zone=zone, wave=data["wave"], mass=mass, **k), sort_keys=True)  # noqa: E731
     p0 = sa["piston"]
-    xb = float(p0.get("x_body", V.WEC_FLUME_BODY_X))
+    xb = float(p0.get("x_body", WEC_FLUME_BODY_X))
     gap0 = float(p0.get("damping_from", xb + 1.5)) - xb
-    # the campaign flume's damping zone length (wavelengths; a record without it: one, sessions 8-15)
+    # the campaign flume's damping zone length (wavelengths; a record without it: one, the first form)
     dw = float(p0.get("damping_wavelengths", 1.0))
     rows = [(f"campaign: body at {xb:g} m, damping {gap0:g} m behind", p0, scale0, gap0)]
     checks = [c.strip() for c in a.checks.split(",") if c.strip()]
@@ -105,15 +107,15 @@ def main(argv=None) -> int:
                 raise SystemExit(f"--checks: {c!r} is not gap<metres> (e.g. gap3, gap4.5)") from None
     late = None
     for c, gap in gaps:
-        name = "gap3" if gap == 3.0 else c  # the session-10 cache file's name
+        name = "gap3" if gap == 3.0 else c  # the first gap check's cache file name
         r = _cached(out / f"{name}.json", key(check=name, scale=scale0, x_body=xb, **_dw_key(dw)),
-                    lambda g=gap: V.piston_flume(data, mass=mass, log=log, stroke_scale=scale0, body_x=xb, damping_gap=g,
+                    lambda g=gap: wec_piston_flume(data, mass=mass, log=log, stroke_scale=scale0, body_x=xb, damping_gap=g,
                                                  damping_wavelengths=dw))
         rows.append((f"damping {gap:g} m behind the body", r, scale0, gap))
     if "late" in checks:
         t_late = float(p0["t_end"]) + 4.0
         late = _cached(out / "late.json", key(check="late", scale=scale0, x_body=xb, t_end=t_late, **_dw_key(dw)),
-                       lambda: V.piston_flume(data, mass=mass, log=log, stroke_scale=scale0, body_x=xb, t_end=t_late,
+                       lambda: wec_piston_flume(data, mass=mass, log=log, stroke_scale=scale0, body_x=xb, t_end=t_late,
                                               damping_wavelengths=dw))
     ref = sa["piston"]["heave_amp"]
     lines = [f"Command: `python bench/validation_wec_flume_checks.py --campaign {a.campaign} --checks {a.checks}`; "
@@ -128,7 +130,7 @@ def main(argv=None) -> int:
     if len(rows) >= 4:
         lines += ["", *gap_fit(rows, H, T, float(data["flume"]["depth"]), float(w["coupled"]["heave_amp"]))]
     if late is not None:
-        t_back = V.flume_record_end(xb, T, float(data["flume"]["depth"])) + 0.5 * T  # 3 x_b / c_g
+        t_back = flume_record_end(xb, T, float(data["flume"]["depth"])) + 0.5 * T  # 3 x_b / c_g
         tl, zl = np.asarray(late["t"], float), np.asarray(late["z"], float)
         lines += ["", f"`late`: the campaign's flume run to {late['t_end']:.1f} s instead of {p0['t_end']:.1f} s. "
                   f"The body's first radiated wave is back from the paddle at 3 x_b / c_g = {t_back:.1f} s. "
@@ -140,7 +142,7 @@ def main(argv=None) -> int:
             hk = 0.5 * float(zl[m].max() - zl[m].min())
             lines.append(f"| {k * T:.1f}–{(k + 1) * T:.1f} | {hk:.5f} | {100 * (hk / ref - 1):+.1f} % | "
                          f"{'yes' if (k + 1) * T > t_back else 'no'} |")
-        hl, _, _ = V.heave_amplitude(tl, zl, T, (tl[-1] - 3 * T, tl[-1]))
+        hl, _, _ = heave_amplitude(tl, zl, T, (tl[-1] - 3 * T, tl[-1]))
         lines += ["", f"Over the last 3 periods ({tl[-1] - 3 * T:.1f}–{tl[-1]:.1f} s): {hl:.5f} m, "
                   f"{100 * (hl / ref - 1):+.1f} % against the campaign's window; wall {late['wall_s']:.0f} s."]
     from validation_results import write_section

@@ -1,4 +1,4 @@
-"""The wave that reaches the WEC, with the body taken out (issue 6, WEC case): coupled against stand-alone.
+"""The wave that reaches the WEC, with the body taken out (the WEC case): coupled against stand-alone.
 
 The campaign's WEC comparison (VALIDATION.md) sets the coupled heave beside the stand-alone SPH piston
 flume's.  Their incident waves were measured differently (the coupled run's by separation on far-field
@@ -9,10 +9,10 @@ wave flume makes before the model goes in:
 
 * coupled: the WEC scene with ``zones.0.bodies=[]`` (two-way, as the campaign), η_SPH at the x_req nearest
   the body's x;
-* stand-alone: the same piston flume (wavecouple.services.broker.validate.piston_flume) without the body, η at the
+* stand-alone: the same piston flume (wavecouple.services.validation.wec_flume.wec_piston_flume) without the body, η at the
   body's x (and the separation at the stand-alone's own gauges, to compare with its body run).
 
-Amplitudes are half the mean crest-to-trough over the steady window (validate.heave_amplitude).  With
+Amplitudes are half the mean crest-to-trough over the steady window (validation.analysis.heave_amplitude).  With
 ``--campaign DIR`` (a ``wavecouple validate`` folder holding a WEC run) it also gives each model's heave per
 unit incident wave at the body.
 
@@ -36,7 +36,12 @@ sys.path.insert(0, str(HERE.parent))
 
 
 def main(argv=None) -> int:
-    from wavecouple.services.broker import validate as V
+    from wavecouple.services.broker.results import open_results
+    from wavecouple.services.validation.analysis import heave_amplitude, steady_window_for
+    from wavecouple.services.validation.campaign import run_case_scene
+    from wavecouple.services.validation.presets import preset_scene
+    from wavecouple.services.validation.render import json_clean
+    from wavecouple.services.validation.wec_flume import WEC_FLUME_BODY_X, flume_record_end, wec_piston_flume
 
     p = argparse.ArgumentParser()
     p.add_argument("--preset", default="fine")
@@ -47,7 +52,7 @@ def main(argv=None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     log = lambda m: print(time.strftime("%H:%M:%S"), m, flush=True)  # noqa: E731
 
-    _, data = V.preset_scene("WEC", a.preset)
+    _, data = preset_scene("WEC", a.preset)
     data.pop("_source")
     zone = data["zones"][0]
     xb_c = float(zone["bodies"][0]["x"])
@@ -55,30 +60,30 @@ def main(argv=None) -> int:
     H = float(data["wave"]["height"])
 
     # coupled, the zone without its body
-    scene_e, data_e = V.preset_scene("WEC", a.preset, ["zones.0.bodies=[]"])
+    scene_e, data_e = preset_scene("WEC", a.preset, ["zones.0.bodies=[]"])
     data_e.pop("_source")
-    rc, wall_c, why = V._run_scene(scene_e, out / "coupled_empty", log, reuse=True)
+    rc, wall_c, why = run_case_scene(scene_e, out / "coupled_empty", log, reuse=True)
     if rc != 0:
         raise SystemExit(f"the coupled run without the body failed: {why}")
-    res = V.read_results(out / "coupled_empty" / "results.h5")
+    res = open_results(out / "coupled_empty" / "results.h5")
     zd = res.zones[zone["name"]]
-    xq = np.asarray(zd["x"], float)
+    xq = np.asarray(zd.x, float)
     j = int(np.argmin(np.abs(xq - xb_c)))
-    tz = np.asarray(zd["time"], float)
-    eta = np.asarray(zd["eta_sph"], float)[:, j]
-    win_c = V._window_for(data, tz, xb_c, T)
-    a_c, _, n_c = V.heave_amplitude(tz, eta, T, win_c)
+    tz = np.asarray(zd.time, float)
+    eta = np.asarray(zd.eta_sph, float)[:, j]
+    win_c = steady_window_for(data, tz, xb_c, T)
+    a_c, _, n_c = heave_amplitude(tz, eta, T, win_c)
     log(f"coupled, no body: amplitude {a_c:.5f} m at x = {xq[j]:.2f} m over {n_c} waves")
 
     # stand-alone piston flume, no body
     cache = out / "standalone_empty.json"
     key = json.dumps(dict(zone=zone, wave=data["wave"], depth=data["flume"]["depth"], dt=data["farfield"]["dt"],
-                          x_body=V.WEC_FLUME_BODY_X,
-                          t_end=V.flume_record_end(V.WEC_FLUME_BODY_X, T, float(data["flume"]["depth"]))), sort_keys=True)
+                          x_body=WEC_FLUME_BODY_X,
+                          t_end=flume_record_end(WEC_FLUME_BODY_X, T, float(data["flume"]["depth"]))), sort_keys=True)
     from validation_results import cached
-    pr = cached(cache, key, lambda: V.piston_flume(data, mass=None, log=log, extra_gauges=[V.WEC_FLUME_BODY_X]))
+    pr = cached(cache, key, lambda: wec_piston_flume(data, mass=None, log=log, extra_gauges=[WEC_FLUME_BODY_X]))
     tp = np.asarray(pr["t"], float)
-    a_s, _, n_s = V.heave_amplitude(tp, np.asarray(pr["eta_extra"], float)[:, 0], T, pr["window"])
+    a_s, _, n_s = heave_amplitude(tp, np.asarray(pr["eta_extra"], float)[:, 0], T, pr["window"])
     log(f"stand-alone, no body: amplitude {a_s:.5f} m at x = {pr['x_body']} m over {n_s} waves, "
         f"separation upstream {pr.get('incident_amp', float('nan')):.5f} m")
 
@@ -88,13 +93,13 @@ def main(argv=None) -> int:
         w = (w.get("results") or w)["WEC"]
         heave = dict(coupled=w["coupled"]["heave_amp"], standalone=w["standalone"]["piston"]["heave_amp"],
                      inc_c=w["coupled"].get("incident_amp"), inc_s=w["standalone"]["piston"].get("incident_amp"),
-                     # a campaign whose stand-alone stroke was calibrated (validate._wec_standalone): its body
+                     # a campaign whose stand-alone stroke was calibrated (validation.wec_flume.run_wec_standalone): its body
                      # saw this flume's wave times the stroke factor (linear in the stroke)
                      stroke_scale=(w["standalone"].get("calibration") or {}).get("stroke_scale", 1.0))
     st = dict(preset=a.preset, coupled_amp=a_c, coupled_x=float(xq[j]), coupled_window=list(win_c), coupled_waves=n_c,
               coupled_wall_s=wall_c, standalone_amp=a_s, standalone_window=pr["window"], standalone_waves=n_s,
               standalone_sep_amp=pr.get("incident_amp"), standalone_wall_s=pr["wall_s"], target=H / 2, heave=heave)
-    (out / "wec_incident.json").write_text(json.dumps(V._json_clean(st), indent=1))
+    (out / "wec_incident.json").write_text(json.dumps(json_clean(st), indent=1))
 
     f = lambda v, spec=".5f": "–" if v is None else format(v, spec)  # noqa: E731
     lines = [f"Command: `python bench/validation_wec_incident.py --preset {a.preset}"

@@ -4,10 +4,10 @@ echoes every payload back; reliable, express publishers; loopback only).
 
     python bench/zenoh_roundtrip.py [--sizes 1000 2600] [--n 2000] [--gaps-ms 0 25 100 (the default)]
 
-Prints the median and 99th percentile round trip per payload size (bench/RESULTS_coupling.md, session 5)
+Prints the median and 99th percentile round trip per payload size (bench/RESULTS_coupling.md)
 and per idle gap: with ``--gaps-ms`` both processes sleep that long before each round trip, as the
 broker and an idle service do while a solver computes, so their threads (and, on a VM, their virtual
-CPUs) have gone to sleep when the message comes (session 11).
+CPUs) have gone to sleep when the message comes.
 """
 from __future__ import annotations
 
@@ -16,13 +16,10 @@ import queue
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from wavecouple.services import transport  # noqa: E402
+from wavecouple.services import transport
 
 PING, PONG, STOP = "wavecouple-bench/ping", "wavecouple-bench/pong", b"stop"
 

@@ -1,4 +1,4 @@
-"""Zenoh key expressions of the protocol (DESIGN.md §3).
+"""Zenoh key expressions of the protocol (docs/architecture.md#the-message-flow).
 
 ``wavecouple/@v1/<run>/<role>/<zone>/<kind>``: every service owns one *channel*
 ``wavecouple/@v1/<run>/<role>/<zone>``; the far field, which has no zone, uses ``_``.

@@ -1,4 +1,4 @@
-"""Every message of the coupling protocol (DESIGN.md §2) and its control messages, as pydantic 2 models.
+"""Every message of the coupling protocol (docs/architecture.md, "The message flow") and its control messages, as pydantic 2 models.
 
 Every message carries ``kind`` (its name on the wire), ``schema_version``, ``run_id``, ``step``
 (the coupling step it belongs to; -1 before the first step), ``t`` (simulated time, s) and

@@ -13,14 +13,11 @@ Limits used here (documented for users in the README):
 
 * **Breaking limit** (Miche 1944): H/L ≤ 0.142·tanh(k d), with L, k from the
   linear dispersion relation ω² = g k tanh(k d) at the local depth d
-  (for ``jonswap`` the significant height and peak period are used).
+  (:func:`wavecouple.services.waves.linear.wavenumber`; for ``jonswap`` the
+  significant height and peak period are used).
 * **Courant limit of the far field** (explicit RK4 on the linearised FNPF
-  problem): the fastest resolved mode on a grid of spacing dx is the
-  deep-water wave of wavenumber π/dx, with ω_max = √(g π / dx); RK4 is stable
-  on the imaginary axis for |ω Δt| ≤ 2√2 ≈ 2.83.  We require
-  ``dt ≤ 0.5 · 2.83 · √(dx / (π g))`` (a safety factor of 2; at dx = 0.1 m
-  this is 0.081 s; the measured limit of the discrete operator is 1.13–1.27× the
-  unsafe-factor value for orders 6/4/2, bench/RESULTS_farfield.md).
+  problem): ``dt ≤ 0.5 · 2√2 · √(dx / (π g))``, 0.081 s at dx = 0.1 m; the
+  rule and its margin are :mod:`wavecouple.services.farfield.courant`'s.
 * **Far-field resolution** (warnings): fewer than ``MIN_POINTS_PER_WAVELENGTH``
   grid points per wavelength or fewer than ``MIN_LEVELS`` σ levels is where the
   far-field convergence tests show the 1 % accuracy target is no longer met.
@@ -39,8 +36,6 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 G = 9.81  # m/s², gravitational acceleration used by every validator here
 
 BREAKING_COEFF = 0.142  # Miche's limit H/L ≤ 0.142 tanh(kd)
-RK4_IMAG_LIMIT = 2.0 * math.sqrt(2.0)  # |λ Δt| ≤ 2√2 on the imaginary axis
-COURANT_SAFETY = 0.5
 # Far-field resolution for 1 % crest/trough accuracy, from tests/farfield/test_farfield_waves.py and
 # bench/RESULTS_farfield.md: the paper's waves II–IV meet 1 % at dx = 0.1 m = 33–53 points per
 # wavelength with 10 σ levels (16 levels change III by < 0.01 %); coarser was not shown to.
@@ -192,10 +187,11 @@ class Zone(_Strict):
         default=None, ge=0,
         description="length inside each end of the zone where the SPH velocity is relaxed toward the far field's "
                     "(coupled modes), m; 0 = off (the moving layers alone generate and absorb, and reflect any "
-                    "mismatch); default 0.3 of the zone length (measured on waves II and III: bench/VALIDATION_HISTORY.md)")
+                    "mismatch); default 0.3 of the zone length (on a 5 m zone 1.5 m, not 1.0 m, lifts the SPH crest "
+                    "of waves II and III by 1–3.5 %)")
     velocity_relaxation_rate: float = Field(
         default=200.0, gt=0, description="relaxation rate at the layers, 1/s, ramped as f² from 0 at the inner edge "
-                                         "(200: measured on waves II and III, bench/VALIDATION_HISTORY.md addendum 3)")
+                                         "(200: 1–2 % more SPH crest than 50 on waves II and III)")
 
     def sph_relaxation_length(self) -> float:
         """The SPH velocity-relaxation length in use (m): the field, or 0.3 of the zone."""
@@ -225,7 +221,7 @@ class Coupling(_Strict):
     feedback: Literal["eta-phi", "eta-phi-matched", "eta-phi-fit", "eta"] = Field(
         default="eta", description="what two-way mode sends back: η only, the far field evolving its own Φ̃ under "
         "it (eta, the default: measured on wave III quick it transmits 92–96 % of the wave past the zone against "
-        "72–84 % for the Φ̃ options, bench/VALIDATION_HISTORY.md), or η and Φ̃ from eq. 4 integrated from the upstream edge "
+        "72–84 % for the Φ̃ options), or η and Φ̃ from eq. 4 integrated from the upstream edge "
         "(eta-phi), the same with the integral's drift removed so Φ̃ meets the far field at both edges "
         "(eta-phi-matched), or with the constant of integration fitted to the far field over both relaxation "
         "lengths (eta-phi-fit)")
@@ -274,32 +270,16 @@ class Scene(_Strict):
 # --------------------------------------------------------------------------- helpers
 
 
-def wavenumber(period: float, depth: float, g: float = G) -> float:
-    """k (rad/m) from the linear dispersion relation ω² = g k tanh(k d), by Newton iteration."""
-    omega = 2 * math.pi / period
-    k = max(omega**2 / g, omega / math.sqrt(g * depth))
-    for _ in range(100):
-        t = math.tanh(k * depth)
-        f = g * k * t - omega**2
-        df = g * t + g * k * depth * (1 - t * t)
-        dk = f / df
-        k -= dk
-        if abs(dk) < 1e-14 * k:
-            break
-    return k
-
-
-def courant_dt_limit(dx: float, g: float = G) -> float:
-    """Largest far-field dt (s) accepted for grid spacing dx (m); see the module docstring."""
-    return COURANT_SAFETY * RK4_IMAG_LIMIT * math.sqrt(dx / (math.pi * g))
-
-
 def _overlap(a: tuple[float, float], b: tuple[float, float]) -> bool:
     return a[0] < b[1] and b[0] < a[1]
 
 
 def scene_problems(s: Scene) -> tuple[list[str], list[str]]:
     """Cross-field checks: returns (errors, warnings), every message naming the key, the value and the limit."""
+    # the formulas' homes are the solvers' modules, imported here so that loading the models stays light
+    from wavecouple.services.farfield.courant import courant_dt_limit
+    from wavecouple.services.waves.linear import wavenumber
+
     errors: list[str] = []
     warnings: list[str] = []
     L = s.flume.length
@@ -318,7 +298,7 @@ def scene_problems(s: Scene) -> tuple[list[str], list[str]]:
     nx = L / ff.dx
     if nx < 10:
         errors.append(f"farfield.dx = {ff.dx} m gives only {nx:.1f} cells over flume.length = {L} m: need at least 10")
-    dt_max = courant_dt_limit(ff.dx)
+    dt_max = courant_dt_limit(ff.dx, G)
     if ff.dt > dt_max:
         errors.append(f"farfield.dt = {ff.dt} s exceeds the Courant limit 0.5·2.83·√(dx/(π g)) = {dt_max:.4g} s "
                       f"for dx = {ff.dx} m: lower dt to at most {dt_max:.4g} s")
@@ -328,7 +308,7 @@ def scene_problems(s: Scene) -> tuple[list[str], list[str]]:
     # wave: breaking limit and resolution, at the shallowest depth of the flume
     w = s.wave
     dmin, dmax = s.flume.depth_range(0.0, L)
-    k = wavenumber(w.period, dmin)
+    k = wavenumber(w.period, dmin, G)
     wl = 2 * math.pi / k
     hmax = BREAKING_COEFF * math.tanh(k * dmin) * wl
     if w.height > hmax:

@@ -2,7 +2,7 @@
 
 The speed campaign is the scripts of :data:`SPEED`, run one after another with their defaults (or, with
 ``--quick``, the small sizes named there: a smoke run that checks they work, not figures to keep); they print
-their tables, and ``nearfield_speed.py`` (full runs only) appends its figures to ``bench/RESULTS_nearfield.md``.
+their tables, and ``nearfield_speed.py`` (full runs only) replaces the speed section of ``bench/RESULTS_nearfield.md``.
 Every other ``bench/*.py`` (validation, stability, the piston, PySPH) takes its own arguments and is run
 alone, as its docstring says.  Last, the ``bench/RESULTS_<part>.md`` files are concatenated, in a fixed order,
 under a header, into ``BENCHMARKS.md`` (or ``--out FILE``).
@@ -14,8 +14,9 @@ import sys
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-BENCH = ROOT / "bench"
+import wavecouple.bench as _scripts
+
+BENCH = Path(_scripts.__file__).resolve().parent  # the scripts and the shipped bench/RESULTS_*.md
 ORDER = ("farfield", "nearfield", "coupling", "validation")
 # script -> its arguments under --quick (a smoke run; the full run uses each script's defaults)
 SPEED = {
@@ -44,36 +45,53 @@ def parse_variants(values, *, base: bool = True) -> list[tuple[str, dict]]:
     return runs
 
 
-def results_files() -> list[Path]:
-    files = sorted(BENCH.glob("RESULTS_*.md"))
+def _checkout() -> Path | None:
+    """The source checkout's root when the scripts are a checkout's bench/ (an editable install), else None."""
+    root = BENCH.parent
+    return root if (root / "pyproject.toml").is_file() else None
+
+
+def results_files(fresh: Path | None = None) -> list[Path]:
+    """One RESULTS_<part>.md per part: the one in ``fresh`` (this run's) where it has one, else the shipped one."""
+    files = {p.name: p for p in BENCH.glob("RESULTS_*.md")}
+    if fresh is not None:
+        files.update({p.name: p for p in fresh.glob("RESULTS_*.md")})
     rank = {name: i for i, name in enumerate(ORDER)}
-    return sorted(files, key=lambda p: (rank.get(p.stem.removeprefix("RESULTS_"), len(ORDER)), p.name))
+    return sorted(files.values(), key=lambda p: (rank.get(p.stem.removeprefix("RESULTS_"), len(ORDER)), p.name))
 
 
-def merge(out: Path) -> Path:
+def merge(out: Path, fresh: Path | None = None) -> Path:
     parts = ["# Benchmarks\n",
              "Figures, the command that gave them and the machine, per part. Regenerate with "
              "`wavecouple bench` (runs the speed scripts, then merges `bench/RESULTS_*.md` here), "
              "or run one script alone and then `wavecouple bench --merge-only`.\n"]
-    for f in results_files():
+    for f in results_files(fresh):
         parts.append(f.read_text().rstrip() + "\n")
     out.write_text("\n".join(parts))
     return out
 
 
 def run_benchmarks(*, out: Path | None = None, quick: bool = False, merge_only: bool = False) -> int:
+    """Run the speed scripts and merge.  In a checkout the results land in bench/ and BENCHMARKS.md at its root;
+    from an install, a full run's RESULTS_nearfield.md and BENCHMARKS.md land in the current folder."""
     if not BENCH.is_dir():
-        print(f"wavecouple bench: no bench/ folder at {BENCH} (benchmarks run from a source checkout)", file=sys.stderr)
+        print(f"wavecouple bench: the benchmark scripts are missing at {BENCH}; reinstall wavecouple", file=sys.stderr)
         return 3
+    root = _checkout()
+    work = root if root is not None else Path.cwd()
+    fresh = None if root is not None else work
     rc = 0
     if not merge_only:
         for name, quick_args in SPEED.items():
-            cmd = [sys.executable, str(BENCH / name)] + (quick_args if quick else [])
+            extra = quick_args if quick else []
+            if not quick and name == "nearfield_speed.py" and fresh is not None:
+                extra = ["--out", str(fresh / "RESULTS_nearfield.md")]
+            cmd = [sys.executable, str(BENCH / name)] + extra
             print(f"== {' '.join(cmd)}", flush=True)
             t0 = time.perf_counter()
-            r = subprocess.run(cmd, cwd=ROOT)
+            r = subprocess.run(cmd, cwd=work)
             print(f"== {name}: exit {r.returncode} in {time.perf_counter() - t0:.1f} s", flush=True)
             rc = rc or r.returncode
-    path = merge(out or ROOT / "BENCHMARKS.md")
+    path = merge(out or work / "BENCHMARKS.md", fresh)
     print(f"wrote {path}")
     return 1 if rc else 0

@@ -1,4 +1,4 @@
-"""The ``wavecouple`` command line (DESIGN.md §5).
+"""The ``wavecouple`` command line (docs/architecture.md).
 
     wavecouple run SCENE [--out DIR] [--set key=value ...]     (SCENE: a TOML file or a shipped scene's name)
     wavecouple scenes
@@ -37,8 +37,9 @@ def _need(module: str, attr: str, what: str):
 
 
 def _scene_path(name: str) -> str:
-    """A scene argument: an existing file, else a shipped scene's name (exit 2 naming the choices)."""
-    if Path(name).exists():
+    """A scene argument: an existing file, else a shipped scene's name (exit 2 naming the choices).
+    A name with a folder in it is a file path, left to the loader to report when unreadable."""
+    if Path(name).exists() or Path(name).parent != Path("."):
         return name
     from wavecouple import scenes
     try:
@@ -111,7 +112,7 @@ def cmd_serve(a) -> int:
         _err(f"serve {a.role}: give --connect ENDPOINT, --listen ENDPOINT or --zenoh-config FILE "
              "(e.g. --connect tcp/10.0.0.5:7447); multicast discovery is disabled by design")
         return EXIT_BAD_INPUT
-    serve = _need("wavecouple.services.broker.run", "serve", "serving a single service")
+    serve = _need("wavecouple.services.serve", "serve", "serving a single service")
     kw = dict(zone=a.zone, connect=a.connect or [], listen=a.listen or [], zenoh_config=a.zenoh_config,
               run_id=a.run_id)
     if a.role == "broker":
@@ -138,7 +139,7 @@ def cmd_case(a) -> int:
 
 
 def cmd_validate(a) -> int:
-    validate = _need("wavecouple.services.broker.validate", "run_validation", "the validation campaign")
+    validate = _need("wavecouple.services.validation.campaign", "run_validation", "the validation campaign")
     cases = [c.strip() for c in a.cases.split(",")] if a.cases else None
     return int(validate(preset=a.preset, cases=cases, out_dir=Path(a.out), reuse=a.reuse))
 

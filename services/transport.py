@@ -1,14 +1,16 @@
-"""The one place that opens Zenoh sessions (DESIGN.md §3).
+"""The one place that opens Zenoh sessions (docs/architecture.md).
 
 * :func:`make_config` builds a ``zenoh.Config``: multicast scouting OFF, gossip OFF,
   ``scouting.delay = 0``, explicit listen/connect endpoints; ``router`` mode for the broker,
   ``client`` mode for services.  A user file (TLS, auth) may be given; the rules above are
   still enforced on top of it.
+* :func:`open_session` (a service's client), :func:`open_router` (the embedded broker's router on
+  a free loopback port) and :func:`open_serving_router` (``wavecouple serve broker``) open them.
 * :class:`Link` wraps a session: typed :meth:`Link.publish` of :mod:`wavecouple.schemas.messages` models
   (RELIABLE, congestion control BLOCK, one declared publisher per key),
   :meth:`Link.subscribe` into a :class:`queue.SimpleQueue` (the Zenoh callback only enqueues raw
   bytes; decoding happens in the consumer; the C ``SimpleQueue`` wakes a waiting consumer in about
-  half the time ``queue.Queue`` takes: bench/RESULTS_coupling.md, session 11), liveliness tokens
+  half the time ``queue.Queue`` takes: bench/RESULTS_coupling.md), liveliness tokens
   and a liveliness watch whose events land in the same queue.
 
 Queue items are :class:`Inbound` tuples ``(kind, key, payload, t_recv)`` with ``kind`` one of
@@ -117,6 +119,20 @@ def open_router(listen: str | Iterable[str] | None = None, *, config_file=None, 
             last = e
             time.sleep(0.05)
     raise ConnectionError(f"cannot open the zenoh router on {eps}: {last}")
+
+
+def open_serving_router(*, listen: str | Iterable[str] | None = None, connect: str | Iterable[str] | None = None,
+                        config_file: str | Path | None = None) -> tuple[zenoh.Session, list[str]]:
+    """The router of ``wavecouple serve broker``, which other hosts connect to.
+
+    ``listen`` defaults to ``tcp/0.0.0.0:DEFAULT_PORT`` unless ``config_file`` names the endpoints;
+    ``connect``: other routers to join.  Returns (session, the ``listen`` endpoints given or defaulted:
+    empty when they come from ``config_file``).
+    """
+    listen_l = _as_list(listen)
+    if not listen_l and not config_file:
+        listen_l = [f"tcp/0.0.0.0:{DEFAULT_PORT}"]
+    return zenoh.open(make_config("router", listen=listen_l, connect=connect, config_file=config_file)), listen_l
 
 
 class Link:

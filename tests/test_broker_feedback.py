@@ -1,8 +1,9 @@
-"""The surface sent back in two-way mode (wavecouple.services.broker.lockstep.returned_surface), per feedback option."""
+"""The surface sent back in two-way mode (wavecouple.services.coupling.step.returned_surface), per feedback option."""
 import numpy as np
 import pytest
 
-from wavecouple.services.broker.lockstep import ZonePlan, returned_surface
+from wavecouple.services.coupling.step import returned_surface
+from wavecouple.services.coupling.zone import ZonePlan
 from wavecouple.services.waves import make_wave
 
 
@@ -74,7 +75,7 @@ def test_gap_under_a_body_is_bridged():
 def test_returned_surface_is_the_interface_maths(dp):
     """The broker's cached operators (ZonePlan.weights / surface_filter / potential_ops) give what the
     interface functions give called one by one: savgol_surface, relax_surface (eq. 5), surface_potential (eq. 4)."""
-    from wavecouple.services.broker.interface import relax_surface, savgol_surface, smoothing_length, surface_potential
+    from wavecouple.services.coupling.interface import relax_surface, savgol_surface, smoothing_length, surface_potential
     rng = np.random.default_rng(3)
     x = np.arange(20.0, 25.0 + 1e-9, 0.1)
     zp = ZonePlan(name="z", x0=20.0, x1=25.0, relaxation=1.5, dp=dp, x_req=x, layer_z={}, layer_x_rest={},
@@ -92,7 +93,7 @@ def test_returned_surface_is_the_interface_maths(dp):
 def test_eta_only_feedback_is_the_interface_maths():
     """η-only feedback (the shipped scenes): Φ̃ is the far field's, relaxed against its own 5-point
     Savitzky–Golay filtered copy (ZonePlan.phi_filter, cached) — what savgol_surface(x, Φ̃, 2 dx) gives."""
-    from wavecouple.services.broker.interface import relax_surface, savgol_surface, smoothing_length
+    from wavecouple.services.coupling.interface import relax_surface, savgol_surface, smoothing_length
     rng = np.random.default_rng(4)
     x = np.arange(20.0, 25.0 + 1e-9, 0.1)
     zp = ZonePlan(name="z", x0=20.0, x1=25.0, relaxation=1.5, dp=0.05, x_req=x, layer_z={}, layer_x_rest={},

@@ -12,7 +12,7 @@ import pytest
 from wavecouple.schemas import keys
 from wavecouple.schemas.codec import packb
 from wavecouple.schemas.messages import Diagnostics, Error, FarfieldState, NearfieldState
-from wavecouple.services.broker.protocol import BrokerLink, Refused, RunFailed, ServiceLink
+from wavecouple.services.protocol import BrokerLink, Refused, RunFailed, ServiceLink
 from wavecouple.services.transport import Link, open_router, open_session
 
 RUN = "rp1"

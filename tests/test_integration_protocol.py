@@ -40,7 +40,7 @@ def broker(tmp: Path, scene: dict, *extra: str, env: dict | None = None, timeout
 
 
 def check_layout(path: Path, scene: dict, nt: int) -> None:
-    """results.h5 follows DESIGN.md §5 exactly (and every array carries units)."""
+    """results.h5 follows docs/architecture.md exactly (and every array carries units)."""
     with h5py.File(path, "r") as f:
         assert f.attrs["status"] == "complete"
         assert json.loads(f.attrs["scene"])["name"] == scene["name"]
@@ -127,7 +127,7 @@ def test_killed_service_fails_the_run_fast_naming_it(tmp_path):
 def test_a_child_exit_names_the_service_in_the_same_words(tmp_path):
     """The embedded broker can see a killed service first as its process's exit (Children.check, polled every
     0.2 s) rather than as its vanished liveliness token: the message names it as 'died' either way."""
-    from wavecouple.services.broker.protocol import RunFailed
+    from wavecouple.services.protocol import RunFailed
     from wavecouple.services.broker.run import Children
 
     kids = Children(tmp_path / "logs")

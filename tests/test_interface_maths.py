@@ -1,4 +1,4 @@
-"""Unit tests of the broker's interface maths (services/broker/interface.py).
+"""Unit tests of the broker's interface maths (services/coupling/interface.py).
 
 Every test compares against an independent reference: hand-computed values,
 analytic solutions written out here (not taken from wavecouple.services.waves), a
@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from wavecouple.services.broker.interface import (feedback_surface, relax_surface, relax_weights, savgol_surface,
+from wavecouple.services.coupling.interface import (feedback_surface, relax_surface, relax_weights, savgol_surface,
                                        savgol_window, smoothing_length, surface_potential, update_layers)
 
 G = 9.81
@@ -265,7 +265,7 @@ def test_layer_restoring_bounds_a_steady_drift_and_spares_the_wave():
     """dx/dt = u − x/τ: a constant drift u_d saturates at u_d·τ (discrete fixed point
     u_d·dt·e^{−dt/τ}/(1 − e^{−dt/τ}) = u_d(τ − dt/2) + O(dt²/τ)); an oscillation U cos ωt keeps
     the analytic amplitude (U/ω)/√(1 + (ωτ)^−2) of the linear filter, to the scheme's O(dt) accuracy."""
-    from wavecouple.services.broker.interface import update_layers
+    from wavecouple.services.coupling.interface import update_layers
 
     dt, tau, ud = 0.05, 8.0, 0.03
     x = np.zeros(1)

@@ -24,7 +24,7 @@ def test_jonswap_two_way_hm0_at_the_zone_centre(tmp_path):
     from wavecouple.schemas.scene import load_scene
     from wavecouple.services.broker.report import _Theory, _depth_at
     from wavecouple.services.broker.sea_report import sea_state_rows
-    from wavecouple.services.broker.validate import run_farfield_inprocess
+    from wavecouple.services.validation.campaign import run_farfield_inprocess
 
     out = tmp_path / "run"
     sets = ["run.duration=30"]

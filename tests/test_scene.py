@@ -4,9 +4,9 @@ from pathlib import Path
 
 import pytest
 
-from wavecouple.schemas.scene import (
-    SceneError, apply_overrides, courant_dt_limit, load_scene, parse_set, read_scene_dict, validate_scene, wavenumber,
-)
+from wavecouple.schemas.scene import SceneError, apply_overrides, load_scene, parse_set, read_scene_dict, validate_scene
+from wavecouple.services.farfield.courant import courant_dt_limit
+from wavecouple.services.waves.linear import wavenumber
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = sorted((ROOT / "scenes").glob("*.toml"))

@@ -1,11 +1,11 @@
-"""The quick validation campaign (issue 6, Show), run for real: far field alone and
-two-way coupled, through ``wavecouple validate``'s code (wavecouple.services.broker.validate).
+"""The quick validation campaign, run for real: far field alone and two-way coupled, through
+``wavecouple validate``'s code (wavecouple.services.validation.campaign).
 
 Asserted for each wave run, against an independent reference:
 
 * crest and trough of the SPH surface η_SPH at the zone centre within 90–110 % of
   the finite-depth theory (Airy for I, Stokes 2nd order for II, the stream function
-  for III and IV; ``wavecouple.services.waves``), averaged over the steady window — the issue's
+  for III and IV; ``wavecouple.services.waves``), averaged over the steady window — the campaign's
   tolerance, never loosened;
 * the zone's reflection coefficient, seen by the far field upstream by the
   3-gauge least-squares separation, below 10 %: both the total upstream Kr of the
@@ -30,7 +30,9 @@ from pathlib import Path
 
 import pytest
 
-from wavecouple.services.broker import validate as V
+from wavecouple.services.broker.results import open_results
+from wavecouple.services.validation import campaign as V
+from wavecouple.services.validation.presets import WAVE_CASES
 
 pytestmark = pytest.mark.slow
 
@@ -46,7 +48,7 @@ def campaign_dir(tmp_path_factory):
 @pytest.fixture(scope="module")
 def campaign(campaign_dir):
     out = campaign_dir
-    waves = [c for c in CASES if c in V.WAVE_CASES]
+    waves = [c for c in CASES if c in WAVE_CASES]
     if not waves:
         pytest.skip("no wave case selected")
     # two campaigns side by side, one per core (each coupled run is one SPH thread, and its far field waits
@@ -60,7 +62,7 @@ def campaign(campaign_dir):
         load[i] += cost.get(c, 3.0)
     procs = []
     for k, part in enumerate(h for h in halves if h):
-        code = (f"from pathlib import Path; from wavecouple.services.broker import validate as V; "
+        code = (f"from pathlib import Path; from wavecouple.services.validation import campaign as V; "
                 f"V.run_validation('quick', {part!r}, Path({str(out)!r}), reuse=True)")
         log = open(out / f"part{k}.log", "w")
         procs.append((subprocess.Popen([sys.executable, "-c", code], stdout=log, stderr=subprocess.STDOUT), log))
@@ -81,17 +83,17 @@ def _case(campaign, case):
 
 # Measured on this machine with the shipped defaults (SPH velocity relaxation over 0.3 of the zone at each
 # end at 200 1/s, returned-surface relaxation over the same 1.5 m, η-only feedback with the far field's Φ̃
-# in the zone rid of its grid-scale modes, layers' Stokes drift bounded; session 4, 2026-12-13):
+# in the zone rid of its grid-scale modes, layers' Stokes drift bounded):
 #   II  (dp 0.05 m): SPH crest 97.6 %, trough 97.2 % of Stokes-2; upstream Kr 0.022, Kr_zone 0.022
 #   III (dp 0.05 m): SPH crest 98.1 %, trough 98.6 % of the stream function; Kr 0.021, Kr_zone 0.027
 #   I   (dp 0.04 m, H/dp 0.5): SPH crest 92.1 %, trough 92.5 % of Airy; Kr 0.009, Kr_zone 0.007
 #   IV  (dp 0.03 m, d/dp 10): SPH crest 96.3 %, trough 96.0 % of the stream function; Kr 0.008, Kr_zone 0.007
-# (session 3, without the Φ̃ filter: II 97.5 / 97.8 % Kr 0.025, III 98.8 / 97.6 % Kr 0.069, I 91.8 / 92.8 %,
+# (without the Φ̃ filter: II 97.5 / 97.8 % Kr 0.025, III 98.8 / 97.6 % Kr 0.069, I 91.8 / 92.8 %,
 # IV 94.9 / 97.0 %; at 50 1/s: II 96.7 / 97.6 %, III 97.1 / 98.0 %, I 96.2 / 86.4 %, IV 86.8 / 87.2 %; with 1.0 m
 # relaxations: II 95.5 / 95.6 %, III 93.7 / 96.4 %; before the velocity relaxation and the η-only feedback:
 # III 99.6 / 102.7 % but Kr 0.17; II 112 / 126 %).
-CREST_PARAMS = list(V.WAVE_CASES)
-CASE_PARAMS = list(V.WAVE_CASES)
+CREST_PARAMS = list(WAVE_CASES)
+CASE_PARAMS = list(WAVE_CASES)
 
 
 @pytest.mark.parametrize("case", CREST_PARAMS)
@@ -112,11 +114,11 @@ def test_zone_reflection_below_10_percent(campaign, case):
     assert up["Kr_zone"] < 0.10, up
 
 
-# Issue 5: "two-way coupling must not spoil the far field": the far-field surface 5 m downstream of the zone
+# "Two-way coupling must not spoil the far field": the far-field surface 5 m downstream of the zone
 # within 3 % of the far-field-alone run.  Measured for II: crest −2.0 %, trough −2.5 % with the quick scenes'
-# 2.0 m relaxations (session 5; with 1.5 m −3.4 / −4.0 %, with 1.0 m −5.9 / −5.6 %): the far field downstream
+# 2.0 m relaxations (with 1.5 m −3.4 / −4.0 %, with 1.0 m −5.9 / −5.6 %): the far field downstream
 # carries the wave the SPH zone transmits, and the free SPH wave at this dp loses ~1.5 % of its height per
-# metre, so the free stretch between the relaxations sets the margin (bench/VALIDATION_HISTORY.md, addendum 5).
+# metre, so the free stretch between the relaxations sets the margin.
 def test_far_field_5m_downstream_of_the_zone_within_3_percent_of_far_field_alone(campaign, campaign_dir):
     """Crest and trough of the far-field gauge at x = 30 m (5 m downstream of the zone [20, 25] m), averaged
     over the steady window, coupled two-way against the far-field-alone run of the same scene."""
@@ -125,15 +127,15 @@ def test_far_field_5m_downstream_of_the_zone_within_3_percent_of_far_field_alone
     from wavecouple.services.broker.accuracy import crest_trough, steady_window
 
     _case(campaign, "II")
-    coupled = V.read_results(campaign_dir / "II" / "coupled" / "results.h5")
-    alone = V.read_results(campaign_dir / "II" / "reference" / "results.h5")
+    coupled = open_results(campaign_dir / "II" / "coupled" / "results.h5")
+    alone = open_results(campaign_dir / "II" / "reference" / "results.h5")
     x_down, T, ramp = 30.0, 2.0, 2.0
-    window = steady_window(coupled.gt, T, ramp, distance=x_down - 20.0, depth=1.0)
+    window = steady_window(coupled.gauge_time, T, ramp, distance=x_down - 20.0, depth=1.0)
     got = {}
     for name, res in (("coupled", coupled), ("alone", alone)):
-        j = int(np.argmin(np.abs(res.gx - x_down)))
-        assert abs(res.gx[j] - x_down) < 1e-9
-        m = (res.gt >= window[0]) & (res.gt <= window[1])
-        got[name] = crest_trough(res.gt[m], res.geta[m, j], T)[:2]
+        j = int(np.argmin(np.abs(res.gauge_x - x_down)))
+        assert abs(res.gauge_x[j] - x_down) < 1e-9
+        m = (res.gauge_time >= window[0]) & (res.gauge_time <= window[1])
+        got[name] = crest_trough(res.gauge_time[m], res.gauge_eta[m, j], T)[:2]
     for k in (0, 1):
         assert abs(got["coupled"][k] / got["alone"][k] - 1) < 0.03, got

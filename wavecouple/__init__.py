@@ -78,12 +78,6 @@ def open_results(path):
     """A results.h5 (or its run folder) read as far as it goes: status, scene, gauges (``gauge_time`` s,
     ``gauge_x`` m, ``gauge_eta`` m), zones (time, x, eta_sph, eta, bodies) — :class:`RunData`; problems in
     ``.notes``."""
-    from wavecouple.services.broker.report import load_results
+    from wavecouple.services.broker.results import open_results as _open
 
-    p = Path(path)
-    if p.is_dir():
-        p = p / "results.h5"
-    notes: list[str] = []
-    data = load_results(p, notes)
-    data.notes = notes
-    return data
+    return _open(path)

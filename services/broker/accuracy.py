@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from .interface import smoothing_length
+from wavecouple.services.coupling.interface import smoothing_length
 
 __all__ = ["crest_trough", "steady_window", "group_velocity", "acc_percent", "acc_h", "effective_source", "SOURCE_CHI",
            "smoothing_length", "DEFAULT_START_EXTRA_PERIODS", "DEFAULT_FIT_HALFWIDTH"]
@@ -197,7 +197,8 @@ def _local_extremum(t: np.ndarray, y: np.ndarray, i: int, k: int, sign: float) -
 
 
 def crest_trough(t, eta, period: float, window: tuple[float, float] | None = None, *,
-                 fit_halfwidth: float = DEFAULT_FIT_HALFWIDTH) -> tuple[float, float, int]:
+                 fit_halfwidth: float = DEFAULT_FIT_HALFWIDTH, last_periods: int | None = None,
+                 refine: bool = True) -> tuple[float, float, int]:
     """Mean crest and mean trough elevations (m from SWL) and the number of waves used.
 
     ``t`` (s, increasing), ``eta`` (m) a surface-elevation record, ``period`` T (s),
@@ -224,11 +225,20 @@ def crest_trough(t, eta, period: float, window: tuple[float, float] | None = Non
     Crest and trough are measured from the still-water level (η = 0), not from
     the mean.
     Returns (nan, nan, 0) when no complete wave lies in the window.
+
+    ``last_periods`` = n delimits the waves otherwise, for a record known to be periodic (a far field
+    alone, a steady regular wave): the last n whole periods before the window's end (default the
+    record's), one maximum and one minimum in each, each from the parabola through the extreme sample
+    and its two neighbours (``refine``; the sample itself without it: the sampled maximum is low by
+    O(dt²), ~0.2 % for a steep crest at T/dt = 40); raises ValueError when the record is shorter.
     """
     t = np.asarray(t, dtype=float)
     y = np.asarray(eta, dtype=float)
     if t.shape != y.shape or t.ndim != 1:
         raise ValueError(f"crest_trough: t and eta must be 1-D of one length, got {t.shape}, {y.shape}")
+    if last_periods is not None:
+        return _crest_trough_of_periods(t, y, period, int(last_periods),
+                                        float(t[-1]) if window is None else float(window[1]), refine)
     ok = np.isfinite(t) & np.isfinite(y)
     if window is not None:
         ok &= (t >= window[0]) & (t <= window[1])
@@ -260,3 +270,30 @@ def crest_trough(t, eta, period: float, window: tuple[float, float] | None = Non
     if not crests:
         return float("nan"), float("nan"), 0
     return float(np.mean(crests)), float(np.mean(troughs)), len(crests)
+
+
+def _vertex(y: np.ndarray, i: int) -> float:
+    """Extremum of the parabola through samples i−1, i, i+1 of ``y`` (or y[i] at an end)."""
+    if i <= 0 or i >= y.size - 1:
+        return float(y[i])
+    ym, y0, yp = y[i - 1], y[i], y[i + 1]
+    den = ym - 2.0 * y0 + yp
+    if den == 0.0:
+        return float(y0)
+    return float(y0 - (yp - ym) ** 2 / (8.0 * den))
+
+
+def _crest_trough_of_periods(t: np.ndarray, y: np.ndarray, period: float, n_periods: int, t_end: float,
+                             refine: bool) -> tuple[float, float, int]:
+    """:func:`crest_trough` with ``last_periods``: one maximum and one minimum per period window."""
+    eps = 1e-9 * period
+    cr, tr = [], []
+    for n in range(n_periods):
+        m = np.flatnonzero((t > t_end - (n + 1) * period + eps) & (t <= t_end - n * period + eps))
+        if m.size == 0:
+            raise ValueError("record shorter than n_periods")
+        imax = m[np.argmax(y[m])]
+        imin = m[np.argmin(y[m])]
+        cr.append(_vertex(y, imax) if refine else y[imax])
+        tr.append(_vertex(y, imin) if refine else y[imin])
+    return float(np.mean(cr)), float(np.mean(tr)), n_periods

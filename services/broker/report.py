@@ -1,4 +1,4 @@
-"""The run report: ``report.md`` and PNG plots next to ``results.h5`` (DESIGN §5).
+"""The run report: ``report.md`` and PNG plots next to ``results.h5`` (docs/architecture.md).
 
 :func:`write_report` reads a run folder's ``results.h5`` and writes
 
@@ -26,149 +26,16 @@ from __future__ import annotations
 import json
 import math
 import traceback
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from .accuracy import acc_h, acc_percent, crest_trough, steady_window
-from .interface import relax_weights, smoothing_length
+from .results import RunData, ZoneData, open_results
+from wavecouple.services.coupling.interface import relax_weights, smoothing_length
 
-__all__ = ["write_report", "load_results"]
-
-
-# --------------------------------------------------------------------------- reading
-
-
-@dataclass
-class ZoneData:
-    name: str
-    time: np.ndarray
-    x: np.ndarray
-    eta_sph: np.ndarray | None = None
-    eta: np.ndarray | None = None
-    eta_ff: np.ndarray | None = None
-    attrs: dict[str, Any] = field(default_factory=dict)
-    bodies: dict[str, np.ndarray] = field(default_factory=dict)
-    snapshot: tuple[np.ndarray, np.ndarray] | None = None
-
-
-@dataclass
-class RunData:
-    path: Path
-    status: str = "failed: results.h5 unreadable"
-    scene: dict[str, Any] = field(default_factory=dict)
-    version: str = "?"
-    wall_time_s: float | None = None
-    gauge_time: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    gauge_x: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    gauge_eta: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
-    zones: dict[str, ZoneData] = field(default_factory=dict)
-    farfield_path: str = ""
-    farfield_path_reason: str = ""
-    notes: list[str] = field(default_factory=list)
-
-
-def _s(v) -> str:
-    return v.decode() if isinstance(v, bytes) else str(v)
-
-
-def _arr(grp, name, notes, where):
-    try:
-        if name not in grp:
-            return None
-        return np.asarray(grp[name][()], dtype=float)
-    except Exception as e:  # noqa: BLE001 - a damaged dataset must not stop the report
-        notes.append(f"{where}/{name}: unreadable ({type(e).__name__}: {e})")
-        return None
-
-
-def _trim(time: np.ndarray | None, *series: np.ndarray | None) -> tuple[np.ndarray, list]:
-    """Common finished steps: the shortest length, then drop trailing steps that are NaN
-    everywhere (pre-allocated rows of a run killed before writing them)."""
-    if time is None:
-        time = np.zeros(0)
-    n = time.shape[0]
-    for s in series:
-        if s is not None:
-            n = min(n, s.shape[0])
-    ok = np.isfinite(time[:n])
-    for s in series:
-        if s is not None and s.ndim > 1 and s.shape[1] > 0:
-            ok &= np.any(np.isfinite(s[:n].reshape(n, -1)), axis=1)
-    while n > 0 and not ok[n - 1]:
-        n -= 1
-    return time[:n], [None if s is None else s[:n] for s in series]
-
-
-def load_results(path: Path, notes: list[str]) -> RunData:
-    """Read a results.h5 as far as it goes; problems are appended to ``notes``."""
-    import h5py
-
-    run = RunData(path=Path(path))
-    if not run.path.exists():
-        run.status = f"failed: {run.path.name} not found"
-        notes.append(f"{run.path}: not found")
-        return run
-    try:
-        f = h5py.File(run.path, "r", locking=False)
-    except Exception as e:  # noqa: BLE001
-        run.status = f"failed: {run.path.name} unreadable ({type(e).__name__})"
-        notes.append(f"{run.path}: cannot be opened ({type(e).__name__}: {e})")
-        return run
-    with f:
-        a = f.attrs
-        run.status = _s(a.get("status", "failed: no status attribute (run stopped before writing it)"))
-        run.version = _s(a.get("version", "?"))
-        run.farfield_path = _s(a.get("farfield_path", ""))
-        run.farfield_path_reason = _s(a.get("farfield_path_reason", ""))
-        try:
-            run.wall_time_s = float(a["wall_time_s"]) if "wall_time_s" in a else None
-        except (TypeError, ValueError):
-            run.wall_time_s = None
-        if "scene" in a:
-            try:
-                run.scene = json.loads(_s(a["scene"]))
-            except (TypeError, ValueError) as e:
-                notes.append(f"scene attribute is not valid JSON ({e})")
-        else:
-            notes.append("no scene stored in results.h5")
-        if "gauges" in f:
-            g = f["gauges"]
-            t = _arr(g, "time", notes, "/gauges")
-            x = _arr(g, "x", notes, "/gauges")
-            eta = _arr(g, "eta", notes, "/gauges")
-            if t is not None and x is not None and eta is not None and eta.ndim == 2 and eta.shape[1] == x.size:
-                run.gauge_x = x
-                run.gauge_time, (run.gauge_eta,) = _trim(t, eta)
-            elif t is not None or eta is not None:
-                notes.append("/gauges: time, x, eta missing or of inconsistent shapes")
-        if "zones" in f:
-            for name, zg in f["zones"].items():
-                t = _arr(zg, "time", notes, f"/zones/{name}")
-                x = _arr(zg, "x", notes, f"/zones/{name}")
-                if x is None:
-                    notes.append(f"/zones/{name}: no x (x_req) dataset")
-                    x = np.zeros(0)
-                series = [_arr(zg, k, notes, f"/zones/{name}") for k in ("eta_sph", "eta", "eta_ff")]
-                series = [s if (s is not None and s.ndim == 2 and s.shape[1] == x.size) else None for s in series]
-                tt, (es, e, eff) = _trim(t, *series)
-                z = ZoneData(name=name, time=tt, x=x, eta_sph=es, eta=e, eta_ff=eff,
-                             attrs={k: (v.item() if hasattr(v, "item") else _s(v)) for k, v in zg.attrs.items()})
-                if "bodies" in zg:
-                    for bi, bg in zg["bodies"].items():
-                        p = _arr(bg, "position", notes, f"/zones/{name}/bodies/{bi}")
-                        if p is not None and p.ndim == 2 and p.shape[1] >= 2:
-                            n = min(p.shape[0], tt.size) if tt.size else p.shape[0]
-                            z.bodies[bi] = p[:n]
-                if "snapshot" in zg:
-                    sx = _arr(zg["snapshot"], "x", notes, f"/zones/{name}/snapshot")
-                    sz = _arr(zg["snapshot"], "z", notes, f"/zones/{name}/snapshot")
-                    if sx is not None and sz is not None and sx.shape == sz.shape:
-                        z.snapshot = (sx, sz)
-                run.zones[name] = z
-    return run
+__all__ = ["write_report"]
 
 
 # --------------------------------------------------------------------------- scene helpers
@@ -232,7 +99,8 @@ class _Theory:
                 return None
         return self.cache[d]
 
-    def crest_trough(self, x: float) -> tuple[float, float] | None:
+    def extremes(self, x: float) -> tuple[float, float] | None:
+        """The theory's crest and trough (m from SWL) at x, None when it has none."""
         wv = self.at(x)
         if wv is None:
             return None
@@ -268,7 +136,7 @@ def _row(label: str, x: float, t: np.ndarray, eta: np.ndarray, scene: dict, theo
         return row
     c, tr, n = crest_trough(t, eta, float(theory.period), window=win)
     row.update(crest=c, trough=tr, n_waves=n)
-    ct = theory.crest_trough(x)
+    ct = theory.extremes(x)
     if ct is not None and n > 0:
         row.update(crest_theory=ct[0], trough_theory=ct[1],
                    crest_acc=float(acc_percent(c, ct[0])), trough_acc=float(acc_percent(tr, ct[1])))
@@ -492,15 +360,14 @@ def write_report(out_dir: Path, *, reference: Path | None = None) -> Path:
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    notes: list[str] = []
-    run = load_results(out_dir / "results.h5", notes)
+    run = open_results(out_dir / "results.h5")
+    notes = run.notes
     if reference is None and (out_dir / "reference" / "results.h5").exists():
         reference = out_dir / "reference" / "results.h5"
     ref = None
     if reference is not None:
-        rnotes: list[str] = []
-        ref = load_results(Path(reference), rnotes)
-        notes.extend(f"reference: {n}" for n in rnotes)
+        ref = open_results(Path(reference))
+        notes.extend(f"reference: {n}" for n in ref.notes)
         if ref.gauge_x.size == 0:
             ref = None
     scene = run.scene

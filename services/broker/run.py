@@ -4,7 +4,9 @@
   127.0.0.1 inside the broker, starts the far field and one near field per zone as child
   processes, drives the run with a progress bar, writes ``results.h5`` and then the report,
   and stops every child it started on success, failure or Ctrl-C.
-* :func:`serve` — ``wavecouple serve {broker,farfield,nearfield}``: one service on any host.
+* :func:`serve_broker` — ``wavecouple serve broker``: the broker alone, on any host (the per-role
+  dispatch of ``wavecouple serve`` is :func:`wavecouple.services.serve.serve`; the broker starts the
+  solvers only as processes, never imports them: tests/test_architecture.py).
 """
 from __future__ import annotations
 
@@ -21,9 +23,9 @@ from wavecouple.schemas.messages import Shutdown
 from wavecouple.services import BLAS_THREADS
 from wavecouple.services import __version__
 from wavecouple.services.broker.lockstep import checkpoint, form_run, initial_state, resume_files, run_lockstep
-from wavecouple.services.broker.protocol import BrokerLink, RunFailed, log
-from wavecouple.services.broker.results import open_results
-from wavecouple.services.transport import Link, open_router
+from wavecouple.services.protocol import BrokerLink, RunFailed, log
+from wavecouple.services.broker.results import open_writer
+from wavecouple.services.transport import Link, open_router, open_serving_router
 
 
 def new_run_id() -> str:
@@ -89,7 +91,7 @@ def broker_main(link: Link, scene, run_id: str, out_dir: Path, *, progress: bool
         zones = {z.name: dict(x=z.x_req, nbodies=z.nbodies, nlayers=(len(z.layer_z["left"]), len(z.layer_z["right"])))
                  for z in plan.zones.values()}
         try:
-            results = open_results(out_dir / "results.h5", scene_json=plan.scene_json, version=__version__,
+            results = open_writer(out_dir / "results.h5", scene_json=plan.scene_json, version=__version__,
                                    run_id=run_id, mode=plan.mode, gauges_x=plan.gauges, zones=zones,
                                    resume_step=None if resumed is None else resumed.step,
                                    attrs=dict(farfield_path=plan.farfield_path,
@@ -102,7 +104,7 @@ def broker_main(link: Link, scene, run_id: str, out_dir: Path, *, progress: bool
             log(f"resumed from {resume} at step {state.step} (t = {state.t:g} s)")
         else:
             state = initial_state(plan)
-        import wavecouple.services.broker.interface  # noqa: F401 - its scipy import is not the first step's wall time
+        import wavecouple.services.coupling.interface  # noqa: F401 - its scipy import is not the first step's wall time
         bar.t0 = time.perf_counter()
         run_lockstep(bl, plan, state, results, progress=bar, checkpoint_at=checkpoint_at)
         status, ok = "complete", True
@@ -203,7 +205,7 @@ class Children:
 
 
 def service_argv(role: str, zone: str | None, endpoint: str, run_id: str, factory: str | None = None) -> list[str]:
-    argv = [f"services.{role}.service", "--connect", endpoint, "--run-id", run_id, "--wait", "120"]
+    argv = [f"wavecouple.services.{role}.service", "--connect", endpoint, "--run-id", run_id, "--wait", "120"]
     if zone is not None:
         argv += ["--zone", zone]
     if factory:
@@ -276,56 +278,32 @@ def run_scene(scene, out_dir: Path, *, progress: bool = True, listen: str | None
     return 0
 
 
-def serve(role: str, *, zone: str | None = None, connect: list[str] | None = None, listen: list[str] | None = None,
-          zenoh_config: str | None = None, run_id: str | None = None, scene=None, out_dir: Path | str = "out",
-          progress: bool = True, report: bool = True, factory: str | None = None) -> int:
-    """``wavecouple serve ROLE``: run one service on this host.
+def serve_broker(scene, *, connect: list[str] | None = None, listen: list[str] | None = None,
+                 zenoh_config: str | None = None, run_id: str | None = None, out_dir: Path | str = "out",
+                 progress: bool = True, report: bool = True) -> int:
+    """``wavecouple serve broker``: the broker alone (the services are started elsewhere).
 
-    * broker: needs ``scene`` (a Scene or a path to a scene TOML); opens a router listening on
-      ``listen`` (default ``tcp/0.0.0.0:7447``) and, if given, connects to ``connect``; waits for the
-      services (scene.coupling.timeout_s), runs, writes ``out_dir/results.h5`` and the report.
-    * farfield / nearfield (``zone`` required): connect to the broker at ``connect``; join the run
-      ``run_id`` or the first broker that announces one.
+    ``scene``: a Scene or a path to a scene TOML/JSON.  Opens a router listening on ``listen``
+    (default ``tcp/0.0.0.0:7447``) and, if given, connected to ``connect``; waits for the services
+    (scene.coupling.timeout_s), runs, writes ``out_dir/results.h5`` and the report.
     """
-    connect, listen = list(connect or []), list(listen or [])
-    if role == "broker":
-        if scene is None:
-            print("serve broker: a scene is required", file=sys.stderr)
-            return 2
-        if isinstance(scene, (str, Path)):
-            scene = load_any_scene(scene)
-        from wavecouple.services.transport import make_config
-        import zenoh
-        if not listen and not zenoh_config:
-            listen = ["tcp/0.0.0.0:7447"]
-        session = zenoh.open(make_config("router", listen=listen, connect=connect, config_file=zenoh_config))
-        link = Link(session)
-        rid = run_id or new_run_id()
-        log(f"run {rid}: listening on {listen or 'the endpoints of ' + str(zenoh_config)}; waiting for the services")
-        try:
-            ok, reason = broker_main(link, scene, rid, Path(out_dir), progress=progress)
-        finally:
-            link.close()
-        print(f"wavecouple serve broker: {reason}", file=sys.stderr)
-        if ok and report:
-            _write_report(Path(out_dir))
-        return 0 if ok else 1
-    if not connect and not zenoh_config:
-        print(f"serve {role}: --connect ENDPOINT (the broker's router) or --zenoh-config FILE is required",
-              file=sys.stderr)
+    if scene is None:
+        print("serve broker: a scene is required", file=sys.stderr)
         return 2
-    if role == "farfield":
-        from wavecouple.services.farfield.service import serve as ff_serve
-        return ff_serve(connect=connect, listen=listen, zenoh_config=zenoh_config, run_id=run_id, factory=factory)
-    if role == "nearfield":
-        if not zone:
-            print("serve nearfield: --zone NAME is required", file=sys.stderr)
-            return 2
-        from wavecouple.services.nearfield.service import serve as nf_serve
-        return nf_serve(zone=zone, connect=connect, listen=listen, zenoh_config=zenoh_config, run_id=run_id,
-                        factory=factory)
-    print(f"serve: unknown role {role!r} (broker, farfield, nearfield)", file=sys.stderr)
-    return 2
+    if isinstance(scene, (str, Path)):
+        scene = load_any_scene(scene)
+    session, listen = open_serving_router(listen=listen, connect=connect, config_file=zenoh_config)
+    link = Link(session)
+    rid = run_id or new_run_id()
+    log(f"run {rid}: listening on {listen or 'the endpoints of ' + str(zenoh_config)}; waiting for the services")
+    try:
+        ok, reason = broker_main(link, scene, rid, Path(out_dir), progress=progress)
+    finally:
+        link.close()
+    print(f"wavecouple serve broker: {reason}", file=sys.stderr)
+    if ok and report:
+        _write_report(Path(out_dir))
+    return 0 if ok else 1
 
 
 def load_any_scene(path, overrides=None):
@@ -363,8 +341,8 @@ def main(argv: list[str] | None = None) -> int:
     scene = load_any_scene(a.scene, a.set)
     fac = {"farfield": "wavecouple.services.broker.fakes:farfield", "nearfield": "wavecouple.services.broker.fakes:nearfield"} if a.fake else None
     if a.serve:  # the broker alone, as `wavecouple serve broker`: services are started by someone else
-        return serve("broker", scene=scene, listen=[a.listen] if a.listen else None, out_dir=a.out,
-                     progress=not a.no_progress, report=not a.no_report)
+        return serve_broker(scene, listen=[a.listen] if a.listen else None, out_dir=a.out,
+                            progress=not a.no_progress, report=not a.no_report)
     cps = {n: Path(a.out) / f"checkpoint-{n}" for n in a.checkpoint_at}
     return run_scene(scene, Path(a.out), progress=not a.no_progress, listen=a.listen, report=not a.no_report,
                      factories=fac, checkpoint_at=cps or None, resume=Path(a.resume) if a.resume else None)

@@ -8,7 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-SIDES = ("left", "right")
+from wavecouple.schemas.messages import SIDES
+from wavecouple.services.coupling.step import Layers
 
 
 @dataclass
@@ -30,6 +31,12 @@ class BrokerState:
     def uprev(self, zone: str, side: str) -> np.ndarray | None:
         v = self.u_prev.get(zone, {}).get(side)
         return None if v is None else np.asarray(v, float)
+
+    def layers(self) -> Layers:
+        """The layers at time t, as the coupling step takes them."""
+        return Layers(disp={z: {s: self.disp(z, s) for s in SIDES} for z in self.displacement},
+                      u_prev={z: {s: np.asarray(v, float) for s, v in sides.items() if v is not None}
+                              for z, sides in self.u_prev.items()})
 
     def set_layers(self, zone: str, disp: dict[str, np.ndarray], u: dict[str, np.ndarray]) -> None:
         self.displacement[zone] = {s: np.asarray(disp[s], float).tolist() for s in SIDES}

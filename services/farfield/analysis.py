@@ -1,5 +1,5 @@
-"""Analysis of wave-flume records: incident/reflected separation, crest and
-trough statistics, gauge recording, the discrete dispersion and the RK4
+"""Analysis of wave-flume records: incident/reflected separation, gauge recording (crests and
+troughs: :func:`wavecouple.services.broker.accuracy.crest_trough`), the discrete dispersion and the RK4
 time-step limit of the far field.
 
 Reflection analysis: least-squares separation of incident and reflected
@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["separate_incident_reflected", "reflection_coefficient", "crest_trough",
+__all__ = ["separate_incident_reflected", "reflection_coefficient",
            "record_gauges", "dtn_matrix", "rk4_dt_limit"]
 
 
@@ -96,40 +96,6 @@ def reflection_coefficient(t, eta_at_gauges, x_gauges, depth: float, period: flo
     EI = np.sum(np.abs(ZI[used]) ** 2)
     ER = np.sum(np.abs(ZR[used]) ** 2)
     return float(np.sqrt(ER / EI))
-
-
-def _vertex(y: np.ndarray, i: int) -> float:
-    """Extremum of the parabola through samples i−1, i, i+1 of ``y`` (or y[i] at an end)."""
-    if i <= 0 or i >= y.size - 1:
-        return float(y[i])
-    ym, y0, yp = y[i - 1], y[i], y[i + 1]
-    den = ym - 2.0 * y0 + yp
-    if den == 0.0:
-        return float(y0)
-    return float(y0 - (yp - ym) ** 2 / (8.0 * den))
-
-
-def crest_trough(t, eta, period: float, n_periods: int = 5, t_end: float | None = None,
-                 refine: bool = True):
-    """Mean crest and mean trough (m from SWL) of the record ``eta(t)`` over the
-    last ``n_periods`` whole periods before ``t_end`` (default: the end), one
-    maximum and one minimum per period window; ``refine``: each extremum from
-    the parabola through the extreme sample and its neighbours (removes the
-    O(dt²) bias of the sampled maximum, ~0.2 % for a steep crest at T/dt = 40)."""
-    t = np.asarray(t, float)
-    eta = np.asarray(eta, float)
-    te = t[-1] if t_end is None else float(t_end)
-    eps = 1e-9 * period
-    cr, tr = [], []
-    for n in range(n_periods):
-        m = np.flatnonzero((t > te - (n + 1) * period + eps) & (t <= te - n * period + eps))
-        if m.size == 0:
-            raise ValueError("record shorter than n_periods")
-        imax = m[np.argmax(eta[m])]
-        imin = m[np.argmin(eta[m])]
-        cr.append(_vertex(eta, imax) if refine else eta[imax])
-        tr.append(_vertex(eta, imin) if refine else eta[imin])
-    return float(np.mean(cr)), float(np.mean(tr))
 
 
 def record_gauges(ff, t_end: float, x_gauges, every: int = 1):

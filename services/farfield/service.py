@@ -3,7 +3,7 @@
 ``python -m wavecouple.services.farfield.service --connect tcp/HOST:7447`` (or ``wavecouple serve farfield``).
 The scene comes from the broker's Configure: a service host needs no scene file.
 
-Per step n (DESIGN.md §2): Step(n, t_n, points) → sample u, w at the layers' points (t_n) →
+Per step n (docs/architecture.md): Step(n, t_n, points) → sample u, w at the layers' points (t_n) →
 RK4 step → sample again (t_{n+1}), η and Φ̃ at every zone's x_req, η at the gauges →
 FarfieldState.  In two-way mode the Feedback of step n is applied before Step n+1 is taken
 (a Step that arrives first waits for it).
@@ -18,7 +18,7 @@ import numpy as np
 from wavecouple.schemas.messages import (Checkpoint, CheckpointDone, Configure, FarfieldReady, FarfieldState, Feedback,
                               Shutdown, Step, Surface, Velocities)
 from wavecouple.services import __version__
-from wavecouple.services.broker.protocol import RunFailed, ServiceLink, load_factory, run_service, service_argparser
+from wavecouple.services.protocol import RunFailed, ServiceLink, load_factory, run_service, service_argparser
 
 DEFAULT_FACTORY = "wavecouple.services.farfield.build:farfield_from_scene"
 

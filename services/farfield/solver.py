@@ -43,20 +43,9 @@ from .operators import SigmaLaplace, gmres_solve
 from .path import PathChoice, choose_path
 from .relaxation import RelaxationZone, ramp_factor, ramp_square_integral
 
-__all__ = ["FarField", "courant_dt_limit", "bernoulli_constant"]
+__all__ = ["FarField", "bernoulli_constant"]
 
 _SOLVERS = ("auto", "direct", "gmres", "linear", "nonlinear")
-
-
-def courant_dt_limit(dx: float, g: float = 9.81, safety: float = 0.5) -> float:
-    """The scene validator's time-step rule (s): ``safety`` · 2.83 · sqrt(dx/(π g)).
-
-    2.83 ≈ 2√2 is RK4's stability limit on the imaginary axis; sqrt(g π/dx)
-    the deep-water frequency of the shortest resolved wave (k = π/dx).
-    Measured limits (bench/farfield_stability.py, RESULTS_farfield.md) are
-    above the ``safety = 1`` value for orders 2, 4 and 6, so 0.5 is safe.
-    """
-    return safety * 2.83 * np.sqrt(dx / (np.pi * g))
 
 
 def bernoulli_constant(wave, g: float = 9.81, nx: int = 64, nt: int = 16) -> float:

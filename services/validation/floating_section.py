@@ -233,7 +233,9 @@ def scene_data(preset: str, period: float, extra: list[str] | None = None) -> tu
     MODEL_WINDOW_PERIODS whole periods after the front, the ramp and MODEL_SETTLE_PERIODS, the reflection gauges
     and the gauge at the body added; ``extra``: further "key=value" overrides (as --set)."""
     from wavecouple.schemas.scene import apply_overrides, parse_set, read_scene_dict
-    from wavecouple.services.broker.validate import effective_source, reflection_gauges
+    from wavecouple.services.broker.accuracy import effective_source
+
+    from .presets import reflection_gauges
 
     if preset not in SCENES:
         raise ValueError(f"unknown preset {preset!r}: expected one of {', '.join(SCENES)}")
@@ -260,7 +262,7 @@ def scene_data(preset: str, period: float, extra: list[str] | None = None) -> tu
 def model_window(data: dict, t_end: float) -> tuple[float, float]:
     """The model's window (s): the last whole periods of the record after the front's arrival at the body (from
     the generation zone's effective source at c_g) + the ramp + MODEL_SETTLE_PERIODS; at least two."""
-    from wavecouple.services.broker.validate import effective_source
+    from wavecouple.services.broker.accuracy import effective_source
 
     T = float(data["wave"]["period"])
     xb = float(data["zones"][0]["bodies"][0]["x"])
@@ -272,27 +274,27 @@ def model_window(data: dict, t_end: float) -> tuple[float, float]:
 
 
 def _gauge(res, x: float) -> int:
-    return int(np.argmin(np.abs(np.asarray(res.gx) - x)))
+    return int(np.argmin(np.abs(np.asarray(res.gauge_x) - x)))
 
 
 def analyse_period(data: dict, coupled, alone, tank=None) -> dict:
     """Model against tank and linear theory at one period, from the coupled run's and the far-field-alone run's
-    results (validate.Results)."""
-    from wavecouple.services.broker.validate import reflection_analysis
+    results (:class:`wavecouple.services.broker.results.RunData`)."""
+    from .analysis import reflection_analysis
 
     T = float(data["wave"]["period"])
     zone = data["zones"][0]
     body = zone["bodies"][0]
     xb = float(body["x"])
     zd = coupled.zones.get(zone["name"])
-    if zd is None or not zd.get("bodies"):
+    if zd is None or not zd.bodies:
         raise ValueError(f"the coupled run has no body record (status {coupled.status})")
-    pos = next(iter(zd["bodies"].values()))
-    tb = zd["time"][:pos.shape[0]]
+    pos = next(iter(zd.bodies.values()))
+    tb = zd.time[:pos.shape[0]]
     pos = pos[:tb.size]
     win = model_window(data, float(tb[-1]))
     ia = _gauge(alone, xb)
-    inc = first_harmonic(alone.gt, alone.geta[:, ia], T, win)
+    inc = first_harmonic(alone.gauge_time, alone.gauge_eta[:, ia], T, win)
     a_i = inc["amp"]
     h = first_harmonic(tb, pos[:, 1], T, win)
     r = first_harmonic(tb, pos[:, 2], T, win)
@@ -308,19 +310,19 @@ def analyse_period(data: dict, coupled, alone, tank=None) -> dict:
     # the zone's reflection upstream (3-gauge separation, against the far field alone) and transmission
     zx = (float(zone["x"][0]), float(zone["x"][1]))
     gen = data["farfield"].get("generation")
-    up = [x for x in coupled.gx if x < zx[0] and (gen is None or x > float(gen[0]))][-3:]
+    up = [x for x in coupled.gauge_x if x < zx[0] and (gen is None or x > float(gen[0]))][-3:]
     if len(up) == 3:
         try:
             iu = [_gauge(coupled, x) for x in up]
-            rr = reflection_analysis(coupled.gt, coupled.geta[:, iu], np.asarray(up), DEPTH, T, win[0],
-                                     eta_ref=alone.geta[:, iu], t_ref=alone.gt)
+            rr = reflection_analysis(coupled.gauge_time, coupled.gauge_eta[:, iu], np.asarray(up), DEPTH, T, win[0],
+                                     eta_ref=alone.gauge_eta[:, iu], t_ref=alone.gauge_time)
             out.update(Kr=rr["Kr"], Kr_alone=rr.get("Kr_ref"), incident_upstream=rr["a_I"])
         except ValueError as e:
             out.setdefault("notes", []).append(f"reflection: {e}")
     # the wave the body meets inside the zone: incident and reflected in the SPH surface between the upstream
     # relaxation and the body (the body's reflection leaves the zone through the relaxation only in part; what
     # the relaxation sends back adds to the incident wave)
-    xq, es = zd.get("x"), zd.get("eta_sph")
+    xq, es = zd.x, zd.eta_sph
     if xq is not None and es is not None:
         rl = float(zone.get("velocity_relaxation") or 0.3 * (zx[1] - zx[0]))
         sel = np.flatnonzero((xq >= zx[0] + max(rl, float(zone.get("relaxation", 0.5))) + 0.05)
@@ -328,18 +330,18 @@ def analyse_period(data: dict, coupled, alone, tank=None) -> dict:
         if sel.size >= 3:
             sel = sel[np.linspace(0, sel.size - 1, min(sel.size, 6)).round().astype(int)]
             try:
-                rs = reflection_analysis(zd["time"][:es.shape[0]], es[:, sel], xq[sel], DEPTH, T, win[0])
+                rs = reflection_analysis(zd.time[:es.shape[0]], es[:, sel], xq[sel], DEPTH, T, win[0])
                 out.update(incident_sph=rs["a_I"] / a_i, Kr_sph=rs["Kr"], x_sph=[float(xq[sel[0]]), float(xq[sel[-1]])])
             except ValueError as e:
                 out.setdefault("notes", []).append(f"SPH incident: {e}")
-    down = [x for x in coupled.gx if x > zx[1] + 0.25]
+    down = [x for x in coupled.gauge_x if x > zx[1] + 0.25]
     if down:
         xd = down[0]
         cg = _cg(T)
-        wd = (win[0] + (xd - xb) / cg, min(win[1] + (xd - xb) / cg, float(coupled.gt[-1])))
+        wd = (win[0] + (xd - xb) / cg, min(win[1] + (xd - xb) / cg, float(coupled.gauge_time[-1])))
         wd = (wd[1] - math.floor((wd[1] - wd[0]) / T + 1e-6) * T, wd[1])
-        ac = first_harmonic(coupled.gt, coupled.geta[:, _gauge(coupled, xd)], T, wd)["amp"]
-        aa = first_harmonic(alone.gt, alone.geta[:, _gauge(alone, xd)], T, wd)["amp"]
+        ac = first_harmonic(coupled.gauge_time, coupled.gauge_eta[:, _gauge(coupled, xd)], T, wd)["amp"]
+        aa = first_harmonic(alone.gauge_time, alone.gauge_eta[:, _gauge(alone, xd)], T, wd)["amp"]
         out.update(Kt=ac / aa, x_down=float(xd))
     out["linear"] = linear_reference(body, T, float(data["flume"]["depth"]))
     try:
@@ -363,7 +365,9 @@ def run_case(preset: str, out_dir, extra: list[str] | None = None, log=print, re
     """Run the case at ``preset`` (quick | fine | paper) into ``out_dir/FLOAT/T<period>/{coupled,alone}`` and
     compare with the tank (see the module doc).  Returns dict(ok, periods: {T: analysis}, wall_s, ...)."""
     from wavecouple.schemas.scene import validate_scene
-    from wavecouple.services.broker.validate import _run_scene, read_results, run_farfield_inprocess
+    from wavecouple.services.broker.results import open_results
+
+    from .campaign import run_case_scene, run_farfield_inprocess
 
     out_dir = Path(out_dir)
     cdir = out_dir / CASE
@@ -384,15 +388,15 @@ def run_case(preset: str, out_dir, extra: list[str] | None = None, log=print, re
             alone_scene, _ = validate_scene(alone_d, src)
             log(f"case {CASE}: T = {T} s, {src} (dp {data['zones'][0]['dp']} m, {data['run']['duration']} s)")
             rc_a, wall_a, why_a = run_farfield_inprocess(alone_scene, pdir / "alone", log, reuse)
-            rc_c, wall_c, why_c = _run_scene(scene, pdir / "coupled", log, reuse)
+            rc_c, wall_c, why_c = run_case_scene(scene, pdir / "coupled", log, reuse)
             res["walls"][key] = dict(alone_s=wall_a, coupled_s=wall_c)
             res["wall_s"] += wall_a + wall_c
             if rc_a or rc_c:
                 raise RuntimeError(f"run failed: far field alone rc {rc_a} {why_a}; coupled rc {rc_c} {why_c}")
-            cpl = read_results(pdir / "coupled" / "results.h5")
-            alone = read_results(pdir / "alone" / "results.h5")
+            cpl = open_results(pdir / "coupled" / "results.h5")
+            alone = open_results(pdir / "alone" / "results.h5")
             a = analyse_period(data, cpl, alone, tank=tank)
-            za = (cpl.zones.get(data["zones"][0]["name"]) or {}).get("attrs", {})
+            za = getattr(cpl.zones.get(data["zones"][0]["name"]), "attrs", {})
             a.update(dp=float(data["zones"][0]["dp"]), duration=float(data["run"]["duration"]), wall_coupled_s=wall_c,
                      particles=za.get("particles"), substeps=za.get("substeps"), sph=data["zones"][0].get("sph", {}))
             res["periods"][key] = a

@@ -112,7 +112,7 @@ def compare(model: dict[float, np.ndarray], measured: dict[float, dict[str, np.n
 def bar_scene(preset: str = "quick", extra: list[str] | None = None):
     """The shipped scene at the preset's resolution (``extra``: more ``key=value`` overrides)."""
     from wavecouple.schemas.scene import load_scene
-    from wavecouple.services.broker.validate import SCENES
+    from .presets import SCENES
 
     if preset not in PRESETS:
         raise ValueError(f"BAR: unknown preset {preset!r}; one of {', '.join(PRESETS)}")
@@ -122,7 +122,9 @@ def bar_scene(preset: str = "quick", extra: list[str] | None = None):
 
 def run_case(preset: str, out_dir: Path, extra: list[str] | None = None, log=print, reuse: bool = False) -> dict:
     """Run the far field over the bar at the preset's resolution and compare (module docstring)."""
-    from wavecouple.services.broker.validate import read_results, run_farfield_inprocess
+    from wavecouple.services.broker.results import open_results
+
+    from .campaign import run_farfield_inprocess
 
     scene = bar_scene(preset, extra)
     out = Path(out_dir) / "BAR"
@@ -132,20 +134,13 @@ def run_case(preset: str, out_dir: Path, extra: list[str] | None = None, log=pri
                wall_s=wall, status="complete" if rc == 0 else f"failed: {why}", ok=False)
     if rc != 0:
         return res
-    r = read_results(out / "results.h5")
-    rows = compare(model_harmonics(r.gt, r.geta, r.gx), measured_harmonics())
+    r = open_results(out / "results.h5")
+    rows = compare(model_harmonics(r.gauge_time, r.gauge_eta, r.gauge_x), measured_harmonics())
     held = [row for row in rows if row["holds"]]
     res.update(rows=rows, ok=bool(held) and all(row["within"] for row in held),
-               farfield_path=farfield_path_of(out / "results.h5"))
+               farfield_path=r.farfield_path)
     (out / "bar.json").write_text(json.dumps(res, indent=1))
     return res
-
-
-def farfield_path_of(path: Path) -> str:
-    import h5py
-
-    with h5py.File(path, "r", locking=False) as f:
-        return str(f.attrs.get("farfield_path", ""))
 
 
 def render(res: dict) -> list[str]:

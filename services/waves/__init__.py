@@ -13,19 +13,13 @@ from .base import FourierWave, WaveTheory
 from .linear import Airy, Jonswap, jonswap_spectrum, solve_dispersion
 from .stokes import (Stokes2, Stokes3, Stokes5, paper_eq7_eta, paper_eq8_amplitude,
                      paper_eq8_height, paper_eq11_eta)
+from .stream import StreamFunction
 
 THEORIES = ("airy", "stokes2", "stokes3", "stokes5", "stream", "jonswap")
 
 __all__ = ["make_wave", "WaveTheory", "FourierWave", "Airy", "Stokes2", "Stokes3", "Stokes5",
            "StreamFunction", "Jonswap", "solve_dispersion", "jonswap_spectrum", "paper_eq7_eta",
            "paper_eq8_height", "paper_eq8_amplitude", "paper_eq11_eta", "THEORIES"]
-
-
-def __getattr__(name):  # lazy: the stream-function solver imports raschii
-    if name == "StreamFunction":
-        from .stream import StreamFunction
-        return StreamFunction
-    raise AttributeError(name)
 
 
 def make_wave(*, theory: str, height: float, period: float, depth: float, g: float = 9.81,
@@ -68,7 +62,6 @@ def make_wave(*, theory: str, height: float, period: float, depth: float, g: flo
     if theory == "stokes5":
         return Stokes5(**common)
     if theory == "stream":
-        from .stream import StreamFunction
         return StreamFunction(n_fourier=n_fourier, **common)
     if theory == "jonswap":
         return Jonswap(gamma=gamma, seed=seed, n_components=n_components, f_range=f_range, order=order,

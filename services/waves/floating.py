@@ -1,6 +1,6 @@
 """Linear heave of a floating 2D section in finite depth: a radiation–diffraction reference.
 
-The WEC case (issue 6) compares two SPH models of one buoy; this module gives what linear potential
+The WEC case compares two SPH models of one buoy; this module gives what linear potential
 flow says of the same section, independently of SPH: added mass a, radiation damping b and the
 heave excitation force F per unit width, hence the heave response amplitude operator
 

@@ -20,7 +20,7 @@ from scipy.optimize import brentq
 from .base import FourierWave, WaveTheory, cosh_ratio, sinh_cosh_ratio
 from .second_order import CHUNK, BoundWaves, bernoulli_constant
 
-__all__ = ["solve_dispersion", "intrinsic_frequency", "Airy", "Jonswap", "jonswap_spectrum"]
+__all__ = ["solve_dispersion", "wavenumber", "intrinsic_frequency", "Airy", "Jonswap", "jonswap_spectrum"]
 
 
 def intrinsic_frequency(k, depth: float, g: float = 9.81):
@@ -43,6 +43,12 @@ def solve_dispersion(omega, depth: float, g: float = 9.81, current: float = 0.0)
     for i, w in enumerate(om):
         out[i] = _solve_one(w, depth, g, current)
     return out.reshape(np.shape(omega)) if np.ndim(omega) else float(out[0])
+
+
+def wavenumber(period: float, depth: float, g: float = 9.81) -> float:
+    """k (rad/m) of the linear wave of period ``period`` (s) on depth ``depth`` (m), no current:
+    :func:`solve_dispersion` at ω = 2π/T."""
+    return solve_dispersion(2.0 * np.pi / period, depth, g)
 
 
 def _solve_one(omega: float, d: float, g: float, U: float) -> float:

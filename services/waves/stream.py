@@ -1,5 +1,9 @@
 """Fenton stream-function waves (Rienecker & Fenton 1981; Fenton 1988), own Newton solver.
 
+Own, not raschii's ``FentonWave``: that one is given the wavelength and has no current (its period mode,
+a secant on L, is 50–350× slower on waves II–IV and leaves k off by up to 1e-8), while here the period T
+and the current U are equations of the one Newton system (at equal L the two agree to 1e-8 H).
+
 References
 ----------
 * M. M. Rienecker & J. D. Fenton (1981), *A Fourier approximation method for steady

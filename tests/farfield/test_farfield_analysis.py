@@ -4,7 +4,8 @@ records, crest/trough statistics, the RK4 dt limit of the scene validator."""
 import numpy as np
 import pytest
 
-from wavecouple.services.farfield.analysis import crest_trough, reflection_coefficient, rk4_dt_limit
+from wavecouple.services.broker.accuracy import crest_trough
+from wavecouple.services.farfield.analysis import reflection_coefficient, rk4_dt_limit
 from wavecouple.services.waves import solve_dispersion
 
 
@@ -42,7 +43,7 @@ def test_reflection_coefficient_singular_spacing_raises():
 def test_crest_trough_of_a_known_signal():
     t = np.arange(0, 40.0001, 0.01)
     eta = 0.04 * np.cos(np.pi * t) + 0.01 * np.cos(2 * np.pi * t)
-    c, tr = crest_trough(t, eta, 2.0)
+    c, tr, _ = crest_trough(t, eta, 2.0, last_periods=5)
     assert c == pytest.approx(0.05, abs=1e-6)
     assert tr == pytest.approx(eta.min(), abs=1e-6)
 
@@ -52,7 +53,8 @@ def test_documented_dt_rule_is_inside_the_linear_rk4_limit(order):
     """Eigenvalues of the still-water semi-discrete system (10 σ levels, dx 0.1 m,
     d 1 m and 0.3 m): the measured RK4 limit is ≥ 1.1 × 2.83·sqrt(dx/(πg)), so the
     validator's 0.5 × that keeps a ≥ 2.2× margin (measured 1.13–1.27×)."""
-    from wavecouple.services.farfield.solver import FarField, courant_dt_limit
+    from wavecouple.services.farfield.courant import courant_dt_limit
+    from wavecouple.services.farfield.solver import FarField
 
     for d in (1.0, 0.3):
         ff = FarField(length=10.0, dx=0.1, depth=d, levels=10, order=order, dt=0.01, solver="linear")

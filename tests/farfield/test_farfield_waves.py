@@ -7,7 +7,8 @@ of the absorbing zone (three-gauge Mansard & Funke separation) for wave II."""
 import numpy as np
 import pytest
 
-from wavecouple.services.farfield.analysis import crest_trough, record_gauges, reflection_coefficient
+from wavecouple.services.broker.accuracy import crest_trough
+from wavecouple.services.farfield.analysis import record_gauges, reflection_coefficient
 from wavecouple.services.farfield.solver import FarField
 from wavecouple.services.waves import make_wave
 
@@ -20,7 +21,7 @@ def run_flume(theory, H, T, d, initial, ramp=0.0, t_end=40.0, **kw):
     w = make_wave(theory=theory, height=H, period=T, depth=d)
     ff = FarField(depth=d, wave=w, ramp=ramp, initial=initial, **dict(FLUME, **kw))
     t, eta = record_gauges(ff, t_end, GAUGES)
-    c, tr = crest_trough(t, eta[:, 0], T)
+    c, tr, _ = crest_trough(t, eta[:, 0], T, last_periods=5)
     return w, ff, t, eta, c, tr
 
 
@@ -64,8 +65,8 @@ def test_waves_III_IV_stream_function(H, d):
     assert abs(tr / w.trough - 1) < 0.01
     assert abs((c - tr) / w.height - 1) < 0.002
     # stable, and the wave height at 22.5 m steady over the run: period 10 vs 20
-    c10, t10 = crest_trough(t, eta[:, 0], 2.0, n_periods=1, t_end=20.0)
-    c20, t20 = crest_trough(t, eta[:, 0], 2.0, n_periods=1, t_end=40.0)
+    c10, t10, _ = crest_trough(t, eta[:, 0], 2.0, (t[0], 20.0), last_periods=1)
+    c20, t20, _ = crest_trough(t, eta[:, 0], 2.0, (t[0], 40.0), last_periods=1)
     assert abs((c20 - t20) / (c10 - t10) - 1) < 0.01
 
 

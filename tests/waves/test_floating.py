@@ -190,7 +190,7 @@ def test_free_decay_rings_at_the_natural_period_and_the_radiation_damping():
     """Cummins' equation from the frequency-domain coefficients: the fitted decay has the natural period and
     radiation damping ratio of natural_period_dof within what a decay's frequency-dependent damping allows
     (measured with the default grid and panels: T −2.2 %, ζ −7 %; with this coarse one −2.5 %, −3.6 %)."""
-    from wavecouple.services.broker.validate import fit_decay
+    from wavecouple.services.waves.decay import fit_decay
     from wavecouple.services.waves.floating import free_decay, natural_period_dof
 
     tn, zeta = natural_period_dof(LAB, "heave", depth=0.6, panel=0.04)
