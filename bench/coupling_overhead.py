@@ -78,12 +78,12 @@ def main(argv=None) -> int:
           f"Python {platform.python_version()}; load average {os.getloadavg()[0]:.1f}")
     print(f"command: python bench/coupling_overhead.py --steps {a.steps} --zones {' '.join(map(str, a.zones))} "
           f"--modes {' '.join(a.modes)}\n")
-    print("| results writer | mode | zones | steps | overhead median (ms) | p99 (ms) | worst (ms) | "
-          "broker maths median (ms) | results append median (ms) |")
-    print("|---|---|---|---|---|---|---|---|---|")
-    for r in rows:
-        print(f"| {r['writer']} | {r['mode']} | {r['zones']} | {r['steps']} | {r['median']:.2f} | {r['p99']:.2f} | "
-              f"{r['worst']:.1f} | {r['broker_median']:.2f} | {r['write_median']:.2f} |")
+    from wavecouple.services.bench import markdown_table
+    print(markdown_table(
+        ["results writer", "mode", "zones", "steps", "overhead median (ms)", "p99 (ms)", "worst (ms)",
+         "broker maths median (ms)", "results append median (ms)"],
+        [[r["writer"], r["mode"], r["zones"], r["steps"], f"{r['median']:.2f}", f"{r['p99']:.2f}", f"{r['worst']:.1f}",
+          f"{r['broker_median']:.2f}", f"{r['write_median']:.2f}"] for r in rows]))
     return 0
 
 

@@ -67,12 +67,12 @@ def main(argv=None) -> int:
     rows = [run(order, a.duration, a.start) for order in (1, 2)]
     print(f"Gauge x = {GAUGE:g} m, t = {a.start:g}–{a.duration:g} s, long-wave band f < {0.5 / SEA['period']:g} Hz "
           f"(resolution {rows[0]['f_resolution']:.3f} Hz):")
-    print("| generation | Hm0 below 0.5 fp (mm) | target's, the bound long wave (mm) | free long wave: model − target "
-          "below 0.5 fp (mm) | Hm0 (mm) | target Hm0 (mm) | wall (s) |")
-    print("|---|---|---|---|---|---|---|")
-    for r in rows:
-        print(f"| wave.order = {r['order']} | {r['long_mm']:.2f} | {r['target_long_mm']:.2f} | {r['free_mm']:.2f} | "
-              f"{r['hm0_mm']:.1f} | {r['target_hm0_mm']:.1f} | {r['wall_s']:.0f} |")
+    from wavecouple.services.bench import markdown_table
+    print(markdown_table(
+        ["generation", "Hm0 below 0.5 fp (mm)", "target's, the bound long wave (mm)",
+         "free long wave: model − target below 0.5 fp (mm)", "Hm0 (mm)", "target Hm0 (mm)", "wall (s)"],
+        [[f"wave.order = {r['order']}", f"{r['long_mm']:.2f}", f"{r['target_long_mm']:.2f}", f"{r['free_mm']:.2f}",
+          f"{r['hm0_mm']:.1f}", f"{r['target_hm0_mm']:.1f}", f"{r['wall_s']:.0f}"] for r in rows]))
     return 0
 
 

@@ -33,7 +33,6 @@ from pathlib import Path
 import h5py
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
 
 from wavecouple.services.bench import parse_variants  # noqa: E402
 from wavecouple.services.validation.render import machine_description  # noqa: E402
@@ -135,15 +134,8 @@ def table(mode: str, rows: list[tuple[str, float, dict, dict]], lin: dict) -> li
 
 def write_section(mode: str, lines: list[str], command: str) -> None:
     """Replace this mode's block (between its markers) in bench/RESULTS_floating.md."""
-    start, end = f"<!-- decay-{mode} -->", f"<!-- /decay-{mode} -->"
-    text = RESULTS.read_text() if RESULTS.exists() else ""
-    block = "\n".join([start, f"Command: `{command}`", ""] + lines + [end])
-    if start in text and end in text:
-        a, b = text.index(start), text.index(end) + len(end)
-        text = text[:a] + block + text[b:]
-    else:
-        text = text.rstrip() + "\n\n" + block + "\n"
-    RESULTS.write_text(text)
+    from wavecouple.services.bench import replace_section
+    replace_section(RESULTS, f"decay-{mode}", "\n".join([f"Command: `{command}`", ""] + lines))
 
 
 def main(argv=None) -> int:

@@ -18,7 +18,6 @@ import sys
 import tempfile
 
 import h5py
-import numpy as np
 
 from wavecouple.services.nearfield.cases import run_case
 

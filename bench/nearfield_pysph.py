@@ -33,13 +33,11 @@ import math
 import os
 import re
 import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parent))
 
 G = 9.81
 H_COL = 2.0
@@ -136,21 +134,10 @@ def main(argv=None) -> int:
     text = "\n".join(lines)
     print(text)
     if not a.no_write:
-        _write(text)
+        from wavecouple.services.bench import replace_section
+        replace_section(HERE / "RESULTS_nearfield.md", "pysph", text,
+                        heading="### Against PySPH (same dam break, same dp, same machine)")
     return 0
-
-
-def _write(body: str) -> None:
-    """Replace (or append) the ``pysph`` section of bench/RESULTS_nearfield.md."""
-    path = HERE / "RESULTS_nearfield.md"
-    text = path.read_text()
-    start, end = "<!-- pysph -->", "<!-- /pysph -->"
-    block = f"{start}\n{body}\n{end}"
-    if start in text and end in text:
-        text = text[:text.index(start)] + block + text[text.index(end) + len(end):]
-    else:
-        text = text.rstrip() + "\n\n### Against PySPH (same dam break, same dp, same machine)\n\n" + block + "\n"
-    path.write_text(text)
 
 
 if __name__ == "__main__":

@@ -41,13 +41,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 PROBE_Z = (-0.15, -0.5, -0.85)   # box centres, fractions of the depth
 RAMP_S, DT_S = 2.0, 0.05          # the quick/fine presets' ramp; the coupling step
@@ -320,11 +318,9 @@ def main(argv=None) -> int:
         return 0
     base = dict(case=a.case, dp=a.dp, length=a.length, rate=a.rate, duration=a.duration, threads=a.threads,
                 zone_length=a.zone_length)
-    from wavecouple.services.bench import parse_variants
-    runs = parse_variants(a.variant, base=not a.no_base)
+    from wavecouple.services.bench import run_variants
     rows = []
-    for tag, kw in runs:
-        r = run(**{**base, **kw})
+    for tag, r in run_variants(a.variant, base, run, base=not a.no_base):
         rows.append((tag, r))
         print(f"{tag}: {json.dumps(r['stretches'])} height {r['height_centre_pct']:.1f} % ({r['wall_s']:.0f} s)",
               flush=True)

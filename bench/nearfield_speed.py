@@ -23,7 +23,6 @@ import time
 from pathlib import Path
 
 import numba
-import numpy as np
 
 from wavecouple.services.nearfield import NearField
 
@@ -101,21 +100,10 @@ def main(argv=None):
                    f"{r['wall'] * 1e3:.1f} | {r['psps'] / 1e6:.2f} | {r['cpu'] * 1e3:.1f} | "
                    f"{r['cpsps'] / 1e6:.2f} |")
     if not a.no_write:
-        _write(Path(a.out), "\n".join(txt).strip())
+        from wavecouple.services.bench import replace_section
+        replace_section(Path(a.out), "speed", "\n".join(txt).strip())
     print("\n".join(txt))
     return rows
-
-
-def _write(path: Path, body: str) -> None:
-    """Replace the ``speed`` section of the results file (append it when there is none): current figures only."""
-    text = path.read_text() if path.exists() else ""
-    start, end = "<!-- speed -->", "<!-- /speed -->"
-    block = f"{start}\n{body}\n{end}"
-    if start in text and end in text:
-        text = text[:text.index(start)] + block + text[text.index(end) + len(end):]
-    else:
-        text = text.rstrip() + "\n\n" + block + "\n"
-    path.write_text(text)
 
 
 if __name__ == "__main__":

@@ -34,14 +34,12 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
 import tempfile
 import time
 from pathlib import Path
 
 import h5py
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 
 def run(case="I", dp=0.04, periods=8.0, wavelengths=2, amplitude=None, threads=1, **nf_kw):
@@ -96,11 +94,9 @@ def main(argv=None) -> int:
     a = p.parse_args(argv)
     base = dict(case=a.case, dp=a.dp, periods=a.periods, wavelengths=a.wavelengths, amplitude=a.amplitude,
                 threads=a.threads)
-    from wavecouple.services.bench import parse_variants
-    runs = parse_variants(a.variant, base=not a.no_base)
+    from wavecouple.services.bench import run_variants
     rows = []
-    for tag, over in runs:
-        r = run(**{**base, **over})
+    for tag, r in run_variants(a.variant, base, run, base=not a.no_base):
         rows.append((tag, r))
         if a.out:   # after every run: a later failure keeps what was done
             Path(a.out).write_text(json.dumps([dict(tag=t, **v) for t, v in rows], indent=1))

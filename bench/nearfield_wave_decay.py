@@ -17,13 +17,10 @@ About 5 min per run at dp 0.05 m on one core (6340 particles, 16 s simulated).
 from __future__ import annotations
 
 import argparse
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 
 def run(dp=0.05, alpha=0.01, delta=0.1, visco_bound_factor=1.0, duration=16.0, threads=1, coefsound=10.0,

@@ -23,12 +23,9 @@ import argparse
 import json
 import os
 import platform
-import sys
 import time
 from pathlib import Path
 
-HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parent))
 
 
 PROFILE_X = (20.5, 21.0, 21.5, 22.0, 22.5, 23.0, 23.5, 24.0, 24.5)   # m, in the 20–25 m zone

@@ -3,7 +3,6 @@ replaced in place between HTML comment markers when its script runs again."""
 from __future__ import annotations
 
 import json
-import re
 from pathlib import Path
 from typing import Any, Callable
 
@@ -13,13 +12,16 @@ HEAD = ("# Validation benches\n\nWritten by bench/validation_*.py; the campaign 
 
 
 def write_section(name: str, body: str) -> Path:
-    text = RESULTS.read_text() if RESULTS.exists() else HEAD
-    start, end = f"<!-- {name} -->", f"<!-- /{name} -->"
-    block = f"{start}\n## {name}\n\n{body.rstrip()}\n{end}"
-    pat = re.compile(re.escape(start) + r".*?" + re.escape(end), re.S)
-    text = pat.sub(lambda _: block, text) if pat.search(text) else text.rstrip() + "\n\n" + block + "\n"
-    RESULTS.write_text(text)
-    return RESULTS
+    """Replace this script's section (``## name`` and ``body``) of bench/RESULTS_validation.md."""
+    from wavecouple.services.bench import replace_section
+    return replace_section(RESULTS, name, f"## {name}\n\n{body}", head=HEAD)
+
+
+def publish(name: str, lines: list[str]) -> int:
+    """Write ``lines`` as this script's section, print where and what; the script's exit code (0)."""
+    print(write_section(name, "\n".join(lines)))
+    print("\n".join(lines))
+    return 0
 
 
 def cached(path: Path, key: str, make: Callable[[], Any]) -> Any:

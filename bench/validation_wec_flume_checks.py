@@ -24,14 +24,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parent))
 
 
 def gap_fit(rows, H, T, depth, coupled):
@@ -145,10 +142,8 @@ def main(argv=None) -> int:
         hl, _, _ = heave_amplitude(tl, zl, T, (tl[-1] - 3 * T, tl[-1]))
         lines += ["", f"Over the last 3 periods ({tl[-1] - 3 * T:.1f}–{tl[-1]:.1f} s): {hl:.5f} m, "
                   f"{100 * (hl / ref - 1):+.1f} % against the campaign's window; wall {late['wall_s']:.0f} s."]
-    from validation_results import write_section
-    print(write_section("WEC flume checks", "\n".join(lines)))
-    print("\n".join(lines))
-    return 0
+    from validation_results import publish
+    return publish("WEC flume checks", lines)
 
 
 if __name__ == "__main__":

@@ -25,14 +25,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parent))
 
 
 def main(argv=None) -> int:
@@ -122,10 +119,8 @@ def main(argv=None) -> int:
                   f"Per unit wave at the body, the coupled heave is {100 * (rc_ / rs_ - 1):+.1f} % of the "
                   f"stand-alone's (the campaign's heave difference: "
                   f"{100 * (heave['coupled'] / heave['standalone'] - 1):+.1f} %)."]
-    from validation_results import write_section
-    print(write_section("WEC incident wave", "\n".join(lines)))
-    print("\n".join(lines))
-    return 0
+    from validation_results import publish
+    return publish("WEC incident wave", lines)
 
 
 if __name__ == "__main__":

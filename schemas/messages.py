@@ -262,7 +262,8 @@ class Error(Message):
 
 
 def _rows(names: tuple[str, ...], field: str):
-    """A before-validator that stacks the named 1-D arrays into one (len(names), n) array ``field``:
+    """A before-validator that stacks the named 1-D arrays into one (len(names), n) array ``field``, and an
+    after-validator that checks its row count:
     one array on the wire instead of several (each costs ~9 µs to encode and decode), built by keyword
     as before (``Velocities(u_start=…, w_start=…, u=…, w=…)``)."""
 
@@ -282,12 +283,13 @@ def _rows(names: tuple[str, ...], field: str):
             return {**rest, field: out}
         return data
 
-    return model_validator(mode="before")(classmethod(gather))
+    def check(self):
+        a = getattr(self, field)
+        if a.shape[0] != len(names):
+            raise ValueError(f"{field} has {a.shape[0]} rows, needs {len(names)}: {', '.join(names)}")
+        return self
 
-
-def _check_rows(a: np.ndarray, names: tuple[str, ...], field: str) -> None:
-    if a.shape[0] != len(names):
-        raise ValueError(f"{field} has {a.shape[0]} rows, needs {len(names)}: {', '.join(names)}")
+    return model_validator(mode="before")(classmethod(gather)), model_validator(mode="after")(check)
 
 
 class Points(_Model):
@@ -295,14 +297,8 @@ class Points(_Model):
 
     ROWS: ClassVar[tuple[str, ...]] = ("x", "z")
     xz: FArray2 = Field(description="rows x, z of the sample points, m")
-    _gather = _rows(ROWS, "xz")
-
+    _gather, _nrows = _rows(ROWS, "xz")
     x, z = _row("xz", 0), _row("xz", 1)
-
-    @model_validator(mode="after")
-    def _len(self):
-        _check_rows(self.xz, self.ROWS, "xz")
-        return self
 
 
 SampleSet = Literal["left", "right", "relax_left", "relax_right"]
@@ -324,14 +320,8 @@ class Velocities(_Model):
     ROWS: ClassVar[tuple[str, ...]] = ("u_start", "w_start", "u", "w")
     uw: FArray2 = Field(description="rows u_start (u at the points at t_n, before the step), w_start, u (at t_{n+1}, "
                                     "after the step), w; m/s")
-    _gather = _rows(ROWS, "uw")
-
+    _gather, _nrows = _rows(ROWS, "uw")
     u_start, w_start, u, w = (_row("uw", i) for i in range(4))
-
-    @model_validator(mode="after")
-    def _len(self):
-        _check_rows(self.uw, self.ROWS, "uw")
-        return self
 
 
 class Surface(_Model):
@@ -363,12 +353,11 @@ class RelaxTarget(_Model):
     z: FArray = Field(description="grid levels, uniform, increasing, m")
     uw: FArray2 = Field(description="rows u_start (u at the nodes at t_n), w_start, u_end (at t_{n+1}), w_end; "
                                     "each z-major, len(z)·len(x) values; m/s")
-    _gather = _rows(ROWS, "uw")
+    _gather, _nrows = _rows(ROWS, "uw")
     u_start, w_start, u_end, w_end = (_row("uw", i) for i in range(4))
 
     @model_validator(mode="after")
     def _len(self):
-        _check_rows(self.uw, self.ROWS, "uw")
         n = len(self.x) * len(self.z)
         if self.uw.shape[1] != n:
             raise ValueError(f"uw has {self.uw.shape[1]} values per row for a {len(self.z)} x {len(self.x)} grid")

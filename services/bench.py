@@ -27,6 +27,28 @@ SPEED = {
 }
 
 
+def replace_section(path: Path, name: str, body: str, *, heading: str = "", head: str = "") -> Path:
+    """Put ``body`` between the markers ``<!-- name -->`` and ``<!-- /name -->`` of the results file ``path``,
+    in place of what was there (a results file holds current figures only), or at its end, after
+    ``heading``, when it has no such block; a new file starts with ``head``."""
+    text = path.read_text() if path.exists() else head
+    start, end = f"<!-- {name} -->", f"<!-- /{name} -->"
+    block = f"{start}\n{body.rstrip()}\n{end}"
+    if start in text and end in text:
+        text = text[:text.index(start)] + block + text[text.index(end) + len(end):]
+    else:
+        text = text.rstrip() + "\n\n" + (heading + "\n\n" if heading else "") + block + "\n"
+    path.write_text(text)
+    return path
+
+
+def markdown_table(columns: list[str], rows: list[list]) -> str:
+    """A markdown table: a header, its rule and one line per row (cells already formatted)."""
+    lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+    lines += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
+    return "\n".join(lines)
+
+
 def parse_variants(values, *, base: bool = True) -> list[tuple[str, dict]]:
     """The runs a bench script's ``--variant TAG:JSON`` options ask for: ("base", {}) first unless ``base`` is
     False, then (TAG, the JSON object) per option.  Exits with a message naming the option and the fix when one
@@ -43,6 +65,12 @@ def parse_variants(values, *, base: bool = True) -> list[tuple[str, dict]]:
             raise SystemExit(f"--variant {v!r}: need TAG:{{JSON object}}, e.g. --variant 'noav:{{\"alpha\": 0.0}}'")
         runs.append((tag, kw))
     return runs
+
+
+def run_variants(values, base_kwargs: dict, run, *, base: bool = True):
+    """(tag, ``run(**base_kwargs | the variant's keywords)``) for each run of :func:`parse_variants`, in order."""
+    for tag, kw in parse_variants(values, base=base):
+        yield tag, run(**{**base_kwargs, **kw})
 
 
 def _checkout() -> Path | None:

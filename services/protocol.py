@@ -325,6 +325,16 @@ class ServiceLink:
         except Exception:  # noqa: BLE001 - best effort on the way out
             pass
 
+    def next_message(self, timeout: float):
+        """The broker's next message; None after a Shutdown (logged); RunFailed when none comes in ``timeout`` s."""
+        msg = self.recv(timeout=timeout)
+        if msg is None:
+            raise RunFailed(f"no message from the broker for {timeout:g} s")
+        if isinstance(msg, Shutdown):
+            self.log(f"shutdown: {msg.reason}")
+            return None
+        return msg
+
     def close(self) -> None:
         self.link.close()
 
@@ -361,7 +371,25 @@ def run_service(link: ServiceLink, body: Callable[[ServiceLink, Configure], int]
         link.close()
 
 
-__all__ = ["BrokerLink", "ServiceLink", "RunFailed", "Refused", "run_service", "Shutdown"]
+__all__ = ["BrokerLink", "ServiceLink", "RunFailed", "Refused", "run_service", "serve_role", "service_argparser",
+           "service_options", "Shutdown"]
+
+
+def serve_role(role: str, zone: str | None, body: Callable, default_factory: str, *, connect: list[str],
+               listen: list[str] | None = None, zenoh_config: str | None = None, run_id: str | None = None,
+               factory: str | None = None, announce_version: str | None = None, wait_s: float = 600.0) -> int:
+    """Run one service until the broker shuts it down: ``body(link, cfg, factory)`` does the role's work.
+    Returns the exit code (0 done, 1 failed, 2 refused by the broker)."""
+    fac = load_factory(factory, default_factory)
+    link = ServiceLink(role, zone, connect=connect, listen=listen, zenoh_config=zenoh_config, run_id=run_id,
+                       version=announce_version or __version__, wait_s=wait_s)
+    return run_service(link, lambda lk, cfg: body(lk, cfg, fac))
+
+
+def service_options(a) -> dict:
+    """The keyword arguments of :func:`serve_role` from :func:`service_argparser`'s parsed options."""
+    return dict(connect=a.connect, listen=a.listen, zenoh_config=a.zenoh_config, run_id=a.run_id,
+                factory=a.factory, announce_version=a.announce_version, wait_s=a.wait)
 
 
 def load_factory(spec: str | None, default: str) -> Callable:
@@ -375,10 +403,10 @@ def load_factory(spec: str | None, default: str) -> Callable:
 
 
 def service_argparser(role: str):
-    """Command-line options common to both services (``python -m services.<role>.service``)."""
+    """Command-line options common to both services (``python -m wavecouple.services.<role>.service``)."""
     import argparse
 
-    p = argparse.ArgumentParser(prog=f"python -m services.{role}.service",
+    p = argparse.ArgumentParser(prog=f"python -m wavecouple.services.{role}.service",
                                 description=f"run the {role} service of a wavecouple run")
     p.add_argument("--connect", action="append", default=[], help="router endpoint, e.g. tcp/127.0.0.1:7447")
     p.add_argument("--listen", action="append", default=[], help="endpoint to listen on (rarely needed)")

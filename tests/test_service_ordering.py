@@ -12,6 +12,7 @@ import numpy as np
 from wavecouple.schemas.messages import Checkpoint, Configure, Feedback, Overwrite, Points, Shutdown, Step, ZoneInfo
 from wavecouple.services.broker.fakes import farfield as fake_farfield, tiny_scene
 from wavecouple.services.farfield.service import _body
+from wavecouple.services.protocol import ServiceLink
 
 RUN = "ord1"
 
@@ -35,6 +36,8 @@ class ScriptedLink:
 
     def log(self, text):
         self.logs.append(text)
+
+    next_message = ServiceLink.next_message
 
 
 def _hdr(n, t):

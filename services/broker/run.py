@@ -22,7 +22,7 @@ from typing import Callable
 from wavecouple.schemas.messages import Shutdown
 from wavecouple.services import BLAS_THREADS
 from wavecouple.services import __version__
-from wavecouple.services.broker.lockstep import checkpoint, form_run, initial_state, resume_files, run_lockstep
+from wavecouple.services.broker.lockstep import form_run, initial_state, resume_files, run_lockstep
 from wavecouple.services.protocol import BrokerLink, RunFailed, log
 from wavecouple.services.broker.results import open_writer
 from wavecouple.services.transport import Link, open_router, open_serving_router
@@ -322,8 +322,6 @@ def main(argv: list[str] | None = None) -> int:
     """``python -m wavecouple.services.broker.run SCENE [--out DIR] [--fake] [--listen EP]`` (tests and debugging;
     the user-facing command is ``wavecouple run``)."""
     import argparse
-
-    from wavecouple.schemas.scene import load_scene
 
     p = argparse.ArgumentParser(prog="python -m wavecouple.services.broker.run")
     p.add_argument("scene")

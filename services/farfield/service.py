@@ -16,9 +16,9 @@ from pathlib import Path
 import numpy as np
 
 from wavecouple.schemas.messages import (Checkpoint, CheckpointDone, Configure, FarfieldReady, FarfieldState, Feedback,
-                              Shutdown, Step, Surface, Velocities)
+                              Step, Surface, Velocities)
 from wavecouple.services import __version__
-from wavecouple.services.protocol import RunFailed, ServiceLink, load_factory, run_service, service_argparser
+from wavecouple.services.protocol import RunFailed, ServiceLink, serve_role, service_argparser, service_options
 
 DEFAULT_FACTORY = "wavecouple.services.farfield.build:farfield_from_scene"
 
@@ -65,11 +65,8 @@ def _body(link: ServiceLink, cfg: Configure, factory) -> int:
     overwrite_s = 0.0                 # its time, added to that Step's compute_s
     idle_s = max(3600.0, 10 * scene.coupling.timeout_s)
     while True:
-        msg = held.pop(0) if (held and awaiting_feedback is None) else link.recv(timeout=idle_s)
+        msg = held.pop(0) if (held and awaiting_feedback is None) else link.next_message(idle_s)
         if msg is None:
-            raise RunFailed(f"no message from the broker for {idle_s:g} s")
-        if isinstance(msg, Shutdown):
-            link.log(f"shutdown: {msg.reason}")
             return 0
         if isinstance(msg, Feedback):
             if msg.step != awaiting_feedback:
@@ -132,21 +129,14 @@ def _body(link: ServiceLink, cfg: Configure, factory) -> int:
             awaiting_feedback = msg.step
 
 
-def serve(*, connect: list[str], listen: list[str] | None = None, zenoh_config: str | None = None,
-          run_id: str | None = None, factory: str | None = None, announce_version: str | None = None,
-          wait_s: float = 600.0) -> int:
-    """Run the far-field service until the broker shuts it down.  Returns the exit code
-    (0 done, 1 failed, 2 refused by the broker)."""
-    fac = load_factory(factory, DEFAULT_FACTORY)
-    link = ServiceLink("farfield", None, connect=connect, listen=listen, zenoh_config=zenoh_config, run_id=run_id,
-                       version=announce_version or __version__, wait_s=wait_s)
-    return run_service(link, lambda lk, cfg: _body(lk, cfg, fac))
+def serve(**options) -> int:
+    """Run the far-field service until the broker shuts it down (0 done, 1 failed, 2 refused by the broker);
+    ``options`` as :func:`wavecouple.services.protocol.serve_role`."""
+    return serve_role("farfield", None, _body, DEFAULT_FACTORY, **options)
 
 
 def main(argv: list[str] | None = None) -> int:
-    a = service_argparser("farfield").parse_args(argv)
-    return serve(connect=a.connect, listen=a.listen, zenoh_config=a.zenoh_config, run_id=a.run_id,
-                 factory=a.factory, announce_version=a.announce_version, wait_s=a.wait)
+    return serve(**service_options(service_argparser("farfield").parse_args(argv)))
 
 
 if __name__ == "__main__":

@@ -38,7 +38,7 @@ import numpy as np
 import scipy.sparse.linalg as spla
 
 from .filters import breaking_mask, highorder_smooth, savgol_smooth
-from .grid import depth_profile, fd_matrix_1d, lagrange_weights, sigma_levels
+from .grid import depth_profile, lagrange_weights, sigma_levels
 from .operators import SigmaLaplace, gmres_solve
 from .path import PathChoice, choose_path
 from .relaxation import RelaxationZone, ramp_factor, ramp_square_integral

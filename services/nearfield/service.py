@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 
 from wavecouple.schemas.messages import (BodyInfo, BodyState, Checkpoint, CheckpointDone, Configure, Diagnostics, Drive,
-                              NearfieldReady, NearfieldState, Shutdown)
+                              NearfieldReady, NearfieldState)
 from wavecouple.services import __version__
-from wavecouple.services.protocol import RunFailed, ServiceLink, load_factory, run_service, service_argparser
+from wavecouple.services.protocol import RunFailed, ServiceLink, serve_role, service_argparser, service_options
 
 DEFAULT_FACTORY = "wavecouple.services.nearfield.build:nearfield_from_zone"
 
@@ -58,11 +58,8 @@ def _body(link: ServiceLink, cfg: Configure, factory) -> int:
                              bodies=bodies, build_s=time.perf_counter() - t0))
     idle_s = max(3600.0, 10 * scene.coupling.timeout_s)
     while True:
-        msg = link.recv(timeout=idle_s)
+        msg = link.next_message(idle_s)
         if msg is None:
-            raise RunFailed(f"no message from the broker for {idle_s:g} s")
-        if isinstance(msg, Shutdown):
-            link.log(f"shutdown: {msg.reason}")
             return 0
         if isinstance(msg, Checkpoint):
             path = Path(msg.path)
@@ -110,20 +107,15 @@ def _body(link: ServiceLink, cfg: Configure, factory) -> int:
         expect += 1
 
 
-def serve(*, zone: str, connect: list[str], listen: list[str] | None = None, zenoh_config: str | None = None,
-          run_id: str | None = None, factory: str | None = None, announce_version: str | None = None,
-          wait_s: float = 600.0) -> int:
-    """Run the near-field service of ``zone`` until the broker shuts it down (0 done, 1 failed, 2 refused)."""
-    fac = load_factory(factory, DEFAULT_FACTORY)
-    link = ServiceLink("nearfield", zone, connect=connect, listen=listen, zenoh_config=zenoh_config, run_id=run_id,
-                       version=announce_version or __version__, wait_s=wait_s)
-    return run_service(link, lambda lk, cfg: _body(lk, cfg, fac))
+def serve(*, zone: str, **options) -> int:
+    """Run the near-field service of ``zone`` until the broker shuts it down (0 done, 1 failed, 2 refused);
+    ``options`` as :func:`wavecouple.services.protocol.serve_role`."""
+    return serve_role("nearfield", zone, _body, DEFAULT_FACTORY, **options)
 
 
 def main(argv: list[str] | None = None) -> int:
     a = service_argparser("nearfield").parse_args(argv)
-    return serve(zone=a.zone, connect=a.connect, listen=a.listen, zenoh_config=a.zenoh_config, run_id=a.run_id,
-                 factory=a.factory, announce_version=a.announce_version, wait_s=a.wait)
+    return serve(zone=a.zone, **service_options(a))
 
 
 if __name__ == "__main__":

@@ -146,6 +146,12 @@ def strip_series(v):
     return v
 
 
+
+def _table(title: str, columns: str) -> list[str]:
+    """A markdown section heading and a table's header rows; ``columns`` separated by ' | '."""
+    n = len(columns.split(" | "))
+    return [f"## {title}", "", f"| {columns} |", "|" + "---|" * n]
+
 def render_markdown(preset: str, results: dict, meta: dict) -> str:
     """``validation.md``: the Table III rows, reflection, the WEC table, the laboratory cases and the runs."""
     L = [f"# Validation campaign — preset `{preset}`", ""]
@@ -165,10 +171,9 @@ def render_markdown(preset: str, results: dict, meta: dict) -> str:
           "is the stricter measure).", ""]
     waves = [c for c in WAVE_CASES if c in results]
     if waves:
-        L += ["## Table III: accuracy at the zone centre", "",
-              "| wave | series | dp (m) | waves | crest acc % | crest acc_h | trough acc % | trough acc_h | "
-              "crest / alone % | trough / alone % | paper crest | paper trough | wall (s) | wall / sim s |",
-              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+        L += _table("Table III: accuracy at the zone centre",
+                    "wave | series | dp (m) | waves | crest acc % | crest acc_h | trough acc % | trough acc_h | "
+                    "crest / alone % | trough / alone % | paper crest | paper trough | wall (s) | wall / sim s")
         for c in waves:
             r = results[c]
             p = PAPER_TABLE_III[c]
@@ -194,10 +199,9 @@ def render_markdown(preset: str, results: dict, meta: dict) -> str:
         L += ["", "Theory crest/trough (m): " + "; ".join(
             f"{c}: {results[c].get('crest_theory', float('nan')):+.5f} / {results[c].get('trough_theory', float('nan')):+.5f}"
             for c in waves if "crest_theory" in results[c]), ""]
-        L += ["## Reflection and transmission of the SPH zone (separation, 3 far-field gauges each side)", "",
-              "| wave | upstream gauges (m) | Kr up, coupled | Kr up, far field alone | Kr of the zone | "
-              "downstream gauges (m) | Kr down, coupled | Kr down, alone | Kt |",
-              "|---|---|---|---|---|---|---|---|---|"]
+        L += _table("Reflection and transmission of the SPH zone (separation, 3 far-field gauges each side)",
+                    "wave | upstream gauges (m) | Kr up, coupled | Kr up, far field alone | Kr of the zone | "
+                    "downstream gauges (m) | Kr down, coupled | Kr down, alone | Kt")
         for c in waves:
             r = results[c]
             u, d = r.get("upstream", {}), r.get("downstream", {})

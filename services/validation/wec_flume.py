@@ -73,8 +73,6 @@ def run_wec_standalone(scene: dict, out_dir: Path, *, decay_time: float = 4.0, s
     of the WEC scene, with NearField directly at the zone's dp.  See the module doc.
     The result is kept in ``out_dir/standalone.json`` and reused (``reuse``) when the
     zone, wave and durations are the same: it does not depend on the coupling."""
-    from wavecouple.services.nearfield import NearField
-
     out_dir.mkdir(parents=True, exist_ok=True)
     key = _standalone_key(dict(zone=scene["zones"][0], wave=scene["wave"], depth=scene["flume"]["depth"],
                                dt=scene["farfield"]["dt"], decay_time=decay_time, still_time=still_time, version=4,

@@ -95,35 +95,31 @@ class Section:
             return 2.0 * R * math.sin(th)
         return self.width
 
-    @property
-    def area(self) -> float:
-        """Submerged area, m² (ρ · area is the floating mass per unit width)."""
+    def _submerged(self) -> tuple[float, float]:
+        """(area, m², centroid height z_B, m) of the submerged part, one formula per shape."""
         R = 0.5 * self.width
         if self.shape == "box":
             if self.bilge_radius > 0:
                 from ..nearfield.geometry import rounded_box_area   # the near field's section: one formula
-                return rounded_box_area(self.width, self.draft, self.draft, self.bilge_radius)[0]
-            return self.width * self.draft
+                return rounded_box_area(self.width, self.draft, self.draft, self.bilge_radius)[:2]
+            return self.width * self.draft, -0.5 * self.draft
         if self.shape == "cylinder-hemisphere":
-            return self.width * (self.draft - R) + 0.5 * math.pi * R * R
-        _, _, th = self._cap()  # circle: the segment below z = 0
-        return R * R * (th - math.sin(th) * math.cos(th))
+            h = self.draft - R                      # upright part above the half disc
+            a1, a2 = self.width * h, 0.5 * math.pi * R * R
+            return a1 + a2, (a1 * (-0.5 * h) + a2 * (-h - 4 * R / (3 * math.pi))) / (a1 + a2)
+        _, c, th = self._cap()  # circle segment: centroid 4 R sin³θ / (3 (2θ − sin 2θ)) below the centre
+        return (R * R * (th - math.sin(th) * math.cos(th)),
+                c - 4 * R * math.sin(th) ** 3 / (3 * (2 * th - math.sin(2 * th))))
+
+    @property
+    def area(self) -> float:
+        """Submerged area, m² (ρ · area is the floating mass per unit width)."""
+        return self._submerged()[0]
 
     @property
     def buoyancy_centre(self) -> float:
         """z_B, m: the height of the submerged area's centroid (negative, z = 0 at the waterline)."""
-        R = 0.5 * self.width
-        if self.shape == "box":
-            if self.bilge_radius > 0:
-                from ..nearfield.geometry import rounded_box_area
-                return rounded_box_area(self.width, self.draft, self.draft, self.bilge_radius)[1]
-            return -0.5 * self.draft
-        if self.shape == "cylinder-hemisphere":
-            h = self.draft - R                      # upright part above the half disc
-            a1, a2 = self.width * h, 0.5 * math.pi * R * R
-            return (a1 * (-0.5 * h) + a2 * (-h - 4 * R / (3 * math.pi))) / (a1 + a2)
-        _, c, th = self._cap()  # circle segment: centroid 4 R sin³θ / (3 (2θ − sin 2θ)) below the centre
-        return c - 4 * R * math.sin(th) ** 3 / (3 * (2 * th - math.sin(2 * th)))
+        return self._submerged()[1]
 
     def outline(self, panel: float) -> np.ndarray:
         """Hull vertices, (n, 2), from the right waterline point (+W/2, 0) round the underside to the
