@@ -28,11 +28,12 @@ def _q_row(Q, i):
 
 
 @njit(cache=True, inline="always")
-def _rij(xi, zi, x, z, j):
-    """r_ij = r_i - r_j and |r_ij|^2, in float64."""
+def _geometry(xi, zi, x, z, j, h2x4):
+    """r_ij = r_i - r_j and |r_ij|^2, in float64, and whether j lies inside 2h (and is not i)."""
     dxd = xi - x[j]
     dzd = zi - z[j]
-    return dxd, dzd, dxd * dxd + dzd * dzd
+    r2d = dxd * dxd + dzd * dzd
+    return dxd, dzd, r2d, r2d < h2x4 and r2d >= 1e-18
 
 
 @njit(cache=True, fastmath=True, inline="always")
@@ -168,50 +169,28 @@ def interact(F, I, Q, A, cell_start, ncx, ncz, nfl, nact, h, mass, alpha, ddt_co
         for blk in range(lane, nblk, NLANE):
             for i in range(blk * BLK, min(nact, (blk + 1) * BLK)):
                 ki = kind[i]
-                xi = x[i]
-                zi = z[i]
-                qi = _q_row(Q, i)
-                axi = 0.0
-                azi = 0.0
-                dri = 0.0
+                xi, zi, qi = x[i], z[i], _q_row(Q, i)
+                axi = azi = dri = 0.0
                 ddi = 0.0
                 visc = np.float32(0.0)
                 jx0, jx1, jz0, jz1 = cell_window(cell[i], ncx, ncz)
-                if ki == FLUID:
+                # fluid i: its fluid then its boundary neighbours; boundary i: its fluid neighbours
+                for part in range(2 if ki == FLUID else 1):
                     for jx in range(jx0, jx1 + 1):
-                        col = jx * ncz
+                        col = part * ncell + jx * ncz
                         for j in range(cell_start[col + jz0], cell_start[col + jz1 + 1]):
-                            dxd, dzd, r2d = _rij(xi, zi, x, z, j)
-                            if r2d >= h2x4 or r2d < 1e-18:
+                            dxd, dzd, r2d, inside = _geometry(xi, zi, x, z, j, h2x4)
+                            if not inside:
                                 continue
-                            a, b, c, px, pz = _pair_ff(dxd, dzd, r2d, qi, _q_row(Q, j), k, True)
-                            dri += a
-                            ddi -= b
-                            if c > visc:
-                                visc = c
-                            axi -= px
-                            azi -= pz
-                    for jx in range(jx0, jx1 + 1):
-                        col = ncell + jx * ncz
-                        for j in range(cell_start[col + jz0], cell_start[col + jz1 + 1]):
-                            dxd, dzd, r2d = _rij(xi, zi, x, z, j)
-                            if r2d >= h2x4 or r2d < 1e-18:
-                                continue
-                            a, px, pz, c = _pair_fb(dxd, dzd, r2d, qi, _q_row(Q, j), k, True)
-                            dri += a
-                            if c > visc:
-                                visc = c
-                            axi -= px
-                            azi -= pz
-                else:
-                    body = ki == BODY
-                    for jx in range(jx0, jx1 + 1):
-                        col = jx * ncz
-                        for j in range(cell_start[col + jz0], cell_start[col + jz1 + 1]):
-                            dxd, dzd, r2d = _rij(xi, zi, x, z, j)
-                            if r2d >= h2x4 or r2d < 1e-18:
-                                continue
-                            a, px, pz = _pair_bf(dxd, dzd, r2d, qi, _q_row(Q, j), k, body)
+                            if ki != FLUID:
+                                a, px, pz = _pair_bf(dxd, dzd, r2d, qi, _q_row(Q, j), k, ki == BODY)
+                            elif part == 0:
+                                a, b, c, px, pz = _pair_ff(dxd, dzd, r2d, qi, _q_row(Q, j), k, True)
+                                ddi -= b
+                                visc = c if c > visc else visc
+                            else:
+                                a, px, pz, c = _pair_fb(dxd, dzd, r2d, qi, _q_row(Q, j), k, True)
+                                visc = c if c > visc else visc
                             dri += a
                             axi -= px
                             azi -= pz
@@ -269,24 +248,26 @@ def _chunk(cell_start, g, ncx, ncz):
 
 
 @njit(cache=True, fastmath=True, inline="always", boundscheck=False)
+def _neighbour(i, q, nbr, xi, zi, x, z, h2x4):
+    """Neighbour q of particle i: its index j, r_ij, |r_ij|^2 and whether it lies inside 2h (and is not i)."""
+    j = nbr[i, q]
+    dxd, dzd, r2d, inside = _geometry(xi, zi, x, z, j, h2x4)
+    return j, dxd, dzd, r2d, inside
+
+
+@njit(cache=True, fastmath=True, inline="always", boundscheck=False)
 def _fluid_row(i, x, z, Q, A, nbr, nnf, nn, h2x4, k):
     """The pairs of fluid particle i in the half list: each fluid j > i once,
     its share added to A[:, j] at once (AX, AZ: the force times r_ij, DRHO: the
     density rate, VISC: the max), i's own sums added to A[:, i] after its row;
     the fluid-boundary pairs (i's side only: the boundary particle gathers its
     own in :func:`_boundary_row`).  A holds m-free sums until :func:`_finish`."""
-    xi = x[i]
-    zi = z[i]
-    qi = _q_row(Q, i)
-    axi = 0.0
-    azi = 0.0
-    dri = 0.0
+    xi, zi, qi = x[i], z[i], _q_row(Q, i)
+    axi = azi = dri = 0.0
     visc = np.float32(0.0)
     n1 = nnf[i]
     for q in range(n1):
-        j = nbr[i, q]
-        dxd, dzd, r2d = _rij(xi, zi, x, z, j)
-        inside = r2d < h2x4 and r2d >= 1e-18
+        j, dxd, dzd, r2d, inside = _neighbour(i, q, nbr, xi, zi, x, z, h2x4)
         a, b, c, px, pz = _pair_ff_sym(dxd, dzd, r2d, qi, _q_row(Q, j), k, inside)
         dri += a
         visc = c if c > visc else visc
@@ -298,36 +279,29 @@ def _fluid_row(i, x, z, Q, A, nbr, nnf, nn, h2x4, k):
         vj = A[VISC, j]
         A[VISC, j] = c if c > vj else vj
     for q in range(n1, nn[i]):
-        j = nbr[i, q]
-        dxd, dzd, r2d = _rij(xi, zi, x, z, j)
-        inside = r2d < h2x4 and r2d >= 1e-18
+        j, dxd, dzd, r2d, inside = _neighbour(i, q, nbr, xi, zi, x, z, h2x4)
         a, px, pz, c = _pair_fb(dxd, dzd, r2d, qi, _q_row(Q, j), k, inside)
         dri += a
         visc = c if c > visc else visc
         axi -= px
         azi -= pz
+    if visc > A[VISC, i]:
+        A[VISC, i] = visc
     A[AX, i] += axi
     A[AZ, i] += azi
     A[DRHO, i] += dri
-    if visc > A[VISC, i]:
-        A[VISC, i] = visc
 
 
 @njit(cache=True, fastmath=True, inline="always", boundscheck=False)
 def _boundary_row(i, ki, x, z, Q, A, nbr, nnf, mass, h2x4, k):
     """Boundary particle i gathers its pairs with its fluid neighbours
     (:func:`_pair_bf`) and writes A[:, i]."""
-    xi = x[i]
-    zi = z[i]
-    qi = _q_row(Q, i)
-    axi = 0.0
-    azi = 0.0
-    dri = 0.0
+    xi, zi, qi = x[i], z[i], _q_row(Q, i)
+    axi = azi = dri = 0.0
     body = ki == BODY
     for q in range(nnf[i]):
-        j = nbr[i, q]
-        dxd, dzd, r2d = _rij(xi, zi, x, z, j)
-        if r2d >= h2x4 or r2d < 1e-18:
+        j, dxd, dzd, r2d, inside = _neighbour(i, q, nbr, xi, zi, x, z, h2x4)
+        if not inside:
             continue
         a, px, pz = _pair_bf(dxd, dzd, r2d, qi, _q_row(Q, j), k, body)
         dri += a
