@@ -113,7 +113,7 @@ def coupled(folder, case):
     """The same fit on a coupled campaign's record (``wavecouple validate --out FOLDER``): the zone's SPH surface
     over the case's steady window (its last 3 periods), against the theory's first harmonic."""
     from wavecouple.schemas.scene import load_scene
-    from wavecouple.services.broker.results import open_results
+    from wavecouple.services.broker.reading import open_results
     from wavecouple.services.waves import make_wave
     r = json.loads((Path(folder) / "validation.json").read_text())["results"][case]
     zd = open_results(Path(folder) / case / "coupled" / "results.h5").zones

@@ -23,7 +23,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def main(argv=None) -> int:
     from wavecouple.schemas.scene import load_scene
-    from wavecouple.services.broker.results import open_results
+    from wavecouple.services.broker.reading import open_results
     from wavecouple.services.validation.campaign import run_farfield_inprocess
     from wavecouple.services.validation.submerged_bar import GAUGES, measured_harmonics, model_harmonics
 

@@ -35,7 +35,7 @@ def height_profile(h5: Path, r: dict) -> list | None:
     """Mean crest-to-trough height (% of H) of the SPH surface at PROFILE_X over the case's steady window."""
     import numpy as np
 
-    from wavecouple.services.broker.results import open_results
+    from wavecouple.services.broker.reading import open_results
     try:
         zones = open_results(h5).zones
         zd = zones[next(iter(zones))]

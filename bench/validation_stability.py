@@ -25,7 +25,7 @@ from pathlib import Path
 
 
 def main(argv=None) -> int:
-    from wavecouple.services.broker.results import open_results
+    from wavecouple.services.broker.reading import open_results
     from wavecouple.services.validation.analysis import analyse_wave_case, stability_analysis
     from wavecouple.services.validation.campaign import run_case_scene, run_farfield_inprocess
     from wavecouple.services.validation.presets import QUICK_OVERRIDES, preset_scene

@@ -33,7 +33,7 @@ import numpy as np
 
 
 def main(argv=None) -> int:
-    from wavecouple.services.broker.results import open_results
+    from wavecouple.services.broker.reading import open_results
     from wavecouple.services.validation.analysis import heave_amplitude, steady_window_for
     from wavecouple.services.validation.campaign import run_case_scene
     from wavecouple.services.validation.presets import preset_scene

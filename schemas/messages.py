@@ -33,7 +33,7 @@ from pydantic import (BaseModel, ConfigDict, Field, PlainSerializer, PlainValida
 
 from wavecouple.schemas.codec import ContractError
 
-SCHEMA_VERSION = 2  # 2: Points, Velocities and RelaxTarget carry their series as one (2|4, n) array
+SCHEMA_VERSION = 3  # 2: series packed as one (2|4, n) array; 3: NearfieldState carries particle snapshots
 SIDES = ("left", "right")
 Role = Literal["broker", "farfield", "nearfield"]
 
@@ -261,6 +261,19 @@ class Error(Message):
 # --------------------------------------------------------------------------- lockstep
 
 
+def _same_length(ref: str, *others: str):
+    """An after-validator: every field of ``others`` as long as ``ref``, else the error names both."""
+
+    def check(self):
+        n = len(getattr(self, ref))
+        for f in others:
+            if len(getattr(self, f)) != n:
+                raise ValueError(f"{f} has {len(getattr(self, f))} values but {ref} has {n}")
+        return self
+
+    return model_validator(mode="after")(check)
+
+
 def _rows(names: tuple[str, ...], field: str):
     """A before-validator that stacks the named 1-D arrays into one (len(names), n) array ``field``, and an
     after-validator that checks its row count:
@@ -327,12 +340,16 @@ class Velocities(_Model):
 class Surface(_Model):
     eta: FArray = Field(description="surface elevation at x_req, m")
     phi: FArray = Field(description="surface velocity potential Φ̃ at x_req, m²/s")
+    _len = _same_length("eta", "phi")
 
-    @model_validator(mode="after")
-    def _len(self):
-        if len(self.eta) != len(self.phi):
-            raise ValueError(f"phi has {len(self.phi)} values but eta has {len(self.eta)}")
-        return self
+
+class SurfaceSnapshot(_Model):
+    """The far field's whole surface at time ``t`` (run.snapshot_every)."""
+
+    t: float = Field(ge=0, description="simulated time, s")
+    x: FArray = Field(description="grid points, m")
+    eta: FArray = Field(description="surface elevation at x, m")
+    _len = _same_length("x", "eta")
 
 
 class FarfieldState(Message):
@@ -343,6 +360,8 @@ class FarfieldState(Message):
     surface: dict[str, Surface] = Field(default_factory=dict, description="per zone: η, Φ̃ at x_req at t_{n+1}")
     gauges: FArray = Field(description="η at the gauges at t_{n+1}, m")
     compute_s: float = Field(ge=0)
+    snapshots: list[SurfaceSnapshot] = Field(default_factory=list, description="whole-surface snapshots taken in "
+                                                                                 "this step (run.snapshot_every)")
 
 
 class RelaxTarget(_Model):
@@ -404,6 +423,37 @@ class Diagnostics(_Model):
     lost_particles: int = Field(ge=0)
 
 
+def snapshot_due(t: float, t_end: float, every: float) -> bool:
+    """Whether a multiple of ``every`` (s) falls in (t, t_end]: the step ending at t_end takes a snapshot."""
+    if every <= 0:
+        return False
+    eps = 1e-9 * max(1.0, t_end / every)  # a multiple that rounding puts a hair past t_end still counts
+    return math.floor(t_end / every + eps) > math.floor(t / every + eps)
+
+
+class Snapshot(_Model):
+    """Every particle of a zone at time ``t`` (lost ones left out), in particle-id order."""
+
+    ROWS: ClassVar[tuple[str, ...]] = ("x", "z", "u", "w", "p", "rho")
+    KINDS: ClassVar[tuple[str, ...]] = ("fluid", "boundary", "layer", "body")
+    t: float = Field(ge=0, description="simulated time of the snapshot, s")
+    fields: FArray2 = Field(description="rows x, z (m), u, w (m/s), p (Pa), rho (kg/m³)")
+    kind: IArray = Field(description="particle kind: index into KINDS (0 fluid, 1 boundary, 2 layer, 3 body)")
+    pid: IArray = Field(description="particle id, fixed for the run")
+    _gather, _nrows = _rows(ROWS, "fields")
+    x, z, u, w, p, rho = (_row("fields", i) for i in range(6))
+
+    @model_validator(mode="after")
+    def _len(self):
+        n = self.fields.shape[1]
+        for f in ("kind", "pid"):
+            if len(getattr(self, f)) != n:
+                raise ValueError(f"{f} has {len(getattr(self, f))} values but fields has {n} columns")
+        if n and not (0 <= self.kind.min() and self.kind.max() < len(self.KINDS)):
+            raise ValueError(f"kind holds values outside 0..{len(self.KINDS) - 1}")
+        return self
+
+
 class NearfieldState(Message):
     """Near field → broker, after advancing to ``t`` = t_{n+1}."""
 
@@ -415,14 +465,9 @@ class NearfieldState(Message):
     bodies: list[BodyState] = Field(default_factory=list)
     diagnostics: Diagnostics
     step_s: float = Field(ge=0, description="wall seconds of this advance")
-
-    @model_validator(mode="after")
-    def _len(self):
-        n = len(self.eta_sph)
-        for f in ("u_s", "w_s"):
-            if len(getattr(self, f)) != n:
-                raise ValueError(f"{f} has {len(getattr(self, f))} values but eta_sph has {n}")
-        return self
+    snapshots: list[Snapshot] = Field(default_factory=list, description="particle snapshots taken in this step "
+                                                                           "(run.snapshot_every)")
+    _len = _same_length("eta_sph", "u_s", "w_s")
 
 
 class Overwrite(_Model):
@@ -431,12 +476,10 @@ class Overwrite(_Model):
     x: FArray
     eta: FArray
     phi: FArray
+    _len = _same_length("x", "eta", "phi")
 
     @model_validator(mode="after")
-    def _len(self):
-        for f in ("eta", "phi"):
-            if len(getattr(self, f)) != len(self.x):
-                raise ValueError(f"{f} has {len(getattr(self, f))} values but x has {len(self.x)}")
+    def _span(self):
         if not self.x_hi > self.x_lo:
             raise ValueError(f"x_hi = {self.x_hi} must exceed x_lo = {self.x_lo}")
         return self

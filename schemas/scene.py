@@ -240,6 +240,10 @@ class Run(_Strict):
     gauges: list[float] = Field(default_factory=list, description="far-field surface gauges x, m")
     wall_limit_s: Optional[float] = Field(default=None, gt=0, description="stop (status failed) after this wall time, s")
     output_every: int = Field(default=1, ge=1, description="write every n-th coupling step")
+    snapshot_every: float = Field(default=0.0, ge=0, allow_inf_nan=False,
+                                  description="write every zone's particles into results.h5 every this many "
+                                              "simulated seconds (and at t = 0), s; 0 = off. ~53 bytes a "
+                                              "particle a snapshot")
 
 
 class Scene(_Strict):

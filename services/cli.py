@@ -8,6 +8,10 @@
     wavecouple validate [--preset quick|fine|paper] [--cases I,II,III,IV,WEC,BAR,FLOAT] [--reuse] --out DIR
     wavecouple bench [--out FILE]
 
+Global options, before or after the command: -v/--verbose (DEBUG records too), -q/--quiet (warnings and
+errors only, no progress).  Records go to stderr as ``ISO-time LEVEL logger: message``
+(:mod:`wavecouple.services.logs`); a command's own output (scenes, check) goes to stdout.
+
 Exit codes: 0 success, 1 the run or check failed, 2 bad input (scene, options),
 3 the command needs a part of wavecouple that is not available in this build.
 """
@@ -15,16 +19,38 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import logging
 import sys
 from pathlib import Path
 
 from wavecouple.schemas.scene import SceneError, apply_overrides, load_scene, parse_set
+from wavecouple.services import logs
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_UNAVAILABLE = 0, 1, 2, 3
 
+_LOG = logging.getLogger("wavecouple.cli")
+
 
 def _err(msg: str) -> None:
-    print(f"wavecouple: {msg}", file=sys.stderr)
+    _LOG.error(msg)
+
+
+def _quiet(a) -> bool:
+    return bool(getattr(a, "quiet", False))
+
+
+def _say_if_cold() -> None:
+    """The one line before a run whose SPH kernels compile on a cold numba cache (1–2 min of silence else)."""
+    try:
+        from wavecouple.services.nearfield.compile_cache import say_if_cold
+    except ImportError as e:   # a build without the near field: its run fails later, with the reason
+        _LOG.debug(f"no compile-cache check: {e}")
+        return
+    say_if_cold()
+
+
+def _has_sph(scene) -> bool:
+    return scene.coupling.mode != "none" and bool(scene.zones)
 
 
 def _need(module: str, attr: str, what: str):
@@ -56,7 +82,7 @@ def _load(path: str, sets: list[str]):
         _err(str(e))
         raise SystemExit(EXIT_BAD_INPUT)
     for w in warnings:
-        print(f"warning: {w}", file=sys.stderr)
+        _LOG.warning(w)
     return scene, warnings
 
 
@@ -94,10 +120,11 @@ def cmd_run(a) -> int:
     out = Path(a.out) if a.out else Path("runs") / scene.name
     run_scene = _need("wavecouple.services.broker.run", "run_scene", "the coupled run")
     if a.checkpoint_every is not None and a.checkpoint_every < 1:
-        print(f"error: --checkpoint-every = {a.checkpoint_every}: give a number of coupling steps >= 1",
-              file=sys.stderr)
+        _err(f"--checkpoint-every = {a.checkpoint_every}: give a number of coupling steps >= 1")
         return EXIT_BAD_INPUT
-    return int(run_scene(scene, out, progress=not a.quiet, report=not a.no_report,
+    if _has_sph(scene):
+        _say_if_cold()
+    return int(run_scene(scene, out, progress=not _quiet(a), report=not a.no_report,
                          checkpoint_every=a.checkpoint_every, resume=Path(a.resume) if a.resume else None))
 
 
@@ -113,6 +140,8 @@ def cmd_serve(a) -> int:
              "(e.g. --connect tcp/10.0.0.5:7447); multicast discovery is disabled by design")
         return EXIT_BAD_INPUT
     serve = _need("wavecouple.services.serve", "serve", "serving a single service")
+    if a.role == "nearfield":
+        _say_if_cold()
     kw = dict(zone=a.zone, connect=a.connect or [], listen=a.listen or [], zenoh_config=a.zenoh_config,
               run_id=a.run_id)
     if a.role == "broker":
@@ -129,11 +158,15 @@ def cmd_case(a) -> int:
         _err(str(e))
         return EXIT_BAD_INPUT
     out = Path(a.out)
+    _say_if_cold()
+    bar = logs.Progress(not _quiet(a), label=f"case {a.name}", logger=logging.getLogger("wavecouple.nearfield"))
     try:
-        path = run_case(a.name, settings, out)
+        path = run_case(a.name, settings, out, progress=lambda i, n, t, end: bar.update(i, n, t=t, t_end=end))
     except (ValueError, KeyError) as e:
         _err(f"case {a.name}: {e}")
         return EXIT_BAD_INPUT
+    finally:
+        bar.close()
     print(f"wrote {path}")
     return EXIT_OK
 
@@ -141,7 +174,10 @@ def cmd_case(a) -> int:
 def cmd_validate(a) -> int:
     validate = _need("wavecouple.services.validation.campaign", "run_validation", "the validation campaign")
     cases = [c.strip() for c in a.cases.split(",")] if a.cases else None
-    return int(validate(preset=a.preset, cases=cases, out_dir=Path(a.out), reuse=a.reuse))
+    if cases is None or set(cases) - {"BAR"}:   # every case but BAR (far field alone) runs SPH
+        _say_if_cold()
+    return int(validate(preset=a.preset, cases=cases, out_dir=Path(a.out), reuse=a.reuse,
+                        progress=not _quiet(a)))
 
 
 def cmd_bench(a) -> int:
@@ -149,20 +185,59 @@ def cmd_bench(a) -> int:
     return int(bench(out=Path(a.out) if a.out else None, quick=a.quick, merge_only=a.merge_only))
 
 
+def _write(label: str, call, missing: type[Exception], fix: str) -> int:
+    """Run ``call`` (it writes files and returns what it wrote): 3 when a part is missing (``missing``,
+    with ``fix``), 2 on bad input, naming ``label``."""
+    try:
+        wrote = call()
+    except missing as e:
+        _err(f"{label}: {e}; {fix}")
+        return EXIT_UNAVAILABLE
+    except (ValueError, OSError, KeyError) as e:
+        _err(f"{label}: {e}")
+        return EXIT_BAD_INPUT
+    _LOG.info(f"wrote {len(wrote)} files" if isinstance(wrote, list) else f"wrote {wrote}")
+    return EXIT_OK
+
+
+def cmd_export(a) -> int:
+    export_run = _need("wavecouple.services.export", "export_run", "the ParaView export")
+    return _write(f"export {a.run_dir} --to {a.to}", lambda: export_run(a.run_dir, to=a.to, out=Path(a.out)),
+                  ImportError, "VTU needs meshio: pip install 'wavecouple[export]', or use --to vtkhdf")
+
+
+def cmd_animate(a) -> int:
+    animate_zone = _need("wavecouple.services.animate", "animate_zone", "the animation")
+    return _write(f"animate {a.run_dir}", lambda: animate_zone(a.run_dir, zone=a.zone, out=Path(a.out), fps=a.fps),
+                  RuntimeError, "write a .gif instead")
+
+
+def _log_options(default) -> argparse.ArgumentParser:
+    """-v/-q, on the main parser (``default`` False) and on every command (SUPPRESS: an option given before
+    the command is not reset by the command's own default)."""
+    g = argparse.ArgumentParser(add_help=False)
+    m = g.add_mutually_exclusive_group()
+    m.add_argument("-v", "--verbose", action="store_true", default=default, help="DEBUG records too")
+    m.add_argument("-q", "--quiet", action="store_true", default=default,
+                   help="warnings and errors only: no progress, no INFO records")
+    return g
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="wavecouple", description="Coupled FNPF + SPH numerical wave flume over Zenoh")
+    p = argparse.ArgumentParser(prog="wavecouple", description="Coupled FNPF + SPH numerical wave flume over Zenoh",
+                                parents=[_log_options(False)])
     p.add_argument("--version", action="version", version=f"wavecouple {importlib.import_module('wavecouple').__version__}")
     sub = p.add_subparsers(dest="command", required=True)
+    common = [_log_options(argparse.SUPPRESS)]   # every command takes -v/-q
 
     def sets(sp):
         sp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="override a scene key (dotted path, TOML value), e.g. --set coupling.mode=none")
 
-    sp = sub.add_parser("run", help="run a whole coupled simulation on the embedded default")
+    sp = sub.add_parser("run", parents=common, help="run a whole coupled simulation on the embedded default")
     sp.add_argument("scene")
     sp.add_argument("--out", help="output folder (default runs/<scene name>)")
     sets(sp)
-    sp.add_argument("--quiet", action="store_true", help="no progress bar")
     sp.add_argument("--no-report", action="store_true", help="skip report.md and plots")
     sp.add_argument("--checkpoint-every", type=int, metavar="N",
                     help="every N coupling steps, every service saves its state into OUT/checkpoint-<step>")
@@ -170,7 +245,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="continue an interrupted run (same scene, same --out) from its OUT/checkpoint-<step>")
     sp.set_defaults(func=cmd_run)
 
-    sp = sub.add_parser("serve", help="run one service (on any host)")
+    sp = sub.add_parser("serve", parents=common, help="run one service (on any host)")
     sp.add_argument("role", choices=["broker", "farfield", "nearfield"])
     sp.add_argument("--zone", help="zone name (nearfield)")
     sp.add_argument("--connect", action="append", metavar="ENDPOINT", help="Zenoh endpoint to connect to, e.g. tcp/10.0.0.5:7447")
@@ -182,21 +257,21 @@ def build_parser() -> argparse.ArgumentParser:
     sets(sp)
     sp.set_defaults(func=cmd_serve)
 
-    sp = sub.add_parser("scenes", help="list the shipped scenes (run one by name: wavecouple run NAME)")
+    sp = sub.add_parser("scenes", parents=common, help="list the shipped scenes (run one by name: wavecouple run NAME)")
     sp.set_defaults(func=cmd_scenes)
 
-    sp = sub.add_parser("check", help="validate a scene and print every problem")
+    sp = sub.add_parser("check", parents=common, help="validate a scene and print every problem")
     sp.add_argument("scene")
     sets(sp)
     sp.set_defaults(func=cmd_check)
 
-    sp = sub.add_parser("case", help="run a stand-alone near-field (SPH) case")
+    sp = sub.add_parser("case", parents=common, help="run a stand-alone near-field (SPH) case")
     sp.add_argument("name", choices=["still-water", "dam-break", "piston", "decay", "standing-wave"])
     sp.add_argument("--out", required=True)
     sets(sp)
     sp.set_defaults(func=cmd_case)
 
-    sp = sub.add_parser("validate", help="the accuracy campaign (paper's Table III, WEC, reflection)")
+    sp = sub.add_parser("validate", parents=common, help="the accuracy campaign (paper's Table III, WEC, reflection)")
     sp.add_argument("--preset", choices=["quick", "fine", "paper"], default="quick",
                     help="quick: CI-sized; fine: the finest SPH dp that fits 2 cores; paper: Table II's dp")
     sp.add_argument("--cases", help="comma-separated subset of I,II,III,IV,WEC (theory and the paper) and BAR,FLOAT "
@@ -206,11 +281,25 @@ def build_parser() -> argparse.ArgumentParser:
                     help="keep the finished runs of exactly the same scenes already in --out (re-analyse only)")
     sp.set_defaults(func=cmd_validate)
 
-    sp = sub.add_parser("bench", help="the speed campaign")
+    sp = sub.add_parser("bench", parents=common, help="the speed campaign")
     sp.add_argument("--out")
     sp.add_argument("--quick", action="store_true", help="small sizes: a smoke run of the speed scripts, not figures to keep")
     sp.add_argument("--merge-only", action="store_true", help="only merge bench/RESULTS_*.md into BENCHMARKS.md")
     sp.set_defaults(func=cmd_bench)
+
+    sp = sub.add_parser("export", parents=common, help="a run's particle snapshots as ParaView files")
+    sp.add_argument("run_dir", help="a run folder or its results.h5 (run with run.snapshot_every > 0)")
+    sp.add_argument("--to", choices=("vtu", "vtkhdf"), default="vtu",
+                    help="vtu: XML files and a .pvd time collection (needs meshio); vtkhdf: HDF5, read by ParaView 5.11+")
+    sp.add_argument("--out", required=True, help="folder for the files")
+    sp.set_defaults(func=cmd_export)
+
+    sp = sub.add_parser("animate", parents=common, help="a zone's particle snapshots as a film")
+    sp.add_argument("run_dir", help="a run folder or its results.h5 (run with run.snapshot_every > 0)")
+    sp.add_argument("--zone", required=True)
+    sp.add_argument("--out", required=True, help="FILE.gif, or FILE.mp4 (needs ffmpeg)")
+    sp.add_argument("--fps", type=float, default=5.0, help="frames (snapshots) per second of film")
+    sp.set_defaults(func=cmd_animate)
     return p
 
 
@@ -221,6 +310,13 @@ def main(argv: list[str] | None = None) -> int:
     for k in BLAS_THREADS:   # before numpy loads its BLAS (services.BLAS_THREADS); the user's setting wins
         os.environ.setdefault(k, "1")
     args = build_parser().parse_args(argv)
+    try:
+        # a flag wins over $WAVECOUPLE_LOG_LEVEL; the level is set on every call (tests call main in-process)
+        logs.setup(logging.DEBUG if args.verbose else logging.WARNING if args.quiet
+                   else os.environ.get(logs.LEVEL_ENV) or logging.INFO)
+    except ValueError as e:
+        _err(str(e))
+        return EXIT_BAD_INPUT
     try:
         return args.func(args)
     except SystemExit as e:

@@ -12,10 +12,10 @@
 """
 from __future__ import annotations
 
+import logging
 import os
 import queue
 import socket
-import sys
 import time
 import uuid
 from collections import Counter
@@ -37,7 +37,8 @@ class Refused(Exception):
 
 
 def log(msg: str) -> None:
-    print(f"[broker] {msg}", file=sys.stderr, flush=True)
+    """An INFO record of the broker (logger ``wavecouple.broker``; the format: :mod:`wavecouple.services.logs`)."""
+    logging.getLogger("wavecouple.broker").info(msg)
 
 
 # =========================================================================== broker side
@@ -196,7 +197,8 @@ class ServiceLink:
         self.ignored = 0
 
     def log(self, msg: str) -> None:
-        print(f"[{self.sender}] {msg}", file=sys.stderr, flush=True)
+        """An INFO record of this service: logger ``wavecouple.farfield`` or ``wavecouple.nearfield.<zone>``."""
+        logging.getLogger("wavecouple." + self.sender.replace("/", ".")).info(msg)
 
     # ---- joining
     def _find_run(self) -> str:
@@ -380,6 +382,8 @@ def serve_role(role: str, zone: str | None, body: Callable, default_factory: str
                factory: str | None = None, announce_version: str | None = None, wait_s: float = 600.0) -> int:
     """Run one service until the broker shuts it down: ``body(link, cfg, factory)`` does the role's work.
     Returns the exit code (0 done, 1 failed, 2 refused by the broker)."""
+    from wavecouple.services import logs
+    logs.setup()   # a service process's log (DIR/logs/ under the embedded broker); kept as set inside the CLI
     fac = load_factory(factory, default_factory)
     link = ServiceLink(role, zone, connect=connect, listen=listen, zenoh_config=zenoh_config, run_id=run_id,
                        version=announce_version or __version__, wait_s=wait_s)

@@ -134,8 +134,10 @@ def test_sigkill_broker_mid_run_leaves_finished_steps_readable(tmp_path):
         n = int(f.attrs["steps"])
         assert 8 <= n < 400
         series = []
-        f.visititems(lambda name, o: series.append(o) if isinstance(o, h5py.Dataset) and name not in
-                     ("gauges/x", "zones/z1/x") else None)
+        # the per-step series (they grow along time); not x, nor the index scales of layers and bodies
+        f.visititems(lambda name, o: series.append(o) if isinstance(o, h5py.Dataset) and o.maxshape[0] is None
+                     else None)
+        assert len(series) >= 24  # gauges 2, a zone with a body 15, timing 7
         for ds in series:
             assert ds.shape[0] >= n, ds.name
             assert np.isfinite(ds[:n]).all(), ds.name

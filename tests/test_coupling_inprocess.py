@@ -6,7 +6,8 @@ Not compared, as they differ between any two runs:
 
 * ``/timing/*`` and ``/zones/<z>/compute_s`` (and that attribute): wall-clock seconds;
 * root attributes ``run_id`` (a new id per run), ``wall_time_s`` (wall clock), ``services`` (the
-  hosts and process ids that took part) and ``refused`` (messages the broker refused: messaging).
+  hosts and process ids that took part) and ``refused`` (messages the broker refused: messaging);
+* the dimension scales' object references (compared by the scales' names instead).
 """
 from __future__ import annotations
 
@@ -21,6 +22,7 @@ from wavecouple.services.coupling.inprocess import run_inprocess
 pytestmark = pytest.mark.integration
 
 RUN_SPECIFIC_ATTRS = {"run_id", "wall_time_s", "services", "refused"}
+SCALE_REFS = {"DIMENSION_LIST", "REFERENCE_LIST"}  # object references into their own file: compared by scale name
 FAKES = {"farfield": "wavecouple.services.broker.fakes:farfield",
          "nearfield": "wavecouple.services.broker.fakes:nearfield"}
 
@@ -46,11 +48,13 @@ def assert_same_results(a_path, b_path) -> int:
             x, y = a[n][()], b[n][()]
             assert x.dtype == y.dtype and x.shape == y.shape, n
             assert np.array_equal(x, y, equal_nan=x.dtype.kind == "f"), f"{n} differs"
+            assert ([[sc.name for sc in d.values()] for d in a[n].dims]
+                    == [[sc.name for sc in d.values()] for d in b[n].dims]), f"{n}: other dimension scales"
             compared += 1
         groups = [""]
         a.visit(lambda n: groups.append(n) if isinstance(a[n], h5py.Group) else None)
         for g in groups + names[a]:
-            ka, kb = (set(f[g or "/"].attrs) - RUN_SPECIFIC_ATTRS - {"compute_s"} for f in (a, b))
+            ka, kb = (set(f[g or "/"].attrs) - RUN_SPECIFIC_ATTRS - {"compute_s"} - SCALE_REFS for f in (a, b))
             assert ka == kb, g
             for k in ka:
                 assert np.array_equal(a[g or "/"].attrs[k], b[g or "/"].attrs[k]), f"{g}/@{k} differs"
@@ -77,12 +81,13 @@ def test_fake_solvers_in_process_as_over_zenoh(tmp_path, mode, zones):
 
 @pytest.mark.slow
 def test_real_solvers_in_process_as_over_zenoh(tmp_path):
-    """A shipped scene with a zone, 1 s of it: far field, SPH and interface maths in one process give
-    the services' results.h5 exactly."""
+    """A shipped scene with a zone, 1 s of it with particle snapshots: far field, SPH and interface maths
+    in one process give the services' results.h5 exactly."""
     from wavecouple import scenes
 
-    scene, _ = load_scene(scenes.path("wave3_stokes3_quick"), ["run.duration=1.0"])
+    scene, _ = load_scene(scenes.path("wave3_stokes3_quick"), ["run.duration=1.0", "run.snapshot_every=0.5"])
     a, b = both(tmp_path, scene)
     with h5py.File(b, "r") as f:
         assert f["zones/z1/eta_sph"].shape[0] == 20 and f["zones/z1/substeps"][-1] > 20
+        assert f["zones/z1/snapshots/time"].shape == f["gauges/snapshots/time"].shape == (3,)  # t = 0, 0.5, 1
     assert assert_same_results(a, b) > 10

@@ -191,7 +191,7 @@ def test_json_schema_files_are_fresh():
     from wavecouple.schemas.export import stale
     bad = stale()
     assert not bad, f"stale schemas/json files {bad}: run `python -m wavecouple.schemas.export`"
-    assert SCHEMA_VERSION == 2
+    assert SCHEMA_VERSION == 3
 
 
 def test_packed_series_read_back_by_name():

@@ -18,6 +18,7 @@ import pytest
 
 import wavecouple.services.broker.report as report
 from wavecouple.services.broker.report import write_report
+from wavecouple.services.broker.snapshots import write_snapshots
 
 G = 9.81
 H, T, D, DP = 0.08, 2.0, 1.0, 0.01
@@ -125,10 +126,12 @@ def _write(path: Path, *, status="complete", nt=None, gauges=GAUGE_A, zones=True
                 p[:, 0] = 22.5
                 p[:, 1] = -0.1 + 0.02 * np.cos(W * t)
                 z["bodies/0/position"] = p
-            if snapshot:
+            if snapshot:  # the particles at the last step, as the results writer stores them
                 rng = np.random.default_rng(0)
-                z["snapshot/x"] = rng.uniform(20, 25, 2000)
-                z["snapshot/z"] = rng.uniform(-1, 0, 2000)
+                n = 2000
+                write_snapshots(z, [dict(t=float(t[-1]), x=rng.uniform(20, 25, n), z=rng.uniform(-1, 0, n),
+                                         u=rng.normal(0, 0.1, n), w=rng.normal(0, 0.1, n), p=rng.uniform(0, 1e4, n),
+                                         rho=np.full(n, 1000.0), kind=rng.integers(0, 4, n), pid=np.arange(n))])
     return path
 
 
@@ -196,7 +199,7 @@ def test_report_failed_partial_run(tmp_path, own_theory):
     assert "need at least one period" in md
     assert "steps written: 177" in md                      # the 3 unwritten steps are dropped
     _check_png(tmp_path / "gauges.png")
-    _check_png(tmp_path / "zone_z1_surface.png")
+    assert not (tmp_path / "zone_z1_surface.png").exists() and "no particle snapshot" in md
     js = json.loads((tmp_path / "report.json").read_text())
     assert js["failed"] is True
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from wavecouple.services.broker.accuracy import effective_source, steady_window
-from wavecouple.services.broker.results import RunData, ZoneData
+from wavecouple.services.broker.reading import RunData, ZoneData
 from wavecouple.services.validation import analysis as A
 from wavecouple.services.validation import presets as P
 from wavecouple.services.validation.campaign import same_scene

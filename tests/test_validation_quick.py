@@ -30,7 +30,7 @@ from pathlib import Path
 
 import pytest
 
-from wavecouple.services.broker.results import open_results
+from wavecouple.services.broker.reading import open_results
 from wavecouple.services.validation import campaign as V
 from wavecouple.services.validation.presets import WAVE_CASES
 

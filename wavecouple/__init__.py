@@ -78,6 +78,6 @@ def open_results(path):
     """A results.h5 (or its run folder) read as far as it goes: status, scene, gauges (``gauge_time`` s,
     ``gauge_x`` m, ``gauge_eta`` m), zones (time, x, eta_sph, eta, bodies) — :class:`RunData`; problems in
     ``.notes``."""
-    from wavecouple.services.broker.results import open_results as _open
+    from wavecouple.services.broker.reading import open_results as _open
 
     return _open(path)

@@ -249,6 +249,7 @@ def run_lockstep(bl: BrokerLink, plan: Plan, state: BrokerState, results=None, *
             wall_s, t_done = t_end - t_done, t_end
             messaging = wall_s - ff.compute_s - max(nf_s.values(), default=0.0) - broker_s
             finished = dict(step=n, t=t_n1, gauges_eta=ff.gauges, zones=out.rows,
+                            surface_snapshots=[s.model_dump() for s in ff.snapshots],
                             timing=dict(wall_s=wall_s, farfield_s=ff.compute_s, nearfield_s=nf_s, broker_s=broker_s,
                                         messaging_s=max(messaging, 0.0)))
             if checkpoint_at and state.step in checkpoint_at:

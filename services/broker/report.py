@@ -32,7 +32,8 @@ from typing import Any
 import numpy as np
 
 from .accuracy import acc_h, acc_percent, crest_trough, steady_window
-from .results import RunData, ZoneData, open_results
+from .figures import figure, plot_zone_particles, save, surface_mask
+from .reading import RunData, ZoneData, open_results
 from wavecouple.services.coupling.interface import relax_weights, smoothing_length
 
 __all__ = ["write_report"]
@@ -123,6 +124,28 @@ def _window(scene: dict, theory: _Theory, t: np.ndarray, x: float) -> tuple[tupl
         return None, str(e)
 
 
+def _theory_curve(scene: dict, theory: _Theory, x_ref: float):
+    """The theory's η(x, t) at the depth of ``x_ref``, NaN before its full-height wave has arrived
+    (the start-up ramp, then the travel from the generation zone at the linear group velocity)."""
+    wv = theory.at(x_ref)
+    if wv is None:
+        return None
+    from .accuracy import group_velocity
+
+    gen = (scene.get("farfield", {}) or {}).get("generation")
+    edge = float(gen[1]) if gen else 0.0
+    depth = _depth_at(scene, x_ref)
+    cg = group_velocity(float(theory.period), depth) if depth else np.inf
+
+    def eta(x, t):
+        x, t = np.broadcast_arrays(np.asarray(x, float), np.asarray(t, float))
+        out = np.array(wv.eta(x, t), dtype=float, copy=True)
+        out[t < theory.ramp + np.maximum(x - edge, 0.0) / cg] = np.nan
+        return out
+
+    return eta
+
+
 # --------------------------------------------------------------------------- accuracy rows
 
 
@@ -171,22 +194,6 @@ def _table(rows: list[dict]) -> list[str]:
 # --------------------------------------------------------------------------- plots
 
 
-def _figure(nrows: int, height: float = 2.2, width: float = 9.0):
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(width, max(2.5, height * nrows + 0.6)))
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(nrows, 1, squeeze=False, sharex=True)[:, 0]
-    return fig, axes
-
-
-def _save(fig, path: Path) -> Path:
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    return path
-
-
 def _plot_gauges(run: RunData, ref: RunData | None, theory: _Theory, path: Path) -> Path | None:
     """Left: the whole record; right: the steady window (the paper's Fig. 8 view)."""
     if run.gauge_x.size == 0 or run.gauge_time.size == 0:
@@ -200,7 +207,7 @@ def _plot_gauges(run: RunData, ref: RunData | None, theory: _Theory, path: Path)
     axes = fig.subplots(ng, 2, squeeze=False, sharex="col", gridspec_kw={"width_ratios": [1.6, 1.0]})
     t = run.gauge_time
     for j, xg in enumerate(run.gauge_x):
-        wv = theory.at(float(xg))
+        wv = _theory_curve(run.scene, theory, float(xg))
         win, _ = _window(run.scene, theory, t, float(xg))
         for col, ax in enumerate(axes[j]):
             ax.plot(t, run.gauge_eta[:, j], color="C0", lw=1.2, label="coupled model")
@@ -210,11 +217,11 @@ def _plot_gauges(run: RunData, ref: RunData | None, theory: _Theory, path: Path)
             if wv is not None:
                 tt = np.linspace(t[0], t[-1], max(2000, 20 * t.size))
                 try:
-                    ax.plot(tt, np.asarray(wv.eta(float(xg), tt)), "k--", lw=0.9, label=f"theory ({theory.theory})")
+                    ax.plot(tt, wv(float(xg), tt), "k--", lw=0.9, label=f"theory ({theory.theory})")
                 except Exception:  # noqa: BLE001
                     pass
             if win and col == 0:
-                ax.axvspan(*win, color="0.9", zorder=0)
+                ax.axvspan(*win, color="C2", alpha=0.12, zorder=0, label="steady window")
             if win and col == 1:
                 ax.set_xlim(*win)
             ax.grid(alpha=0.3)
@@ -224,82 +231,53 @@ def _plot_gauges(run: RunData, ref: RunData | None, theory: _Theory, path: Path)
     axes[0, 1].set_title("Steady window")
     axes[-1, 0].set_xlabel("t (s)")
     axes[-1, 1].set_xlabel("t (s)")
-    return _save(fig, path)
+    return save(fig, path)
 
 
 def _plot_zone_centre(z: ZoneData, ic: int, run: RunData, theory: _Theory, path: Path) -> Path | None:
     if z.time.size == 0 or (z.eta_sph is None and z.eta is None):
         return None
-    fig, axes = _figure(1, height=3.0)
+    fig, axes = figure(1, height=3.0)
     ax = axes[0]
     xc = float(z.x[ic])
     if z.eta_sph is not None:
-        ax.plot(z.time, z.eta_sph[:, ic], color="C0", lw=1.2, label="η_SPH (raw)")
+        dp = _zone_scene(run.scene, z.name).get("dp")
+        ax.plot(z.time, surface_mask(z.eta_sph[:, ic], _depth_at(run.scene, xc), dp), color="C0", lw=1.2,
+                label="η_SPH (raw)")
     if z.eta is not None:
         ax.plot(z.time, z.eta[:, ic], color="C2", lw=0.9, label="η returned (relaxed, filtered)")
-    wv = theory.at(xc)
+    wv = _theory_curve(run.scene, theory, xc)
     if wv is not None:
         tt = np.linspace(z.time[0], z.time[-1], max(2000, 20 * z.time.size))
         try:
-            ax.plot(tt, np.asarray(wv.eta(xc, tt)), "k--", lw=0.9, label=f"theory ({theory.theory})")
+            ax.plot(tt, wv(xc, tt), "k--", lw=0.9, label=f"theory ({theory.theory})")
         except Exception:  # noqa: BLE001
             pass
     win, _ = _window(run.scene, theory, z.time, xc)
     if win:
-        ax.axvspan(*win, color="0.9", zorder=0)
+        ax.axvspan(*win, color="C2", alpha=0.12, zorder=0, label="steady window")
     ax.set_title(f"Zone {z.name}: surface at the zone centre x = {xc:g} m")
     ax.set_xlabel("t (s)")
     ax.set_ylabel("η (m)")
     ax.grid(alpha=0.3)
     ax.legend(loc="upper left", fontsize=8, ncol=3)
-    return _save(fig, path)
+    return save(fig, path)
 
 
-def _plot_zone_surface(z: ZoneData, zs: dict, theory: _Theory, path: Path) -> Path | None:
-    if z.time.size == 0 or z.x.size == 0 or (z.eta_sph is None and z.eta is None):
-        return None
-    fig, axes = _figure(1, height=3.4)
-    ax = axes[0]
-    tl = float(z.time[-1])
-    if z.snapshot is not None:
-        sx, sz = z.snapshot
-        ax.scatter(sx, sz, s=1, color="0.6", lw=0, label="SPH particles", zorder=1)
-    if z.eta_ff is not None:
-        ax.plot(z.x, z.eta_ff[-1], color="C1", lw=1.2, label="far field η", zorder=3)
-    if z.eta_sph is not None:
-        ax.plot(z.x, z.eta_sph[-1], "o", ms=3, color="C0", label="η_SPH (raw)", zorder=4)
-    if z.eta is not None:
-        ax.plot(z.x, z.eta[-1], color="C2", lw=1.5, label="η returned (relaxed, filtered)", zorder=5)
-    wv = theory.at(float(z.x[z.x.size // 2]))
-    if wv is not None:
-        xx = np.linspace(z.x[0], z.x[-1], 400)
-        try:
-            ax.plot(xx, np.asarray(wv.eta(xx, tl)), "k--", lw=0.9, label="theory", zorder=2)
-        except Exception:  # noqa: BLE001
-            pass
-    x0x1 = zs.get("x")
-    L = zs.get("relaxation")
-    if x0x1 and L:
-        for a, b in ((x0x1[0], x0x1[0] + L), (x0x1[1] - L, x0x1[1])):
-            ax.axvspan(a, b, color="C3", alpha=0.08, zorder=0)
-    if z.snapshot is not None:  # keep the surface readable: the upper part of the particle cloud
-        top = [np.nanmax(a[-1]) for a in (z.eta_sph, z.eta, z.eta_ff) if a is not None]
-        bot = [np.nanmin(a[-1]) for a in (z.eta_sph, z.eta, z.eta_ff) if a is not None]
-        if top and np.isfinite(max(top)):
-            span = max(max(top) - min(bot), 1e-3)
-            ax.set_ylim(min(bot) - 3 * span, max(top) + 0.5 * span)
-    ax.set_title(f"Zone {z.name} at t = {tl:g} s (shaded: relaxation zones, eq. 5)")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("η, z (m)")
-    ax.grid(alpha=0.3)
-    ax.legend(loc="lower left", fontsize=8, ncol=3, framealpha=0.9)
-    return _save(fig, path)
+def _plot_zone_surface(z: ZoneData, zs: dict, scene: dict, theory: _Theory, path: Path) -> Path | None:
+    """The paper's Fig. 3 from the zone's last particle snapshot; None without one."""
+    x0x1, L = zs.get("x"), zs.get("relaxation")
+    relax = [(x0x1[0], x0x1[0] + L), (x0x1[1] - L, x0x1[1])] if (x0x1 and L) else []
+    xm = float(z.x[z.x.size // 2]) if z.x.size else 0.0
+    return plot_zone_particles(z, extent=x0x1, relaxation=relax, depth=_depth_at(scene, xm), dp=zs.get("dp"),
+                               theory=_theory_curve(scene, theory, xm), theory_label=f"theory ({theory.theory})",
+                               path=path)
 
 
 def _plot_bodies(z: ZoneData, path: Path) -> Path | None:
     if not z.bodies:
         return None
-    fig, axes = _figure(3)
+    fig, axes = figure(3)
     labels = ("surge x − x₀ (m)", "heave z − z₀ (m)", "rotation (rad)")
     for bi, p in sorted(z.bodies.items()):
         t = z.time[:p.shape[0]] if z.time.size >= p.shape[0] else np.arange(p.shape[0], dtype=float)
@@ -311,7 +289,7 @@ def _plot_bodies(z: ZoneData, path: Path) -> Path | None:
     axes[0].legend(fontsize=8)
     axes[0].set_title(f"Zone {z.name}: body motion")
     axes[-1].set_xlabel("t (s)")
-    return _save(fig, path)
+    return save(fig, path)
 
 
 # --------------------------------------------------------------------------- the irregular sea
@@ -441,16 +419,13 @@ def write_report(out_dir: Path, *, reference: Path | None = None) -> Path:
             if p:
                 figures.append((f"Zone {name}: surface at the zone centre", p))
                 sec.append(f"\n![zone {name} centre]({p.name})")
-            p = guard(f"zone {name} surface plot", _plot_zone_surface, z, zs, theory,
+            p = guard(f"zone {name} particle plot", _plot_zone_surface, z, zs, scene, theory,
                       out_dir / f"zone_{name}_surface.png")
             if p:
-                figures.append((f"Zone {name}: surface snapshot (Fig. 3)", p))
-                sec.append(f"\n![zone {name} surface]({p.name})")
-            if z.eta_ff is None:
-                notes.append(f"zone {name}: far-field surface inside the zone not stored "
-                             f"(/zones/{name}/eta_ff); the snapshot shows SPH, returned surface and theory")
+                figures.append((f"Zone {name}: particles and surface (Fig. 3)", p))
+                sec.append(f"\n![zone {name} particles]({p.name})")
             if z.snapshot is None:
-                notes.append(f"zone {name}: no particle snapshot (/zones/{name}/snapshot/x, z)")
+                notes.append(f"zone {name}: no particle snapshot (set run.snapshot_every to draw the particles)")
             if z.eta_sph is not None and z.eta is not None and x0x1 and zs.get("relaxation") is not None:
                 w = relax_weights(z.x, x0x1[0], x0x1[1], float(zs["relaxation"]))
                 inner = w >= 1.0

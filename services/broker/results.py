@@ -29,6 +29,8 @@ path                                   shape        meaning
 ``/zones/<z>/bodies/<i>/force``        (nt, 3)      N/m, N/m, N: Fx, Fz, My per unit width
 ``/zones/<z>`` attrs ``particles``,                 latest particle count, SPH sub-steps so far,
 ``substeps``, ``compute_s``                         seconds spent stepping so far
+``/zones/<z>/snapshots/...``                        particles every ``run.snapshot_every`` s (:mod:`.snapshots`)
+``/gauges/snapshots/...``                           the far field's whole surface x, eta at the same times
 ``/timing/step``                       (nt,)        coupling step index n
 ``/timing/wall_s``                     (nt,)        s, wall time of the coupling step: from the previous
                                                     step's end to this one's (they sum to the loop's time)
@@ -40,8 +42,8 @@ path                                   shape        meaning
                                                     critical path: the writer process)
 =====================================  ===========  ==============================================
 
-Reading: :func:`open_results` reads a results.h5 (or its run folder) as far as it goes, into a
-:class:`RunData`; the run report, the validation campaign and ``wavecouple.open_results`` use it.
+Reading: :func:`wavecouple.services.broker.reading.open_results` reads a results.h5 (or its run folder)
+as far as it goes; the run report, the validation campaign and ``wavecouple.open_results`` use it.
 
 Robustness: every dataset is chunked and resizable along time; each step is appended to all of
 them and the file flushed, so a broker killed between two steps leaves every finished step
@@ -66,16 +68,15 @@ import sys
 import threading
 import time
 from multiprocessing.connection import Connection
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 import h5py
 import numpy as np
 from h5py import h5s
 
-__all__ = ["ResultsWriter", "ResultsProcess", "open_writer", "writer_kind", "open_results", "RunData", "ZoneData",
-           "VANISHED", "WRITERS"]
+from wavecouple.services.broker.snapshots import SURFACE_FIELDS, trim_snapshots, write_snapshots
+
+__all__ = ["ResultsWriter", "ResultsProcess", "open_writer", "writer_kind", "VANISHED", "WRITERS"]
 
 CHUNK_T = 256
 
@@ -154,6 +155,11 @@ class ResultsWriter:
                                         velocity=self._grow(b, "velocity", (3,), "m/s, m/s, rad/s"),
                                         force=self._grow(b, "force", (3,), "N/m, N/m, N")))
             self.zones[name] = d
+        if self._resume:  # snapshots after the checkpoint are taken again
+            t_keep = float(self.g_time[self.n - 1]) if self.n else -np.inf
+            for name in zones:
+                trim_snapshots(zg[name], t_keep)
+            trim_snapshots(f["gauges"], t_keep)
         tg = self._group(f, "timing")
         tg.attrs["zones"] = json.dumps(list(zones))
         self.t_step = self._grow(tg, "step", (), "1", dtype="i8")
@@ -163,6 +169,8 @@ class ResultsWriter:
         self.t_broker = self._grow(tg, "broker_s", (), "s")
         self.t_msg = self._grow(tg, "messaging_s", (), "s")
         self.t_write = self._grow(tg, "write_s", (), "s")
+        if not self._resume:
+            _dimensions(f)
         f.flush()
         self._error: BaseException | None = None
         self._q: queue.Queue | None = None
@@ -236,11 +244,12 @@ class ResultsWriter:
             self._append(**item)
 
     def _append(self, *, step: int, t: float, gauges_eta, zones: dict[str, dict], timing: dict,
-                wall_time_s: float) -> None:
+                wall_time_s: float, surface_snapshots: list[dict] = ()) -> None:
         """Append coupling step ``step`` (state at time ``t`` = t_{n+1}) and flush.
 
         ``zones``: name → {eta_sph, eta, eta_ff, phi, layer_left, layer_right, diagnostics (dict),
-        bodies: [ {position, velocity, force} ]} (zones absent in mode none).
+        bodies: [ {position, velocity, force} ], snapshots: [particle snapshot dicts]} (zones absent in mode
+        none); ``surface_snapshots``: the far field's whole surface, [{t, x, eta}].
         ``timing``: {wall_s, farfield_s, nearfield_s: {zone: s}, broker_s, messaging_s}.
         """
         tw = time.perf_counter()
@@ -263,6 +272,8 @@ class ResultsWriter:
             for bd, bs in zip(d["bodies"], zd["bodies"]):
                 for k in ("position", "velocity", "force"):
                     self._put(bd[k], np.asarray(bs[k], float))
+            write_snapshots(grp, zd.get("snapshots", ()))
+        write_snapshots(self.f["gauges"], list(surface_snapshots), fields=SURFACE_FIELDS)
         self._put(self.t_step, step)
         self._put(self.t_wall, timing["wall_s"])
         self._put(self.t_ff, timing["farfield_s"])
@@ -290,6 +301,59 @@ class ResultsWriter:
             self.f.attrs[k] = v
         self.f.flush()
         self.f.close()
+
+
+LONG_NAMES = {"time": "time after the coupling step", "x": "position along the flume", "eta": "surface elevation",
+              "eta_sph": "SPH surface elevation (raw; NaN: none found)", "eta_ff": "far-field surface elevation",
+              "phi": "surface velocity potential as sent back", "layer_left": "left layer displacement",
+              "layer_right": "right layer displacement", "particles": "particles", "substeps": "SPH sub-steps so far",
+              "compute_s": "near-field compute time so far", "lost_particles": "lost particles",
+              "fluid_volume": "SPH fluid volume between the layer stacks, per unit width",
+              "position": "x, z, rotation", "velocity": "u, w, angular velocity", "force": "Fx, Fz, My per unit width",
+              "step": "coupling step index", "wall_s": "wall time of the step", "farfield_s": "far-field compute",
+              "nearfield_s": "near-field advance per zone", "broker_s": "broker interface maths",
+              "messaging_s": "messaging and waiting", "write_s": "appending the step to results.h5"}
+
+
+def _dimensions(f: h5py.File) -> None:
+    """Dimension scales and long names on every series, so that netCDF-4 readers (xarray with h5netcdf)
+    see ``eta(time, x)`` with real coordinates: time and x per group, an index for the layers, the body
+    components and the zones of the timing table."""
+    def scale(g, name, values=None, long_name=""):
+        if name not in g:
+            g.create_dataset(name, data=values).attrs["units"] = "1"
+        g[name].make_scale(name)
+        g[name].attrs["long_name"] = long_name or LONG_NAMES.get(name, name)
+        return g[name]
+
+    def attach(ds, *scales):
+        ds.attrs["long_name"] = LONG_NAMES.get(ds.name.rsplit("/", 1)[-1], ds.name)
+        for i, sc in enumerate(scales):
+            ds.dims[i].attach_scale(sc)
+
+    g = f["gauges"]
+    attach(g["eta"], scale(g, "time"), scale(g, "x", long_name="gauge position"))
+    for zg in f["zones"].values():
+        t, x = scale(zg, "time"), scale(zg, "x", long_name="far-field points inside the zone (x_req)")
+        for k in ("eta_sph", "eta", "eta_ff", "phi"):
+            attach(zg[k], t, x)
+        for side in ("left", "right"):
+            n = zg[f"layer_{side}"].shape[1]
+            attach(zg[f"layer_{side}"], t, scale(zg, f"layer_{side}_index", np.arange(n), f"{side} layer, bottom first"))
+        for k in ("particles", "substeps", "compute_s", "lost_particles", "fluid_volume"):
+            attach(zg[k], t)
+        bodies = [b for k, b in zg["bodies"].items() if isinstance(b, h5py.Group)]
+        if bodies:
+            c = scale(zg, "component", np.arange(3), "body component: x, z, rotation (u, w, ω; Fx, Fz, My)")
+            for b in bodies:
+                for k in ("position", "velocity", "force"):
+                    attach(b[k], t, c)
+    tg = f["timing"]
+    st = scale(tg, "step")
+    for k in ("wall_s", "farfield_s", "broker_s", "messaging_s", "write_s"):
+        attach(tg[k], st)
+    attach(tg["nearfield_s"], st, scale(tg, "zone_index", np.arange(tg["nearfield_s"].shape[1]),
+                                        "zone, in the order of the attribute zones"))
 
 
 # --------------------------------------------------------------------------- the writer in a child process
@@ -435,158 +499,3 @@ def open_writer(path: Path, **kwargs):
     if how == "process":
         return ResultsProcess(path, **kwargs)
     return ResultsWriter(path, background=how == "thread", **kwargs)
-
-
-# --------------------------------------------------------------------------- reading
-
-# the per-step zone series that open_results trims to the finished steps; every other dataset of a
-# zone (layer_left, phi, particles, fluid_volume, ...) is kept as stored, in ZoneData.series
-_ZONE_SURFACES = ("eta_sph", "eta", "eta_ff")
-
-
-@dataclass
-class ZoneData:
-    """One zone of a results.h5: ``time`` (s, finished steps), ``x`` (m, x_req), the surfaces ``eta_sph``,
-    ``eta``, ``eta_ff`` (m, (nt, nq) or None), ``attrs``, ``bodies`` (index → position (nt, 3)),
-    ``snapshot`` (particles x, z) and ``series``: the zone's other datasets as stored."""
-    name: str
-    time: np.ndarray
-    x: np.ndarray
-    eta_sph: np.ndarray | None = None
-    eta: np.ndarray | None = None
-    eta_ff: np.ndarray | None = None
-    attrs: dict[str, Any] = field(default_factory=dict)
-    bodies: dict[str, np.ndarray] = field(default_factory=dict)
-    snapshot: tuple[np.ndarray, np.ndarray] | None = None
-    series: dict[str, np.ndarray] = field(default_factory=dict)
-
-
-@dataclass
-class RunData:
-    """A results.h5 read as far as it goes; what could not be read is in ``notes``."""
-    path: Path
-    status: str = "failed: results.h5 unreadable"
-    scene: dict[str, Any] = field(default_factory=dict)
-    version: str = "?"
-    wall_time_s: float | None = None
-    gauge_time: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    gauge_x: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    gauge_eta: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
-    zones: dict[str, ZoneData] = field(default_factory=dict)
-    farfield_path: str = ""
-    farfield_path_reason: str = ""
-    notes: list[str] = field(default_factory=list)
-
-
-def _s(v) -> str:
-    return v.decode() if isinstance(v, bytes) else str(v)
-
-
-def _arr(grp, name, notes, where, dtype=float):
-    try:
-        if name not in grp:
-            return None
-        return np.asarray(grp[name][()], dtype=dtype)
-    except Exception as e:  # noqa: BLE001 - a damaged dataset must not stop the reader
-        notes.append(f"{where}/{name}: unreadable ({type(e).__name__}: {e})")
-        return None
-
-
-def _trim(time: np.ndarray | None, *series: np.ndarray | None) -> tuple[np.ndarray, list]:
-    """Common finished steps: the shortest length, then drop trailing steps that are NaN
-    everywhere (pre-allocated rows of a run killed before writing them)."""
-    if time is None:
-        time = np.zeros(0)
-    n = time.shape[0]
-    for s in series:
-        if s is not None:
-            n = min(n, s.shape[0])
-    ok = np.isfinite(time[:n])
-    for s in series:
-        if s is not None and s.ndim > 1 and s.shape[1] > 0:
-            ok &= np.any(np.isfinite(s[:n].reshape(n, -1)), axis=1)
-    while n > 0 and not ok[n - 1]:
-        n -= 1
-    return time[:n], [None if s is None else s[:n] for s in series]
-
-
-def _read_zone(name: str, zg, notes: list[str]) -> ZoneData:
-    where = f"/zones/{name}"
-    t = _arr(zg, "time", notes, where)
-    x = _arr(zg, "x", notes, where)
-    if x is None:
-        notes.append(f"{where}: no x (x_req) dataset")
-        x = np.zeros(0)
-    surf = [_arr(zg, k, notes, where) for k in _ZONE_SURFACES]
-    surf = [s if (s is not None and s.ndim == 2 and s.shape[1] == x.size) else None for s in surf]
-    tt, (es, e, eff) = _trim(t, *surf)
-    z = ZoneData(name=name, time=tt, x=x, eta_sph=es, eta=e, eta_ff=eff,
-                 attrs={k: (v.item() if hasattr(v, "item") else _s(v)) for k, v in zg.attrs.items()})
-    for k in zg:
-        if k not in ("time", "x", "bodies", "snapshot") + _ZONE_SURFACES and hasattr(zg[k], "shape"):
-            v = _arr(zg, k, notes, where, dtype=None)
-            if v is not None:
-                z.series[k] = v
-    if "bodies" in zg:
-        for bi, bg in zg["bodies"].items():
-            p = _arr(bg, "position", notes, f"{where}/bodies/{bi}")
-            if p is not None and p.ndim == 2 and p.shape[1] >= 2:
-                n = min(p.shape[0], tt.size) if tt.size else p.shape[0]
-                z.bodies[bi] = p[:n]
-    if "snapshot" in zg:
-        sx = _arr(zg["snapshot"], "x", notes, f"{where}/snapshot")
-        sz = _arr(zg["snapshot"], "z", notes, f"{where}/snapshot")
-        if sx is not None and sz is not None and sx.shape == sz.shape:
-            z.snapshot = (sx, sz)
-    return z
-
-
-def open_results(path) -> RunData:
-    """Read a results.h5 (or the run folder holding one) as far as it goes: status, scene, gauges
-    (``gauge_time`` s, ``gauge_x`` m, ``gauge_eta`` m, the finished steps), zones (:class:`ZoneData`).
-    Never raises on a missing, partial or damaged file: the status says so and ``notes`` lists why."""
-    p = Path(path)
-    if p.is_dir():
-        p = p / "results.h5"
-    run = RunData(path=p)
-    notes = run.notes
-    if not p.exists():
-        run.status = f"failed: {p.name} not found"
-        notes.append(f"{p}: not found")
-        return run
-    try:
-        f = h5py.File(p, "r", locking=False)
-    except Exception as e:  # noqa: BLE001
-        run.status = f"failed: {p.name} unreadable ({type(e).__name__})"
-        notes.append(f"{p}: cannot be opened ({type(e).__name__}: {e})")
-        return run
-    with f:
-        a = f.attrs
-        run.status = _s(a.get("status", "failed: no status attribute (run stopped before writing it)"))
-        run.version = _s(a.get("version", "?"))
-        run.farfield_path = _s(a.get("farfield_path", ""))
-        run.farfield_path_reason = _s(a.get("farfield_path_reason", ""))
-        try:
-            run.wall_time_s = float(a["wall_time_s"]) if "wall_time_s" in a else None
-        except (TypeError, ValueError):
-            run.wall_time_s = None
-        if "scene" in a:
-            try:
-                run.scene = json.loads(_s(a["scene"]))
-            except (TypeError, ValueError) as e:
-                notes.append(f"scene attribute is not valid JSON ({e})")
-        else:
-            notes.append("no scene stored in results.h5")
-        if "gauges" in f:
-            g = f["gauges"]
-            t = _arr(g, "time", notes, "/gauges")
-            x = _arr(g, "x", notes, "/gauges")
-            eta = _arr(g, "eta", notes, "/gauges")
-            if t is not None and x is not None and eta is not None and eta.ndim == 2 and eta.shape[1] == x.size:
-                run.gauge_x = x
-                run.gauge_time, (run.gauge_eta,) = _trim(t, eta)
-            elif t is not None or eta is not None:
-                notes.append("/gauges: time, x, eta missing or of inconsistent shapes")
-        for name, zg in (f["zones"].items() if "zones" in f else []):
-            run.zones[name] = _read_zone(name, zg, notes)
-    return run

@@ -10,6 +10,8 @@
 """
 from __future__ import annotations
 
+import json
+import logging
 import os
 import signal
 import subprocess
@@ -22,51 +24,18 @@ from typing import Callable
 from wavecouple.schemas.messages import Shutdown
 from wavecouple.services import BLAS_THREADS
 from wavecouple.services import __version__
+from wavecouple.services import logs
 from wavecouple.services.broker.lockstep import form_run, initial_state, resume_files, run_lockstep
-from wavecouple.services.protocol import BrokerLink, RunFailed, log
+from wavecouple.services.logs import Progress   # the bar of `wavecouple run`, `validate` and `case`
+from wavecouple.services.protocol import BrokerLink, RunFailed
 from wavecouple.services.broker.results import open_writer
 from wavecouple.services.transport import Link, open_router, open_serving_router
+
+_LOG = logging.getLogger("wavecouple.broker")
 
 
 def new_run_id() -> str:
     return "r" + uuid.uuid4().hex[:10]
-
-
-# --------------------------------------------------------------------------- progress bar
-
-
-class Progress:
-    """One stderr line: bar, simulated time, steps, wall time, estimated time left."""
-
-    def __init__(self, enabled: bool = True, stream=None, every_s: float = 0.25):
-        self.enabled = enabled
-        self.stream = stream or sys.stderr
-        self.every_s = every_s
-        self.t0 = time.perf_counter()
-        self._last = 0.0
-        self._shown = False
-
-    def __call__(self, state, plan) -> None:
-        if not self.enabled:
-            return
-        now = time.perf_counter()
-        if now - self._last < self.every_s and state.step < plan.nsteps:
-            return
-        self._last = now
-        wall = now - self.t0
-        frac = state.step / plan.nsteps
-        eta = wall / frac * (1 - frac) if frac > 0 else float("nan")
-        bar = "#" * int(30 * frac) + "-" * (30 - int(30 * frac))
-        line = (f"\r[{bar}] t = {state.t:7.2f}/{plan.nsteps * plan.dt:.2f} s  step {state.step}/{plan.nsteps}  "
-                f"wall {wall:6.1f} s  ETA {eta:6.1f} s ")
-        self.stream.write(line)
-        self.stream.flush()
-        self._shown = True
-
-    def close(self) -> None:
-        if self._shown:
-            self.stream.write("\n")
-            self.stream.flush()
 
 
 # --------------------------------------------------------------------------- the broker proper
@@ -74,16 +43,17 @@ class Progress:
 
 def broker_main(link: Link, scene, run_id: str, out_dir: Path, *, progress: bool = True,
                 poll: Callable[[], None] | None = None, checkpoint_at: dict | None = None,
-                quiet: bool = False, resume: Path | None = None) -> tuple[bool, str]:
+                quiet: bool = False, resume: Path | None = None, label: str = "") -> tuple[bool, str]:
     """Form the run, drive it, write ``out_dir/results.h5``.  Returns (ok, reason).
     ``resume``: a checkpoint folder of an interrupted run of this scene in ``out_dir``: every service
-    restores its state from it, results.h5 is continued from that step."""
+    restores its state from it, results.h5 is continued from that step.  ``label``: the progress lines'
+    prefix (the validation campaign's run)."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     bl = BrokerLink(link, run_id, poll=poll, quiet=quiet)
     results = None
-    bar = Progress(progress)
+    bar = Progress(progress, label=label)
     status, ok = "failed: unknown", False
     try:
         resumed, files = resume_files(scene, resume) if resume is not None else (None, None)
@@ -101,11 +71,11 @@ def broker_main(link: Link, scene, run_id: str, out_dir: Path, *, progress: bool
         if resumed is not None:
             state = resumed
             state.run_id = run_id
-            log(f"resumed from {resume} at step {state.step} (t = {state.t:g} s)")
+            _LOG.info(f"resumed from {resume} at step {state.step} (t = {state.t:g} s)")
         else:
             state = initial_state(plan)
         import wavecouple.services.coupling.interface  # noqa: F401 - its scipy import is not the first step's wall time
-        bar.t0 = time.perf_counter()
+        bar.start()
         run_lockstep(bl, plan, state, results, progress=bar, checkpoint_at=checkpoint_at)
         status, ok = "complete", True
         reason = f"complete: {state.step} steps, {state.t:g} s simulated"
@@ -114,9 +84,8 @@ def broker_main(link: Link, scene, run_id: str, out_dir: Path, *, progress: bool
     except KeyboardInterrupt:
         status, reason = "failed: interrupted (Ctrl-C)", "interrupted (Ctrl-C)"
     except Exception as e:  # noqa: BLE001 - a broker bug still ends the run cleanly, with its reason
-        import traceback
-        traceback.print_exc()
         reason = f"broker error: {type(e).__name__}: {e}"
+        _LOG.exception(reason)
         status = f"failed: {reason}"
     finally:
         bar.close()
@@ -127,10 +96,11 @@ def broker_main(link: Link, scene, run_id: str, out_dir: Path, *, progress: bool
             pass
         if results is not None:
             results.finish(status, time.perf_counter() - t0,
-                           extra={"refused": str(dict(bl.refused)),
-                                  "services": str({s: f"{r.host}:{r.pid} v{r.version}" for s, r in bl.members.items()})})
+                           extra={"refused": json.dumps(dict(bl.refused)),
+                                  "services": json.dumps({s: dict(host=r.host, pid=r.pid, version=r.version)
+                                                          for s, r in bl.members.items()})})
     if sum(bl.refused.values()):
-        log(f"refused messages: {dict(bl.refused)}")
+        _LOG.warning(f"refused messages: {dict(bl.refused)}")
     return ok, reason
 
 
@@ -138,12 +108,12 @@ def _write_report(out_dir: Path) -> None:
     try:
         from wavecouple.services.broker.report import write_report
     except ImportError as e:
-        log(f"no report: wavecouple.services.broker.report is not available ({e})")
+        _LOG.warning(f"no report: wavecouple.services.broker.report is not available ({e})")
         return
     try:
         write_report(out_dir)
     except Exception as e:  # noqa: BLE001 - the run itself succeeded; say so and go on
-        log(f"report failed: {type(e).__name__}: {e}")
+        _LOG.warning(f"report failed: {type(e).__name__}: {e}")
 
 
 # --------------------------------------------------------------------------- children
@@ -162,11 +132,13 @@ class Children:
         fh = open(self.log_dir / f"{name.replace('/', '-')}.log", "wb")
         self._files.append(fh)
         e = dict(os.environ, PYTHONUNBUFFERED="1")
+        e[logs.LEVEL_ENV] = logs.child_level()   # the services log as the broker does (logs.setup in serve_role)
         for k in BLAS_THREADS:   # one BLAS thread per service (services.BLAS_THREADS); the user's setting wins
             e.setdefault(k, "1")
         e.update(env or {})
         self.procs[name] = subprocess.Popen([sys.executable, "-m", *argv], stdout=fh, stderr=subprocess.STDOUT,
                                             env=e, start_new_session=True)
+        _LOG.debug(f"started {name} (pid {self.procs[name].pid}): {' '.join(argv)}; its log: {fh.name}")
 
     def check(self) -> None:
         """Raise RunFailed if a child exited with an error (covers deaths before registration)."""
@@ -229,13 +201,14 @@ def _on_sigterm_interrupt():
 def run_scene(scene, out_dir: Path, *, progress: bool = True, listen: str | None = None, report: bool = True,
               factories: dict[str, str] | None = None, checkpoint_at: dict | None = None,
               child_env: dict[str, dict] | None = None, resume: Path | None = None,
-              checkpoint_every: int | None = None) -> int:
+              checkpoint_every: int | None = None, label: str = "") -> int:
     """``wavecouple run``: the whole coupled run on this machine.  Returns 0 on success, 1 on failure
     (the reason is printed).  ``listen``: router endpoint (default ``tcp/127.0.0.1:0``, a free port).
     ``factories``: {'farfield'|'nearfield': 'module:function'} solver factories (tests: fakes).
     ``child_env``: extra environment per service name (tests).  ``checkpoint_every``: every that many
     steps every service saves its state into ``out_dir/checkpoint-<step>``; ``resume``: such a folder
-    of an interrupted run of this scene into this ``out_dir`` (results.h5 is continued from it)."""
+    of an interrupted run of this scene into this ``out_dir`` (results.h5 is continued from it).
+    ``label``: the progress lines' prefix."""
     from wavecouple.services.broker.lockstep import needed_services
 
     out_dir = Path(out_dir)
@@ -261,7 +234,7 @@ def run_scene(scene, out_dir: Path, *, progress: bool = True, listen: str | None
             kids.start(name, service_argv(role, zone or None, eps[0], run_id, factories.get(role)),
                        env=child_env.get(name))
         ok, reason = broker_main(link, scene, run_id, out_dir, progress=progress, poll=kids.check,
-                                 checkpoint_at=checkpoint_at, resume=resume)
+                                 checkpoint_at=checkpoint_at, resume=resume, label=label)
     except KeyboardInterrupt:
         reason = "interrupted (Ctrl-C)"
     finally:
@@ -270,9 +243,9 @@ def run_scene(scene, out_dir: Path, *, progress: bool = True, listen: str | None
         kids.stop(grace_s=5.0 if ok else 1.0)
         link.close()
     if not ok:
-        print(f"wavecouple run failed: {reason} (service logs in {out_dir / 'logs'})", file=sys.stderr)
+        _LOG.error(f"wavecouple run failed: {reason} (service logs in {out_dir / 'logs'})")
         return 1
-    print(f"wavecouple run: {reason}; results in {out_dir / 'results.h5'}", file=sys.stderr)
+    _LOG.info(f"wavecouple run: {reason}; results in {out_dir / 'results.h5'}")
     if report:
         _write_report(out_dir)
     return 0
@@ -288,19 +261,19 @@ def serve_broker(scene, *, connect: list[str] | None = None, listen: list[str] |
     (scene.coupling.timeout_s), runs, writes ``out_dir/results.h5`` and the report.
     """
     if scene is None:
-        print("serve broker: a scene is required", file=sys.stderr)
+        _LOG.error("serve broker: a scene is required (a Scene or the path of a scene TOML/JSON)")
         return 2
     if isinstance(scene, (str, Path)):
         scene = load_any_scene(scene)
     session, listen = open_serving_router(listen=listen, connect=connect, config_file=zenoh_config)
     link = Link(session)
     rid = run_id or new_run_id()
-    log(f"run {rid}: listening on {listen or 'the endpoints of ' + str(zenoh_config)}; waiting for the services")
+    _LOG.info(f"run {rid}: listening on {listen or 'the endpoints of ' + str(zenoh_config)}; waiting for the services")
     try:
         ok, reason = broker_main(link, scene, rid, Path(out_dir), progress=progress)
     finally:
         link.close()
-    print(f"wavecouple serve broker: {reason}", file=sys.stderr)
+    (_LOG.info if ok else _LOG.error)(f"wavecouple serve broker: {reason}")
     if ok and report:
         _write_report(Path(out_dir))
     return 0 if ok else 1
@@ -336,6 +309,7 @@ def main(argv: list[str] | None = None) -> int:
                    help="after this many steps, checkpoint every service into OUT/checkpoint-<n>")
     p.add_argument("--resume", default=None, help="continue an interrupted run from OUT/checkpoint-<n>")
     a = p.parse_args(argv)
+    logs.setup()
     scene = load_any_scene(a.scene, a.set)
     fac = {"farfield": "wavecouple.services.broker.fakes:farfield", "nearfield": "wavecouple.services.broker.fakes:nearfield"} if a.fake else None
     if a.serve:  # the broker alone, as `wavecouple serve broker`: services are started by someone else

@@ -4,26 +4,29 @@ stepped in turn through the pure coupling step (:mod:`.step`), with no messaging
 
 Each step n does what the services and the broker do over Zenoh, in the same order: the far field
 applies the previous step's Feedback, samples u, w at the Step's points, steps, samples again and
-reports η, Φ̃ at x_req and η at the gauges (:func:`farfield_state`); every zone advances by its Drive
-and reports its surface (:func:`nearfield_state`); :func:`.step.step` gives the Feedback and the row.
+reports η, Φ̃ at x_req and η at the gauges (:func:`wavecouple.services.farfield.exchange.farfield_state`); every zone advances by its Drive
+and reports its surface (:func:`wavecouple.services.nearfield.exchange.nearfield_state`); :func:`.step.step` gives the Feedback and the row.
 For tests (tests/test_coupling_inprocess.py: the same arrays, bit for bit, as a run over Zenoh) and
 for studies that want a run without the services.
 """
 from __future__ import annotations
 
 import importlib
+import json
+import os
 import time
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
-from wavecouple.schemas.messages import (BodyState, Diagnostics, Drive, FarfieldState, NearfieldState, Step, Surface,
-                                         Velocities)
+from wavecouple.schemas.messages import Drive, Step
 from wavecouple.services.coupling.step import Coupling, Layers, drive, number_of_steps, points, step, writer_zones
 from wavecouple.services.coupling.zone import zone_plan
+from wavecouple.services.farfield.exchange import farfield_state
+from wavecouple.services.nearfield.exchange import nearfield_state
 
-__all__ = ["run_inprocess", "farfield_state", "nearfield_state"]
+__all__ = ["run_inprocess"]
 
 FARFIELD = "wavecouple.services.farfield.build:farfield_from_scene"
 NEARFIELD = "wavecouple.services.nearfield.build:nearfield_from_zone"
@@ -36,51 +39,6 @@ def _factory(spec: str | Callable | None, default: str) -> Callable:
         return spec
     mod, _, fn = (spec or default).partition(":")
     return getattr(importlib.import_module(mod), fn)
-
-
-def farfield_state(ff, stp: Step, x_req: dict[str, np.ndarray], gauges: np.ndarray) -> FarfieldState:
-    """Far field ``ff`` takes Step ``stp``: u, w at every sample set before and after its step, then η and
-    Φ̃ at each zone's x_req and η at the gauges (the far-field service's step)."""
-    tc = time.perf_counter()
-    # every sample set in one call (the velocity field on the grid is built once per call)
-    sets = [(z, s, p) for z, sides in stp.points.items() for s, p in sides.items()]
-    px, pz = np.concatenate([p.xz for _, _, p in sets], axis=1) if sets else (np.zeros(0), np.zeros(0))
-    before = ff.velocity(px, pz) if sets else (px, pz)
-    ff.step()
-    after = ff.velocity(px, pz) if sets else (px, pz)
-    uw = np.stack([*before, *after])  # rows as Velocities.ROWS
-    vel, start = {}, 0
-    for z, s, p in sets:
-        vel.setdefault(z, {})[s] = Velocities(uw=uw[:, start:start + len(p.x)])
-        start += len(p.x)
-    surf = {}
-    for z, xs in x_req.items():
-        eta, phi = ff.surface(xs)
-        surf[z] = Surface(eta=eta, phi=phi)
-    geta = ff.surface(gauges)[0] if gauges.size else np.zeros(0)
-    return FarfieldState(run_id=stp.run_id, step=stp.step, t=ff.t, sender="farfield", velocities=vel, surface=surf,
-                         gauges=geta, compute_s=time.perf_counter() - tc)
-
-
-def nearfield_state(nf, d: Drive) -> NearfieldState:
-    """Zone ``nf`` advances by Drive ``d`` and reports η_SPH and the surface u, w at x_req (NaN under a
-    floating body: no free surface there), its bodies and diagnostics (the near-field service's step)."""
-    tc = time.perf_counter()
-    relax = {side: dict(x=r.x, z=r.z, u0=r.u_start, w0=r.w_start, u1=r.u_end, w1=r.w_end) for side, r in d.relax.items()}
-    nf.advance(d.t_end, left=(d.left_start, d.left_end), right=(d.right_start, d.right_end), relax=relax or None)
-    xq = np.asarray(d.x_req, float)
-    eta = np.asarray(nf.surface_elevation(d.x_req), float)
-    u, w = (np.asarray(a, float) for a in nf.surface_velocity(d.x_req, extrapolate=True))
-    for lo, hi in nf.body_extents():
-        under = (xq >= lo) & (xq <= hi)
-        eta[under] = u[under] = w[under] = np.nan
-    diag = nf.diagnostics()
-    keys = ("particles", "substeps", "compute_s", "dt_last", "fluid_volume", "lost_particles")
-    return NearfieldState(run_id=d.run_id, step=d.step, t=nf.t, sender=f"nearfield/{d.zone}", zone=d.zone,
-                          eta_sph=eta, u_s=u, w_s=w,
-                          bodies=[BodyState(position=b["position"], velocity=b["velocity"], force=b["force"])
-                                  for b in nf.bodies_state()],
-                          diagnostics=Diagnostics(**{k: diag[k] for k in keys}), step_s=time.perf_counter() - tc)
 
 
 def run_inprocess(scene, out, *, farfield: str | Callable | None = None,
@@ -132,10 +90,12 @@ def run_inprocess(scene, out, *, farfield: str | Callable | None = None,
             tf = time.perf_counter()
             for ow in feedback.values():  # the far field overwrites η, Φ̃ in the zones before it steps
                 ff.overwrite(ow.x_lo, ow.x_hi, ow.x, ow.eta, ow.phi)
-            ffs = farfield_state(ff, Step(**hdr, dt=dt, points=points(c, layers)), x_req, gauges)
+            ffs = farfield_state(ff, Step(**hdr, dt=dt, points=points(c, layers)), x_req, gauges,
+                                 snapshot_every=scene.run.snapshot_every)
             farfield_s = time.perf_counter() - tf
             bodies, layers_next = drive(c, layers, ffs)
-            nss = {zn: nearfield_state(nfs[zn], Drive(**hdr, t_end=t_n1, **kw)) for zn, kw in bodies.items()}
+            nss = {zn: nearfield_state(nfs[zn], Drive(**hdr, t_end=t_n1, **kw), snapshot_every=scene.run.snapshot_every)
+                   for zn, kw in bodies.items()}
             tb = time.perf_counter()
             res = step(c, ffs, nss, layers_next)
             layers, feedback = layers_next, res.feedback
@@ -143,6 +103,7 @@ def run_inprocess(scene, out, *, farfield: str | Callable | None = None,
             nf_s = {zn: s.step_s for zn, s in nss.items()}
             wall_s, t_done = t_end - t_done, t_end
             results.append(step=n, t=t_n1, gauges_eta=ffs.gauges, zones=writer_zones(res.rows),
+                           surface_snapshots=[s.model_dump() for s in ffs.snapshots],
                            timing=dict(wall_s=wall_s, farfield_s=farfield_s, nearfield_s=nf_s, broker_s=t_end - tb,
                                        messaging_s=0.0),
                            wall_time_s=time.perf_counter() - wall0)
@@ -152,5 +113,5 @@ def run_inprocess(scene, out, *, farfield: str | Callable | None = None,
         raise
     finally:
         results.finish(status, time.perf_counter() - t0,
-                       extra={"refused": "{}", "services": "in-process"})
+                       extra={"refused": "{}", "services": json.dumps({"in-process": dict(pid=os.getpid())})})
     return out / "results.h5"

@@ -120,13 +120,15 @@ def step(c: Coupling, ff: FarfieldState, nfs: dict[str, NearfieldState], layers_
         feedback[z.name] = Overwrite(x_lo=z.x0, x_hi=z.x1, x=z.x_req, eta=eta, phi=phi)
         rows[z.name] = dict(eta_sph=ns.eta_sph, eta=eta, eta_ff=surf.eta, phi=phi,
                             layer_left=layers_next.disp[z.name]["left"], layer_right=layers_next.disp[z.name]["right"],
-                            diagnostics=ns.diagnostics, bodies=ns.bodies)
+                            diagnostics=ns.diagnostics, bodies=ns.bodies, snapshots=ns.snapshots)
     return StepResult(feedback=feedback if c.mode == "two-way" else {}, rows=rows)
 
 
 def writer_zones(rows: dict[str, dict]) -> dict[str, dict]:
     """The rows of :func:`step` as the results writer takes them (diagnostics and bodies as dicts)."""
-    return {name: {**r, "diagnostics": r["diagnostics"].model_dump(), "bodies": [b.model_dump() for b in r["bodies"]]}
+    return {name: {**r, "diagnostics": r["diagnostics"].model_dump(), "bodies": [b.model_dump() for b in r["bodies"]],
+                   "snapshots": [dict(t=s.t, kind=s.kind, pid=s.pid, **{k: s.fields[i] for i, k in enumerate(s.ROWS)})
+                                 for s in r.get("snapshots", ())]}
             for name, r in rows.items()}
 
 

@@ -15,9 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
-from wavecouple.schemas.messages import (Checkpoint, CheckpointDone, Configure, FarfieldReady, FarfieldState, Feedback,
-                              Step, Surface, Velocities)
+from wavecouple.schemas.messages import Checkpoint, CheckpointDone, Configure, FarfieldReady, Feedback, Step
 from wavecouple.services import __version__
+from wavecouple.services.farfield.exchange import farfield_state
 from wavecouple.services.protocol import RunFailed, ServiceLink, serve_role, service_argparser, service_options
 
 DEFAULT_FACTORY = "wavecouple.services.farfield.build:farfield_from_scene"
@@ -104,25 +104,8 @@ def _body(link: ServiceLink, cfg: Configure, factory) -> int:
         if abs(msg.dt - scene.farfield.dt) > 1e-12 * scene.farfield.dt or abs(msg.t - ff.t) > 1e-6 * max(1.0, msg.dt):
             raise RunFailed(f"Step {msg.step}: t = {msg.t}, dt = {msg.dt} do not match the far field "
                             f"(t = {ff.t}, dt = {scene.farfield.dt})")
-        tc = time.perf_counter()
-        # every sample set in one call (the velocity field on the grid is built once per call)
-        sets = [(z, s, p) for z, sides in msg.points.items() for s, p in sides.items()]
-        cuts = np.cumsum([0] + [len(p.x) for _, _, p in sets])
-        px, pz = np.concatenate([p.xz for _, _, p in sets], axis=1) if sets else (np.zeros(0), np.zeros(0))
-        u0, w0 = ff.velocity(px, pz) if sets else (px, pz)
-        ff.step()
-        u1, w1 = ff.velocity(px, pz) if sets else (px, pz)
-        uw = np.stack([u0, w0, u1, w1])  # rows as Velocities.ROWS
-        vel = {}
-        for k, (z, s, _) in enumerate(sets):
-            vel.setdefault(z, {})[s] = Velocities(uw=uw[:, cuts[k]:cuts[k + 1]])
-        surf = {}
-        for z, xs in x_req.items():
-            eta, phi = ff.surface(xs)
-            surf[z] = Surface(eta=eta, phi=phi)
-        geta = ff.surface(gauges)[0] if gauges.size else np.zeros(0)
-        link.send(FarfieldState(**link.header(msg.step, ff.t), velocities=vel, surface=surf, gauges=geta,
-                                compute_s=time.perf_counter() - tc + overwrite_s))
+        link.send(farfield_state(ff, msg, x_req, gauges, extra_s=overwrite_s,
+                                 snapshot_every=scene.run.snapshot_every))
         overwrite_s = 0.0
         expect += 1
         if two_way:

@@ -5,7 +5,8 @@
 attrs ``status`` ('running', then 'complete' or 'failed: <reason>'), ``scene``
 (JSON of the settings used), ``version``, ``wall_time_s``; time series under
 ``/case`` with a ``units`` attribute, appended and flushed as the run goes so
-a killed run keeps what it did.
+a killed run keeps what it did; with ``snapshot_every`` (s) the particles under
+``/case/snapshots`` as a coupled run's zones keep them (``wavecouple export`` reads both).
 
 Dam break: Martin & Moyce (1952) column of width a = 2.25 in = 0.05715 m and
 height 2a (their n^2 = 2 series, the configuration of PySPH's dam_break_2d
@@ -66,6 +67,8 @@ CASES = {
                           visco_bound_factor=1.0, h_factor=1.2 * math.sqrt(2.0), threads=None, boundary="dbc"),
 }
 
+for _c in CASES.values():  # every case: its particles into /case/snapshots every this many s (0 = off)
+    _c["snapshot_every"] = 0.0
 
 # settings whose default None means "the solver's own" (body_inset: by boundary method)
 _NUMBER_OR_NONE = ("body_inset", "height", "kg", "radius_of_gyration")
@@ -99,7 +102,9 @@ def _version():
 
 
 class _Writer:
-    def __init__(self, path, name, settings):
+    def __init__(self, path, name, settings, progress=None):
+        self.progress = progress  # called (outputs done, outputs in all, t, duration) after each output
+        self.snapshot_every = float(settings.get("snapshot_every") or 0.0)
         self.f = h5py.File(path, "w")
         self.f.attrs["status"] = "running"
         self.f.attrs["scene"] = json.dumps(dict(case=name, **settings))
@@ -107,6 +112,15 @@ class _Writer:
         self.f.attrs["wall_time_s"] = 0.0
         self.t0 = time.perf_counter()
         self.g = self.f.create_group("case")
+
+    def snapshot(self, nf, t0, t1):
+        """The particles into /case/snapshots (the layout of a coupled run's zones) when one is due in (t0, t1]
+        (t1 = 0: the start)."""
+        from ..broker.snapshots import write_snapshots
+        from wavecouple.schemas.messages import snapshot_due
+
+        if self.snapshot_every > 0 and (t1 == 0.0 or snapshot_due(t0, t1, self.snapshot_every)):
+            write_snapshots(self.g, [dict(t=float(nf.t), **nf.snapshot())])
 
     def series(self, name, units, tail=()):
         ds = self.g.create_dataset(name, shape=(0,) + tuple(tail), maxshape=(None,) + tuple(tail),
@@ -144,24 +158,29 @@ def _front(nf):
 def _run_loop(nf, w, duration, dt_out, sample, drive=None):
     n = int(math.ceil(duration / dt_out - 1e-9))
     sample(0.0)
+    w.snapshot(nf, 0.0, 0.0)
     for i in range(1, n + 1):
-        t1 = min(i * dt_out, duration)
+        t0, t1 = nf.t, min(i * dt_out, duration)
         if drive is None:
             nf.advance(t1)
         else:
             nf.advance(t1, **drive(nf.t, t1))
         sample(t1)
+        w.snapshot(nf, t0, t1)
         w.flush()
+        if w.progress is not None:
+            w.progress(i, n, t1, duration)
 
 
-def run_case(name, settings=None, out_dir="."):
-    """Run a stand-alone case; returns the path of results.h5 (see module doc)."""
+def run_case(name, settings=None, out_dir=".", *, progress=None):
+    """Run a stand-alone case; returns the path of results.h5 (see module doc).  ``progress``: called with
+    (outputs done, outputs in all, t, duration) after each output time."""
     s = case_settings(name, settings)
     _CHECKS.get(name, lambda s: None)(s)   # bad settings refused before anything is written
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     path = out / "results.h5"
-    w = _Writer(path, name, s)
+    w = _Writer(path, name, s, progress)
     try:
         _CASE_FN[name](s, w)
     except BaseException as exc:  # keep what was done

@@ -2,8 +2,8 @@
 
 ``python -m wavecouple.services.nearfield.service --zone z1 --connect tcp/HOST:7447`` (or ``wavecouple serve nearfield``).
 
-Per step n: Drive(n, t_n → t_{n+1}, layer displacements at both ends, x_req) →
-``nf.advance`` → η_SPH and surface u, w at x_req, body states, diagnostics → NearfieldState.
+Per step n: Drive(n, t_n → t_{n+1}, layer displacements at both ends, x_req) → NearfieldState
+(:func:`.exchange.nearfield_state`: η_SPH and surface u, w at x_req, body states, diagnostics, snapshots).
 """
 from __future__ import annotations
 
@@ -12,9 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
-from wavecouple.schemas.messages import (BodyInfo, BodyState, Checkpoint, CheckpointDone, Configure, Diagnostics, Drive,
-                              NearfieldReady, NearfieldState)
+from wavecouple.schemas.messages import BodyInfo, Checkpoint, CheckpointDone, Configure, Drive, NearfieldReady
 from wavecouple.services import __version__
+from wavecouple.services.nearfield.exchange import nearfield_state
 from wavecouple.services.protocol import RunFailed, ServiceLink, serve_role, service_argparser, service_options
 
 DEFAULT_FACTORY = "wavecouple.services.nearfield.build:nearfield_from_zone"
@@ -81,29 +81,7 @@ def _body(link: ServiceLink, cfg: Configure, factory) -> int:
             continue
         if abs(msg.t - nf.t) > 1e-6 * max(1.0, msg.t_end - msg.t):
             raise RunFailed(f"Drive {msg.step}: starts at t = {msg.t} but the zone is at t = {nf.t}")
-        tc = time.perf_counter()
-        relax = {side: dict(x=r.x, z=r.z, u0=r.u_start, w0=r.w_start, u1=r.u_end, w1=r.w_end)
-                 for side, r in msg.relax.items()}
-        nf.advance(msg.t_end, left=(msg.left_start, msg.left_end), right=(msg.right_start, msg.right_end),
-                   relax=relax or None)
-        eta = np.asarray(nf.surface_elevation(msg.x_req), float)
-        u, w = nf.surface_velocity(msg.x_req, extrapolate=True)
-        u, w = np.asarray(u, float), np.asarray(w, float)
-        # under a floating body the gauge finds the hull, not a free surface: none there (NaN); the
-        # broker bridges the gap from the free surface either side (lockstep.returned_surface)
-        xq = np.asarray(msg.x_req, float)
-        for lo, hi in nf.body_extents():
-            under = (xq >= lo) & (xq <= hi)
-            eta[under] = u[under] = w[under] = np.nan
-        d = nf.diagnostics()
-        link.send(NearfieldState(
-            **link.header(msg.step, nf.t), zone=link.zone, eta_sph=eta, u_s=u, w_s=w,
-            bodies=[BodyState(position=b["position"], velocity=b["velocity"], force=b["force"])
-                    for b in nf.bodies_state()],
-            diagnostics=Diagnostics(particles=int(d["particles"]), substeps=int(d["substeps"]),
-                                    compute_s=float(d["compute_s"]), dt_last=float(d["dt_last"]),
-                                    fluid_volume=float(d["fluid_volume"]), lost_particles=int(d["lost_particles"])),
-            step_s=time.perf_counter() - tc))
+        link.send(nearfield_state(nf, msg, snapshot_every=scene.run.snapshot_every))
         expect += 1
 
 

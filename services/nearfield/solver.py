@@ -538,6 +538,17 @@ class NearField:
         F = self.F
         return F[K.X, m].copy(), F[K.Z, m].copy(), F[K.U, m].copy(), F[K.W, m].copy(), F[K.RHO, m].copy()
 
+    def snapshot(self):
+        """Every particle but the lost ones, in particle-id order: dict of x, z (m), u, w (m/s), p (Pa),
+        rho (kg/m³), kind (0 fluid, 1 fixed boundary, 2 layer, 3 body) and pid, copies."""
+        kind = self.I[K.KIND, :self.N]
+        keep = np.flatnonzero(kind != K.LOST)
+        keep = keep[np.argsort(self.I[K.PID, keep], kind="stable")]
+        F = self.F
+        code = np.array([0, 1, 2, 3, 0], dtype=np.int64)  # FLUID, FIXED, LAYER, BODY (LOST left out)
+        return dict(x=F[K.X, keep], z=F[K.Z, keep], u=F[K.U, keep], w=F[K.W, keep], p=F[K.P, keep],
+                    rho=F[K.RHO, keep], kind=code[kind[keep]], pid=self.I[K.PID, keep].astype(np.int64))
+
     def pressure(self):
         """(x, z, p) of the fluid particles (Pa)."""
         m = self.I[K.KIND] == K.FLUID

@@ -3,9 +3,10 @@
 
 Every case module exposes
 
-* ``run_case(preset, out_dir, extra=None, log=print, reuse=False) -> dict``: run the case's
+* ``run_case(preset, out_dir, extra=None, log=..., reuse=False) -> dict``: run the case's
   scenes at the preset's resolution into ``out_dir/<case>/`` and compare with the measured
   records; the dict holds ``ok`` (bool), the comparison and the run walls (``wall_s``);
+  ``log`` takes each progress line (default: the ``wavecouple.validation`` logger's info);
 * ``render(result) -> list[str]``: its section of validation.md (markdown lines).
 
 The measured records travel with the package in ``data/`` (each file's provenance in

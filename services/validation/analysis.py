@@ -31,7 +31,7 @@ far-field-alone runs:
 In the quick preset (18 s records) the absorber's reflection has not yet come back to the gauges, so
 Kr_up of the coupled run is the zone's reflection alone.
 
-Every function here reads a :class:`wavecouple.services.broker.results.RunData`
+Every function here reads a :class:`wavecouple.services.broker.reading.RunData`
 (``open_results``).
 """
 from __future__ import annotations
@@ -44,7 +44,7 @@ import numpy as np
 from wavecouple.services.broker.accuracy import (acc_h, acc_percent, crest_trough, effective_source, group_velocity,
                                                  steady_window)
 from wavecouple.services.coupling.interface import smoothing_length
-from wavecouple.services.broker.results import RunData
+from wavecouple.services.broker.reading import RunData
 
 from .presets import REFERENCE_THEORY, wave_of
 

@@ -19,13 +19,15 @@ the flume's calibration, once per wave, not counted).
 
 The laboratory cases (BAR, FLOAT) are the case modules of :mod:`wavecouple.services.validation`.
 
-Everything is computed from files on disk (``wavecouple.services.broker.results.open_results``); a case
+Everything is computed from files on disk (``wavecouple.services.broker.reading.open_results``); a case
 that fails is reported as failed and the campaign goes on (exit code 1 if any case failed).  With
 ``reuse`` a finished run of exactly the same scene in the output folder is kept.
 """
 from __future__ import annotations
 
 import json
+import logging
+import math
 import time
 import traceback
 from pathlib import Path
@@ -34,7 +36,8 @@ from typing import Any
 import numpy as np
 
 from wavecouple.services.broker.accuracy import effective_source, group_velocity
-from wavecouple.services.broker.results import ResultsWriter, open_results
+from wavecouple.services.broker.reading import open_results
+from wavecouple.services.broker.results import ResultsWriter
 
 from .analysis import analyse_wave_case, gauge_index, heave_amplitude, reflection_analysis, steady_window_for
 from .presets import ALL_CASES, EXPERIMENT_CASES, PAPER_TABLE_III, PRESETS, TABLE_II, preset_scene
@@ -43,6 +46,53 @@ from .wec_flume import linear_wec_reference, run_wec_standalone
 
 __all__ = ["run_validation", "run_wave_case", "run_wec_case", "run_case_scene", "run_farfield_inprocess",
            "same_scene"]
+
+_LOG = logging.getLogger("wavecouple.validation")
+
+
+class _Runs:
+    """The campaign's runs done / planned (a run: one output folder; a retry into it is the same run),
+    for the progress lines; outside :func:`run_validation` it counts nothing."""
+
+    def __init__(self, total: int = 0, root: Path | None = None, progress: bool = True):
+        self.total, self.root, self.progress = total, root, progress
+        self.seen: list[Path] = []
+        self.done: set[Path] = set()
+
+    def label(self, out: Path) -> str:
+        """'II/coupled' (the folder under the campaign's), the progress lines' prefix."""
+        try:
+            return out.relative_to(self.root).as_posix() if self.root is not None else out.name
+        except ValueError:
+            return out.name
+
+    def begin(self, out: Path, log) -> str:
+        """A run into ``out`` starts: logs 'run 3/9: II/coupled' (in a campaign); returns its label."""
+        out = Path(out)
+        if out not in self.seen:
+            self.seen.append(out)
+        self.total = max(self.total, len(self.seen))   # a case that made more runs than planned
+        if self.root is not None:
+            log(f"run {self.seen.index(out) + 1}/{self.total}: {self.label(out)}")
+        return self.label(out)
+
+    def end(self, out: Path) -> str:
+        """A run into ``out`` ended: ' (3/9 runs done)' for its closing line (in a campaign)."""
+        self.done.add(Path(out))
+        return f" ({len(self.done)}/{self.total} runs done)" if self.root is not None else ""
+
+
+_RUNS = _Runs()
+
+
+def _planned_runs(case: str, preset: str) -> int:
+    """How many runs (output folders) ``case`` makes at ``preset``: the campaign's 'run k/N'."""
+    if case in ALL_CASES:   # waves: far field alone + coupled; WEC: coupled + the stand-alone SPH flume
+        return 2
+    if case == "FLOAT":     # far field alone + coupled at each period
+        from wavecouple.services.validation import case_module
+        return 2 * max(1, len(getattr(case_module(case), "PERIODS", {}).get(preset, ())))
+    return 1
 
 
 def _reusable(scene, out: Path) -> float | None:
@@ -62,7 +112,7 @@ def _reused(scene, out: Path, log) -> float | None:
     """The wall time of the finished run of ``scene`` kept in ``out`` (logged), else None."""
     w = _reusable(scene, out)
     if w is not None:
-        log(f"  {out.name}: reusing the finished run in {out} ({w:.0f} s wall)")
+        log(f"  {out.name}: reusing the finished run in {out} ({w:.0f} s wall){_RUNS.end(out)}")
     return w
 
 
@@ -81,25 +131,32 @@ def _mark(scene, out: Path, wall: float) -> None:
     (out / "validation_scene.json").write_text(json.dumps(dict(scene=scene.model_dump(mode="json"), wall_s=wall)))
 
 
+def _start(scene, out: Path, log, reuse: bool) -> tuple[str, float | None]:
+    """A run begins in ``out``: its label, and the wall time of a finished run of exactly this scene kept
+    there (``reuse``; None: run it)."""
+    out.mkdir(parents=True, exist_ok=True)
+    label = _RUNS.begin(out, log)
+    return label, (_reused(scene, out, log) if reuse else None)
+
+
 def run_case_scene(scene, out: Path, log, reuse: bool = False) -> tuple[int, float, str]:
     """Run ``scene`` into ``out`` with :func:`wavecouple.services.broker.run.run_scene` (no report); with
     ``reuse`` keep a finished run of exactly this scene there.  Returns (exit code, wall s, error)."""
     from wavecouple.services.broker.run import run_scene
 
-    out.mkdir(parents=True, exist_ok=True)
-    w = _reused(scene, out, log) if reuse else None
+    label, w = _start(scene, out, log, reuse)
     if w is not None:
         return 0, w, ""
     t0 = time.perf_counter()
     try:
-        rc = int(run_scene(scene, out, progress=False, report=False))
+        rc = int(run_scene(scene, out, progress=_RUNS.progress, report=False, label=label))
         why = ""
     except Exception as e:  # noqa: BLE001
         rc = 1
         why = f"{type(e).__name__}: {e}"
         (out / "validation_error.txt").write_text(traceback.format_exc())
     wall = time.perf_counter() - t0
-    log(f"  {out.name}: rc {rc}, {wall:.0f} s wall {why}")
+    log(f"  {out.name}: rc {rc}, {wall:.0f} s wall{' ' + why if why else ''}{_RUNS.end(out)}")
     if rc == 0:
         _mark(scene, out, wall)
     return rc, wall, why
@@ -113,12 +170,15 @@ def run_farfield_inprocess(scene, out: Path, log, reuse: bool = False) -> tuple[
     from wavecouple import __version__
     from wavecouple.services.farfield.build import farfield_from_scene
 
-    out.mkdir(parents=True, exist_ok=True)
-    w = _reused(scene, out, log) if reuse else None
+    from wavecouple.services.logs import Progress
+
+    label, w = _start(scene, out, log, reuse)
     if w is not None:
         return 0, w, ""
     t0 = time.perf_counter()
     writer = None
+    nsteps = max(1, math.ceil(float(scene.run.duration) / scene.farfield.dt - 1e-9))
+    bar = Progress(_RUNS.progress, label=f"{label} (in-process far field)", logger=_LOG)
     try:
         ff = farfield_from_scene(scene)
         xg = np.asarray(scene.run.gauges, float)
@@ -132,22 +192,27 @@ def run_farfield_inprocess(scene, out: Path, log, reuse: bool = False) -> tuple[
             dt, last[0] = now - last[0], now
             writer.append(step=f.step_index, t=f.t, gauges_eta=f.surface(xg)[0], zones={}, wall_time_s=now - t0,
                           timing=dict(wall_s=dt, farfield_s=dt, nearfield_s={}, broker_s=0.0, messaging_s=0.0))
+            if f.step_index > 0:
+                bar.update(f.step_index, nsteps, t=f.t, t_end=float(scene.run.duration))
 
         put(ff)
         ff.run_until(float(scene.run.duration), callback=put)
+        bar.close()
         wall = time.perf_counter() - t0
         writer.finish("complete", wall)
-        log(f"  {out.name} (in-process far field): {wall:.0f} s wall")
+        log(f"  {out.name} (in-process far field): {wall:.0f} s wall{_RUNS.end(out)}")
         _mark(scene, out, wall)
         return 0, wall, ""
     except Exception as e:  # noqa: BLE001
+        bar.close()
         if writer is not None:
             writer.finish(f"failed: {type(e).__name__}: {e}", time.perf_counter() - t0)
         (out / "validation_error.txt").write_text(traceback.format_exc())
+        log(f"  {out.name} (in-process far field) failed: {type(e).__name__}: {e}{_RUNS.end(out)}")
         return 1, time.perf_counter() - t0, f"{type(e).__name__}: {e}"
 
 
-def run_wave_case(case: str, preset: str, out_dir: Path, extra: list[str] | None = None, log=print,
+def run_wave_case(case: str, preset: str, out_dir: Path, extra: list[str] | None = None, log=_LOG.info,
                   reuse: bool = False) -> dict:
     """Wave ``case`` (I–IV) at ``preset``: the far-field-alone and the coupled run into ``out_dir/<case>/``,
     their reports and :func:`~wavecouple.services.validation.analysis.analyse_wave_case`; returns its dict
@@ -187,7 +252,7 @@ def run_wave_case(case: str, preset: str, out_dir: Path, extra: list[str] | None
 
 
 
-def run_wec_case(preset: str, out_dir: Path, extra: list[str] | None = None, log=print,
+def run_wec_case(preset: str, out_dir: Path, extra: list[str] | None = None, log=_LOG.info,
                  reuse: bool = False) -> dict:
     """The WEC case at ``preset``: the coupled run into ``out_dir/WEC/coupled``, its heave and incident wave,
     the stand-alone SPH references and linear potential flow (module doc); returns its dict (``ok``)."""
@@ -237,11 +302,14 @@ def run_wec_case(preset: str, out_dir: Path, extra: list[str] | None = None, log
             info.setdefault("notes", []).append(f"coupled incident separation: {e}")
     else:
         info.setdefault("notes", []).append(f"coupled WEC run has no body record (status {cpl.status})")
+    _RUNS.begin(cdir / "standalone", log)
     try:
-        info["standalone"] = run_wec_standalone(data, cdir / "standalone", reuse=reuse, log=log)
+        info["standalone"] = run_wec_standalone(data, cdir / "standalone", reuse=reuse, log=log,
+                                                progress=_RUNS.progress)
     except Exception as e:  # noqa: BLE001
         info["standalone_error"] = f"{type(e).__name__}: {e}"
         info["traceback"] = traceback.format_exc()
+    log(f"  standalone: {'done' if 'standalone' in info else 'failed'}{_RUNS.end(cdir / 'standalone')}")
     try:
         info["linear"] = linear_wec_reference(data, (info.get("standalone") or {}).get("decay"))
     except Exception as e:  # noqa: BLE001
@@ -261,44 +329,62 @@ def run_wec_case(preset: str, out_dir: Path, extra: list[str] | None = None, log
 
 
 
+def _run_cases(cases: list[str], preset: str, out_dir: Path, extra: dict, log, reuse: bool,
+               progress: bool) -> dict[str, dict]:
+    """Every case in turn (a failing one is recorded and the campaign goes on), its runs counted for the
+    progress lines ('run k/N')."""
+    global _RUNS
+    _RUNS = _Runs(sum(_planned_runs(c, preset) for c in cases), out_dir, progress)
+    results: dict[str, dict] = {}
+    try:
+        for i, c in enumerate(cases):
+            log(f"validate: case {c} ({i + 1}/{len(cases)} cases, {len(_RUNS.done)}/{_RUNS.total} runs done)")
+            try:
+                if c == "WEC":
+                    results[c] = run_wec_case(preset, out_dir, extra.get(c), log=log, reuse=reuse)
+                elif c in EXPERIMENT_CASES:
+                    from wavecouple.services.validation import case_module
+                    results[c] = case_module(c).run_case(preset, out_dir, extra.get(c), log=log, reuse=reuse)
+                else:
+                    results[c] = run_wave_case(c, preset, out_dir, extra.get(c), log=log, reuse=reuse)
+            except Exception as e:  # noqa: BLE001
+                results[c] = dict(ok=False, analysis_error=f"{type(e).__name__}: {e}", traceback=traceback.format_exc())
+                log(f"case {c} failed: {e}")
+    finally:
+        _RUNS = _Runs()
+    return results
+
+
 def run_validation(preset: str = "quick", cases: list[str] | None = None, out_dir: Path = Path("validation"), *,
-                   extra: dict[str, list[str]] | None = None, command: str | None = None, log=print,
-                   reuse: bool = False) -> int:
+                   extra: dict[str, list[str]] | None = None, command: str | None = None, log=_LOG.info,
+                   reuse: bool = False, progress: bool = True) -> int:
     """Run the campaign (see the module doc); returns 0 when every case ran and was
     analysed, 1 otherwise, 2 for bad arguments.  ``extra``: per-case "key=value"
     overrides on top of the preset's (bench scripts: e.g. a coarser dp for ``paper``).
     ``reuse``: keep a finished run of exactly the same scene found in ``out_dir``
-    (re-analysis without re-running)."""
+    (re-analysis without re-running).  Progress: 'run k/N' as each run starts and ends, and each
+    run's own progress lines (``progress``)."""
     import os
 
+    from wavecouple.services import logs
+
+    logs.setup()   # a program of its own (the bench scripts call it too); a level already set is kept
     for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(k, "1")   # children inherit: no BLAS oversubscription on shared cores
     out_dir = Path(out_dir)
     if preset not in PRESETS:
-        log(f"validate: unknown preset {preset!r} ({', '.join(PRESETS)})")
+        _LOG.error(f"validate: preset {preset!r} is unknown: give one of {', '.join(PRESETS)}")
         return 2
     known = ALL_CASES + EXPERIMENT_CASES
     cases = list(cases) if cases else list(known)
     bad = [c for c in cases if c not in known]
     if bad:
-        log(f"validate: unknown case(s) {bad}: expected some of {','.join(known)}")
+        _LOG.error(f"validate: unknown case(s) {bad}: give some of {','.join(known)}")
         return 2
     out_dir.mkdir(parents=True, exist_ok=True)
     extra = extra or {}
     t0 = time.perf_counter()
-    results: dict[str, dict] = {}
-    for c in cases:
-        try:
-            if c == "WEC":
-                results[c] = run_wec_case(preset, out_dir, extra.get(c), log=log, reuse=reuse)
-            elif c in EXPERIMENT_CASES:
-                from wavecouple.services.validation import case_module
-                results[c] = case_module(c).run_case(preset, out_dir, extra.get(c), log=log, reuse=reuse)
-            else:
-                results[c] = run_wave_case(c, preset, out_dir, extra.get(c), log=log, reuse=reuse)
-        except Exception as e:  # noqa: BLE001
-            results[c] = dict(ok=False, analysis_error=f"{type(e).__name__}: {e}", traceback=traceback.format_exc())
-            log(f"case {c} failed: {e}")
+    results = _run_cases(cases, preset, out_dir, extra, log, reuse, progress)
     runs_wall = 0.0
     for r in results.values():
         for k in ("wall_reference_s", "wall_coupled_s", "wall_s"):

@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import csv
 import json
+import logging
 import math
 import traceback
 from pathlib import Path
@@ -279,7 +280,7 @@ def _gauge(res, x: float) -> int:
 
 def analyse_period(data: dict, coupled, alone, tank=None) -> dict:
     """Model against tank and linear theory at one period, from the coupled run's and the far-field-alone run's
-    results (:class:`wavecouple.services.broker.results.RunData`)."""
+    results (:class:`wavecouple.services.broker.reading.RunData`)."""
     from .analysis import reflection_analysis
 
     T = float(data["wave"]["period"])
@@ -361,11 +362,12 @@ def analyse_period(data: dict, coupled, alone, tank=None) -> dict:
 # --------------------------------------------------------------------------- running
 
 
-def run_case(preset: str, out_dir, extra: list[str] | None = None, log=print, reuse: bool = False) -> dict:
+def run_case(preset: str, out_dir, extra: list[str] | None = None,
+             log=logging.getLogger("wavecouple.validation").info, reuse: bool = False) -> dict:
     """Run the case at ``preset`` (quick | fine | paper) into ``out_dir/FLOAT/T<period>/{coupled,alone}`` and
     compare with the tank (see the module doc).  Returns dict(ok, periods: {T: analysis}, wall_s, ...)."""
     from wavecouple.schemas.scene import validate_scene
-    from wavecouple.services.broker.results import open_results
+    from wavecouple.services.broker.reading import open_results
 
     from .campaign import run_case_scene, run_farfield_inprocess
 

@@ -74,8 +74,9 @@ def fig8(results: dict, path: Path) -> Path | None:
     for ax, c in zip(axes, cases):
         r = results[c]
         win = (r["rows"].get("sph") or r["rows"].get("ff_alone") or {}).get("window")
-        for key, lab, sty in (("ff_alone_series", "far field alone", dict(color="C1", lw=1.0)),
-                              ("sph_series", "2-way coupled (SPH, zone centre)", dict(color="C0", lw=1.3))):
+        # the coupled line under the far field alone's dashes: where they agree both stay visible
+        for key, lab, sty in (("sph_series", "2-way coupled (SPH, zone centre)", dict(color="C0", lw=2.2, alpha=0.8)),
+                              ("ff_alone_series", "far field alone", dict(color="C1", lw=1.2, ls=(0, (5, 3))))):
             s = r.get(key)
             if s is not None:
                 ax.plot(s["t"], s["eta"], label=lab, **sty)
@@ -83,52 +84,85 @@ def fig8(results: dict, path: Path) -> Path | None:
         if s is not None:
             wv = make_wave(theory=r["theory_reference"], height=r["H"], period=r["T"], depth=r["d"])
             tt = np.linspace(s["t"][0], s["t"][-1], 3000)
-            ax.plot(tt, np.asarray(wv.eta(s["x"], tt)), "k--", lw=0.9, label=f"theory ({r['theory_reference']})")
+            ax.plot(tt, np.asarray(wv.eta(s["x"], tt)), "k:", lw=1.2, label=f"theory ({r['theory_reference']})")
         if win:
             ax.set_xlim(win[0] - r["T"], win[1])
             ax.axvspan(*win, color="0.92", zorder=0)
         ax.set_ylabel(f"{c}: η (m)")
+        ax.set_title(f"wave {c}: H {r['H']:g} m, T {r['T']:g} s, d {r['d']:g} m; theory {r['theory_reference']}",
+                     fontsize=9, loc="left")
         ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=8, ncol=3, loc="upper left")
-    axes[0].set_title("Fig. 8: surface elevation at the zone centre (shaded: steady window)")
+        ax.legend(fontsize=8, ncol=3, loc="upper right")  # each panel names its own theory
+    fig.suptitle("Fig. 8: surface elevation at the zone centre (shaded: steady window)")
     axes[-1].set_xlabel("t (s)")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     return path
 
 
+def _aligned(t, z, window):
+    """(t − t_up, z − mean) over the steady window, t_up its first up-crossing of the mean."""
+    t, z = np.asarray(t, float), np.asarray(z, float)
+    m = (t >= window[0]) & (t <= window[1])
+    t, y = t[m], z[m] - z[m].mean()
+    up = np.flatnonzero((y[:-1] < 0) & (y[1:] >= 0))
+    if up.size == 0:
+        return None
+    k = up[0]
+    t_up = t[k] - y[k] * (t[k + 1] - t[k]) / (y[k + 1] - y[k])
+    return t - t_up, y
+
+
 def wec_figure(r: dict, path: Path) -> Path | None:
-    """The WEC figure at ``path``: heave in the regular wave, coupled and stand-alone, and the SPH free decay."""
+    """The WEC figure at ``path``.  Top: heave in the regular wave over each run's steady window, coupled and
+    stand-alone, each aligned on its heave's first up-crossing there (the stand-alone flume records no
+    incident phase at the body), with linear potential flow's response to the coupled run's incident
+    amplitude, undamped and with the SPH free decay's damping.  Bottom: the SPH free decay and its fit."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     sa = r.get("standalone") or {}
+    lin = r.get("linear") or {}
+    T = float(r.get("T") or lin.get("period") or 1.6)
     fig = Figure(figsize=(10, 7))
     FigureCanvasAgg(fig)
     ax = fig.subplots(2, 1)
-    c = r.get("coupled")
-    if c:
-        ax[0].plot(c["t"], np.asarray(c["z"]) - c["z_mean"], label="2-way coupled", color="C0")
-    p = sa.get("piston")
-    if p:
-        z = np.asarray(p["z"])
-        t = np.asarray(p["t"])
-        m = (t >= p["window"][0]) & (t <= p["window"][1])
-        ax[0].plot(t, z - z[m].mean(), label="stand-alone SPH piston flume", color="C1")
+    span = 0.0
+    for rec, lab, col in ((r.get("coupled"), "2-way coupled", "C0"), (sa.get("piston"), "stand-alone SPH piston flume", "C1")):
+        if rec and rec.get("window") is not None and len(rec.get("t", ())) > 1:
+            a = _aligned(rec["t"], rec["z"], rec["window"])
+            if a is not None:
+                ax[0].plot(*a, label=lab, color=col, lw=1.4)
+                span = max(span, float(a[0][-1]))
+    a_inc = (r.get("coupled") or {}).get("incident_amp")
+    if a_inc and span > 0:
+        tt = np.linspace(0.0, span, 600)
+        for key, lab, sty in (("rao", "linear potential flow", "k--"),
+                              ("rao_damped", "linear, with the SPH decay's damping", "k:")):
+            if lin.get(key):
+                ax[0].plot(tt, lin[key] * a_inc * np.sin(2 * math.pi * tt / T), sty, lw=1.0,
+                           label=f"{lab} (|RAO| {lin[key]:.3f})")
     ax[0].set_ylabel("heave − mean (m)")
-    ax[0].set_xlabel("t (s)")
-    ax[0].legend(fontsize=8)
+    ax[0].set_xlabel("t − first up-crossing in the steady window (s)")
+    ax[0].legend(fontsize=8, ncol=2)
     ax[0].grid(alpha=0.3)
-    ax[0].set_title("WEC heave in the regular wave H 0.04 m, T 1.6 s")
+    ax[0].set_title(f"WEC heave in the regular wave H {r.get('H', 0.04):g} m, T {T:g} s"
+                    + (f" (incident amplitude {a_inc * 1e3:.2f} mm)" if a_inc else ""))
     dcy = sa.get("decay")
     if dcy:
-        ax[1].plot(dcy["t"], dcy["z"], color="C2", label="free decay (SPH)")
-        tt = np.asarray(dcy["t"])
-        wn = 2 * math.pi / dcy["T_n"]
-        wd = 2 * math.pi / dcy["T_d"]
+        tt = np.asarray(dcy["t"], float)
+        ax[1].plot(tt, dcy["z"], color="C2", lw=1.4, label="free decay (SPH)")
+        if "phi" in dcy:
+            wn = 2 * math.pi / dcy["T_n"]
+            wd = 2 * math.pi / dcy["T_d"]
+            s = tt - dcy.get("t0", tt[0])
+            ax[1].plot(tt, dcy["z_eq"] + dcy["A"] * np.exp(-dcy["zeta"] * wn * s) * np.cos(wd * s + dcy["phi"]),
+                       "k--", lw=1.0, label="damped-oscillator fit")
         ax[1].axhline(dcy["z_eq"], color="0.5", lw=0.8)
-        ax[1].set_title(f"free decay: T_n = {dcy['T_n']:.3f} s, ζ = {dcy['zeta']:.3f} (fit rms {dcy['rms']:.1e} m)")
-        _ = (tt, wn, wd)
+        ax[1].set_title(f"free decay: T_n = {dcy['T_n']:.3f} s, ζ = {dcy['zeta']:.3f} (fit rms {dcy['rms']:.1e} m)"
+                        + (f"; linear potential flow T_n {lin['T_n']:.3f} s, ζ_rad {lin['zeta_rad']:.3f}"
+                           if lin.get("T_n") and lin.get("zeta_rad") is not None else ""))
+        ax[1].legend(fontsize=8)
     ax[1].set_xlabel("t (s)")
     ax[1].set_ylabel("z (m)")
     ax[1].grid(alpha=0.3)

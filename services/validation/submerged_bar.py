@@ -23,6 +23,7 @@ their spread is the experiment's scatter.  The model is the shipped far-field sc
 from __future__ import annotations
 
 import json
+import logging
 import math
 from pathlib import Path
 
@@ -120,9 +121,10 @@ def bar_scene(preset: str = "quick", extra: list[str] | None = None):
     return scene
 
 
-def run_case(preset: str, out_dir: Path, extra: list[str] | None = None, log=print, reuse: bool = False) -> dict:
+def run_case(preset: str, out_dir: Path, extra: list[str] | None = None,
+             log=logging.getLogger("wavecouple.validation").info, reuse: bool = False) -> dict:
     """Run the far field over the bar at the preset's resolution and compare (module docstring)."""
-    from wavecouple.services.broker.results import open_results
+    from wavecouple.services.broker.reading import open_results
 
     from .campaign import run_farfield_inprocess
 

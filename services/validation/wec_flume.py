@@ -21,6 +21,7 @@ zone's dp, and linear potential flow's view of the same section.
 from __future__ import annotations
 
 import json
+import logging
 import math
 import time
 from pathlib import Path
@@ -29,11 +30,14 @@ from typing import Any
 import numpy as np
 
 from wavecouple.services.broker.accuracy import group_velocity, steady_window
+from wavecouple.services.logs import Progress
 from wavecouple.services.waves.decay import fit_decay
 
 from .analysis import heave_amplitude, reflection_analysis
 from .presets import reflection_gauges
 from .render import json_clean
+
+_LOG = logging.getLogger("wavecouple.validation")
 
 __all__ = ["run_wec_standalone", "wec_piston_flume", "flume_record_end", "linear_wec_reference",
            "WEC_FLUME_BODY_X", "WEC_FLUME_DAMPING_WAVELENGTHS", "COUPLING_ONLY_ZONE_KEYS"]
@@ -68,11 +72,12 @@ def _standalone_key(key: dict) -> str:
 
 
 def run_wec_standalone(scene: dict, out_dir: Path, *, decay_time: float = 4.0, still_time: float = 1.5,
-                       reuse: bool = True, log=print) -> dict:
+                       reuse: bool = True, log=_LOG.info, progress: bool = True) -> dict:
     """Equilibrium draft (still water), free decay and the stand-alone SPH piston flume
     of the WEC scene, with NearField directly at the zone's dp.  See the module doc.
     The result is kept in ``out_dir/standalone.json`` and reused (``reuse``) when the
-    zone, wave and durations are the same: it does not depend on the coupling."""
+    zone, wave and durations are the same: it does not depend on the coupling.
+    ``progress``: each of the SPH runs' progress lines."""
     out_dir.mkdir(parents=True, exist_ok=True)
     key = _standalone_key(dict(zone=scene["zones"][0], wave=scene["wave"], depth=scene["flume"]["depth"],
                                dt=scene["farfield"]["dt"], decay_time=decay_time, still_time=still_time, version=4,
@@ -86,7 +91,7 @@ def run_wec_standalone(scene: dict, out_dir: Path, *, decay_time: float = 4.0, s
                 return old["result"]
         except (ValueError, KeyError, TypeError):
             pass
-    res = _wec_standalone(scene, decay_time, still_time, log)
+    res = _wec_standalone(scene, decay_time, still_time, log, progress)
     cache.write_text(json.dumps(json_clean(dict(key=key, result=res))))
     return res
 
@@ -106,9 +111,10 @@ def flume_record_end(body_x: float, period: float, depth: float) -> float:
     return 3.0 * float(body_x) / group_velocity(period, depth) - 0.5 * float(period)
 
 
-def wec_piston_flume(scene: dict, *, mass: float | None, log=print, extra_gauges: list[float] | None = None,
+def wec_piston_flume(scene: dict, *, mass: float | None, log=_LOG.info, extra_gauges: list[float] | None = None,
                  stroke_scale: float = 1.0, body_x: float = WEC_FLUME_BODY_X, damping_gap: float = 1.5,
-                 damping_wavelengths: float = WEC_FLUME_DAMPING_WAVELENGTHS, t_end: float | None = None) -> dict:
+                 damping_wavelengths: float = WEC_FLUME_DAMPING_WAVELENGTHS, t_end: float | None = None,
+                 progress: bool = True) -> dict:
     """The WEC scene's stand-alone SPH piston flume (module doc): linear Biesel piston at x = 0, the
     body at x = 10 m (``mass`` per unit width; None: the empty flume, the same wave without the body),
     damping zone from 1.5 m behind it to the end, ``damping_wavelengths`` long; run until the paddle's re-reflection of the body's first radiated
@@ -157,6 +163,8 @@ def wec_piston_flume(scene: dict, *, mass: float | None, log=print, extra_gauges
     eu.append(nf.surface_elevation(up))
     ex.append(nf.surface_elevation(extra) if extra else [])
     n = int(math.ceil(t_end / dt_out))
+    bar = Progress(progress, label=f"WEC stand-alone piston flume{'' if mass is not None else ' (empty)'}",
+                   logger=_LOG)
     for i in range(1, n + 1):
         t1 = i * dt_out
         nf.advance(t1, left=(paddle(t1 - dt_out), paddle(t1)))
@@ -165,8 +173,8 @@ def wec_piston_flume(scene: dict, *, mass: float | None, log=print, extra_gauges
         eg.append(nf.surface_elevation(gauges))
         eu.append(nf.surface_elevation(up))
         ex.append(nf.surface_elevation(extra) if extra else [])
-        if i % 50 == 0:
-            log(f"  piston flume t = {nf.t:.2f}/{t_end:.2f} s, {time.perf_counter() - tw:.0f} s wall")
+        bar.update(i, n, t=nf.t, t_end=t_end)
+    bar.close()
     pist_wall = time.perf_counter() - tw
     tp, zp, eg, eu = np.array(tp), np.array(zp), np.array(eg), np.array(eu)
     diag = nf.diagnostics()
@@ -191,18 +199,24 @@ def wec_piston_flume(scene: dict, *, mass: float | None, log=print, extra_gauges
     return pr
 
 
-def _released(nf, duration: float, dt: float = 0.01) -> tuple[np.ndarray, np.ndarray, float]:
+def _released(nf, duration: float, dt: float = 0.01,
+              bar: Progress | None = None) -> tuple[np.ndarray, np.ndarray, float]:
     """Step ``nf`` (its first body released) for ``duration`` s: (t s, body z m, every ``dt``), wall s."""
     tw = time.perf_counter()
     t, z = [nf.t], [nf.bodies_state()[0]["position"][1]]
-    for i in range(1, int(round(duration / dt)) + 1):
+    n = int(round(duration / dt))
+    for i in range(1, n + 1):
         nf.advance(i * dt)
         t.append(nf.t)
         z.append(nf.bodies_state()[0]["position"][1])
+        if bar is not None:
+            bar.update(i, n, t=nf.t, t_end=n * dt)
+    if bar is not None:
+        bar.close()
     return np.array(t), np.array(z), time.perf_counter() - tw
 
 
-def _wec_standalone(scene: dict, decay_time: float, still_time: float, log) -> dict:
+def _wec_standalone(scene: dict, decay_time: float, still_time: float, log, progress: bool = True) -> dict:
     from wavecouple.services.nearfield import NearField
 
     zone = scene["zones"][0]
@@ -222,7 +236,7 @@ def _wec_standalone(scene: dict, decay_time: float, still_time: float, log) -> d
     st0 = nf.bodies_state()[0]
     mass = st0["mass"]
     z_nom = st0["position"][1]
-    ts, zs, still_wall = _released(nf, still_time)
+    ts, zs, still_wall = _released(nf, still_time, bar=Progress(progress, label="WEC still water", logger=_LOG))
     res["mass_per_width"] = mass
     res["still"] = dict(t=ts.tolist(), z=zs.tolist(), wall_s=still_wall)
     log(f"  WEC still water: {still_wall:.0f} s wall")
@@ -233,7 +247,7 @@ def _wec_standalone(scene: dict, decay_time: float, still_time: float, log) -> d
                    **base)
     z_start = nf.bodies_state()[0]["position"][1]
     z_nominal_eq = z_start + delta    # where the centroid is at the nominal draft
-    td, zd, decay_wall = _released(nf, decay_time)
+    td, zd, decay_wall = _released(nf, decay_time, bar=Progress(progress, label="WEC free decay", logger=_LOG))
     fit = fit_decay(td, zd)
     res["decay"] = dict(t=td.tolist(), z=zd.tolist(), wall_s=decay_wall, release_offset=-delta, **fit)
     # equilibrium draft: from the decay's fitted rest position, 4 s long (the 1.5 s still-water
@@ -245,7 +259,7 @@ def _wec_standalone(scene: dict, decay_time: float, still_time: float, log) -> d
     # ---- stand-alone SPH piston flume, its stroke calibrated first in the empty flume (as a wave flume is
     # before the model goes in): the linear Biesel stroke makes ~0.9 of the wave at the body at these dp
     # (the piston deficit of a coarse SPH paddle), so it is scaled until the wave at the body's place is H/2
-    cal = wec_piston_flume(scene, mass=None, log=log, extra_gauges=[WEC_FLUME_BODY_X])
+    cal = wec_piston_flume(scene, mass=None, log=log, extra_gauges=[WEC_FLUME_BODY_X], progress=progress)
     a_body, _, n_cal = heave_amplitude(cal["t"], np.asarray(cal["eta_extra"], float)[:, 0], T, cal["window"])
     scale = (0.5 * H) / a_body if a_body > 0.2 * H else 1.0
     res["calibration"] = dict(amp_at_body=a_body, target=0.5 * H, waves=n_cal, stroke_nominal=cal["stroke"],
@@ -253,7 +267,7 @@ def _wec_standalone(scene: dict, decay_time: float, still_time: float, log) -> d
                               Kr_damping=cal.get("Kr_body"), wall_s=cal["wall_s"])
     log(f"  piston calibration: {a_body:.5f} m at the body's place with the Biesel stroke "
         f"({a_body / (0.5 * H):.3f} of H/2): stroke x {scale:.3f}")
-    res["piston"] = wec_piston_flume(scene, mass=mass, log=log, stroke_scale=scale)
+    res["piston"] = wec_piston_flume(scene, mass=mass, log=log, stroke_scale=scale, progress=progress)
     return res
 
 

@@ -17,7 +17,7 @@ def fit_decay(t, z) -> dict:
     Start from zero-crossings (period) and the logarithmic decrement of the peaks;
     refined by scipy.optimize.least_squares.  Returns z_eq (m), T_d (s, damped
     period), T_n (s, undamped natural period), zeta (damping ratio), A (m), rms
-    residual (m)."""
+    residual (m), and phi (rad) and t0 (s, the record's start, from which the cosine runs)."""
     from scipy.optimize import least_squares
 
     t = np.asarray(t, float)
@@ -53,5 +53,5 @@ def fit_decay(t, z) -> dict:
     zeq, A, zeta, wd, phi = best.x
     wn = wd / math.sqrt(1 - zeta * zeta)
     return dict(z_eq=float(zeq), A=float(A), zeta=float(zeta), T_d=float(2 * math.pi / wd),
-                T_n=float(2 * math.pi / wn), rms=float(np.sqrt(np.mean(best.fun ** 2))))
+                T_n=float(2 * math.pi / wn), rms=float(np.sqrt(np.mean(best.fun ** 2))), phi=float(phi), t0=float(t0))
 
