@@ -4,11 +4,16 @@
 # The broker's router listens on 7447 of host-a; the services connect to it by name (no multicast
 # scouting, no gossip: every endpoint is explicit, see deploy/zenoh-*.json5).
 # The scene lives only on the broker host: it is sent to the services at registration.
+# Who may connect and say what: the router runs deploy/zenoh-router-acl.json5 (user/password for every
+# service, each role only its own keys); the passwords are swarm secrets, created once, e.g.
+#   printf 'farfield:%s\nnearfield-z1:%s\n' "$FF_PW" "$NF_PW" | docker secret create wavecouple-users -
+#   sed "s/CHANGE-ME/$FF_PW/" deploy/zenoh-client-auth.json5 | docker secret create wavecouple-farfield -
+#   sed "s/CHANGE-ME/$NF_PW/; s/\"farfield\"/\"nearfield-z1\"/" deploy/zenoh-client-auth.json5 | docker secret create wavecouple-nearfield-z1 -
 services:
   broker:
     image: wavecouple:latest
     command: ["wavecouple", "serve", "broker", "--scene", "/scenes/wave2_stokes2_quick.toml",
-              "--listen", "tcp/0.0.0.0:7447", "--out", "/runs/wave2"]
+              "--zenoh-config", "/deploy/zenoh-router-acl.json5", "--listen", "tcp/0.0.0.0:7447", "--out", "/runs/wave2"]
     ports:
       - target: 7447
         published: 7447
@@ -16,7 +21,12 @@ services:
         mode: host
     volumes:
       - ../scenes:/scenes:ro
+      - ./:/deploy:ro
       - ./runs:/runs
+    secrets:
+      - source: wavecouple-users
+        target: /etc/wavecouple/auth/users.txt
+        mode: 0400
     networks: [flume]
     deploy:
       placement:
@@ -25,7 +35,9 @@ services:
 
   farfield:
     image: wavecouple:latest
-    command: ["wavecouple", "serve", "farfield", "--connect", "tcp/broker:7447"]
+    command: ["wavecouple", "serve", "farfield", "--connect", "tcp/broker:7447",
+              "--zenoh-config", "/run/secrets/wavecouple-farfield"]
+    secrets: [wavecouple-farfield]
     networks: [flume]
     deploy:
       placement:
@@ -34,7 +46,9 @@ services:
 
   nearfield-z1:
     image: wavecouple:latest
-    command: ["wavecouple", "serve", "nearfield", "--zone", "z1", "--connect", "tcp/broker:7447"]
+    command: ["wavecouple", "serve", "nearfield", "--zone", "z1", "--connect", "tcp/broker:7447",
+              "--zenoh-config", "/run/secrets/wavecouple-nearfield-z1"]
+    secrets: [wavecouple-nearfield-z1]
     environment:
       NUMBA_NUM_THREADS: "16"
     networks: [flume]
@@ -46,3 +60,8 @@ services:
 networks:
   flume:
     driver: overlay
+
+secrets:
+  wavecouple-users: {external: true}
+  wavecouple-farfield: {external: true}
+  wavecouple-nearfield-z1: {external: true}

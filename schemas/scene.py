@@ -57,7 +57,8 @@ NAME_RE = re.compile(r"^[A-Za-z][A-Za-z0-9_-]{0,31}$")
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=False, validate_assignment=False)
+    # inf and nan (TOML has both) are refused in every float field: they cannot size a run
+    model_config = ConfigDict(extra="forbid", frozen=False, validate_assignment=False, allow_inf_nan=False)
 
 
 class Flume(_Strict):
@@ -238,8 +239,9 @@ class Coupling(_Strict):
 class Run(_Strict):
     duration: float = Field(gt=0, description="simulated time, s")
     gauges: list[float] = Field(default_factory=list, description="far-field surface gauges x, m")
-    wall_limit_s: Optional[float] = Field(default=None, gt=0, description="stop (status failed) after this wall time, s")
-    output_every: int = Field(default=1, ge=1, description="write every n-th coupling step")
+    wall_limit_s: Optional[float] = Field(default=None, gt=0, description="stop (status 'failed: wall-clock limit ...') "
+                                          "when a coupling step ends past this wall time since the first step, s; "
+                                          "every finished step is kept")
     snapshot_every: float = Field(default=0.0, ge=0, allow_inf_nan=False,
                                   description="write every zone's particles into results.h5 every this many "
                                               "simulated seconds (and at t = 0), s; 0 = off. ~53 bytes a "
@@ -362,7 +364,9 @@ def scene_problems(s: Scene) -> tuple[list[str], list[str]]:
                             "the SPH surface where it should force the SPH, and the zone reflects more "
                             "(measured on wave III quick: Kr 0.12 at 0.5 m against 0.06 at 1.0 m); set them equal")
         for k, v in z.sph.items():
-            if k in SPH_SET_BY_SCENE:
+            if isinstance(v, float) and not math.isfinite(v):
+                errors.append(f"{key}.sph.{k} = {v}: must be a finite number")
+            elif k in SPH_SET_BY_SCENE:
                 errors.append(f"{key}.sph.{k} = {v!r} is set by the scene ({SPH_SET_BY_SCENE[k]}): remove it from sph")
             elif k not in SPH_OPTIONS and k not in ("relax_length", "relax_rate"):
                 errors.append(f"{key}.sph.{k} = {v!r} is not a near-field option: use one of {', '.join(sorted(SPH_OPTIONS))}")
@@ -486,26 +490,27 @@ def apply_overrides(data: dict, overrides: list[tuple[str, Any]]) -> dict:
     data = copy.deepcopy(data)
     for key, val in overrides:
         parts = key.split(".")
-        node = data
-        for i, p in enumerate(parts[:-1]):
-            nxt = parts[i + 1]
+        if not key or any(not p for p in parts):
+            raise SceneError([f"--set {key!r}: an empty key part; give a dotted path such as zones.0.dp"], "--set")
+        node, where = data, []
+        for i, p in enumerate(parts):
+            last = i == len(parts) - 1
             if isinstance(node, list):
-                try:
-                    node = node[int(p)]
-                except (ValueError, IndexError):
-                    raise SceneError([f"--set {key}: {p!r} is not a valid index (list has {len(node)} items)"], "--set")
+                if not (p.isdigit() and int(p) < len(node)):  # no negative or out-of-range index
+                    has = f"a list of {len(node)}: 0 to {len(node) - 1}" if node else "an empty list"
+                    raise SceneError([f"--set {key}: {p!r} is not an index of {'.'.join(where) or 'the scene'} "
+                                      f"({has})"], "--set")
+                p = int(p)
+            elif isinstance(node, dict):
+                if not last and p not in node:
+                    node[p] = [] if parts[i + 1].isdigit() else {}
             else:
-                if p not in node:
-                    node[p] = [] if nxt.isdigit() else {}
+                raise SceneError([f"--set {key}: {'.'.join(where)} is a value ({node!r}), it has no key {p!r}"], "--set")
+            if last:
+                node[p] = val
+            else:
                 node = node[p]
-        last = parts[-1]
-        if isinstance(node, list):
-            try:
-                node[int(last)] = val
-            except (ValueError, IndexError):
-                raise SceneError([f"--set {key}: {last!r} is not a valid index (list has {len(node)} items)"], "--set")
-        else:
-            node[last] = val
+                where.append(str(p))
     return data
 
 

@@ -12,19 +12,22 @@ Global options, before or after the command: -v/--verbose (DEBUG records too), -
 errors only, no progress).  Records go to stderr as ``ISO-time LEVEL logger: message``
 (:mod:`wavecouple.services.logs`); a command's own output (scenes, check) goes to stdout.
 
-Exit codes: 0 success, 1 the run or check failed, 2 bad input (scene, options),
-3 the command needs a part of wavecouple that is not available in this build.
+Exit codes: 0 success, 1 the run or check failed, 2 bad input (scene, options, a checkpoint refused by
+``run --resume``), 3 the command needs a part of wavecouple that is not available in this build,
+130 interrupted by Ctrl-C (SIGINT), 143 terminated by SIGTERM.
 """
 from __future__ import annotations
 
 import argparse
 import importlib
 import logging
+import signal
 import sys
 from pathlib import Path
 
 from wavecouple.schemas.scene import SceneError, apply_overrides, load_scene, parse_set
 from wavecouple.services import logs
+from wavecouple.services.checkpoints import KEEP_DEFAULT, keep_option
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_UNAVAILABLE = 0, 1, 2, 3
 
@@ -110,9 +113,33 @@ def cmd_check(a) -> int:
     from wavecouple.services.farfield.build import scene_path
     path = scene_path(scene)
     print(f"far field: {path.path} path ({path.reason})")
+    from wavecouple.services import cost
+    est = cost.estimate(scene)
+    for line in est.lines():
+        print(f"cost: {line}")
+    why = cost.refusal(est, cost.available_memory_mb())
+    if why:
+        print(f"error: {why}")
+        print(f"{a.scene}: does not fit this machine")
+        return EXIT_FAILED
     print(f"{a.scene}: ok ({scene.name}: {len(scene.zones)} zone(s), mode {scene.coupling.mode}, "
           f"{len(warnings)} warning(s))")
     return EXIT_OK
+
+
+def _refuse_unaffordable(scene, *, force: bool) -> int | None:
+    """The cost estimate before anything starts: exit 2 when the run cannot fit this machine's memory (unless
+    ``force``), a warning when it may take over an hour; None to go on."""
+    from wavecouple.services import cost
+
+    est = cost.estimate(scene)
+    why = cost.refusal(est, cost.available_memory_mb())
+    if why and not force:
+        _err(f"{scene.name}: {why}\n  " + "\n  ".join(est.lines()))
+        return EXIT_BAD_INPUT
+    if why or est.wall_s[1] > cost.HOUR_S:
+        _LOG.warning(f"{scene.name}: " + ("; ".join(est.lines()) if not why else why + " (--force: running anyway)"))
+    return None
 
 
 def cmd_run(a) -> int:
@@ -122,10 +149,14 @@ def cmd_run(a) -> int:
     if a.checkpoint_every is not None and a.checkpoint_every < 1:
         _err(f"--checkpoint-every = {a.checkpoint_every}: give a number of coupling steps >= 1")
         return EXIT_BAD_INPUT
+    refused = _refuse_unaffordable(scene, force=a.force)
+    if refused is not None:
+        return refused
     if _has_sph(scene):
         _say_if_cold()
     return int(run_scene(scene, out, progress=not _quiet(a), report=not a.no_report,
-                         checkpoint_every=a.checkpoint_every, resume=Path(a.resume) if a.resume else None))
+                         checkpoint_every=a.checkpoint_every, keep_checkpoints=a.keep_checkpoints,
+                         resume=a.resume))
 
 
 def cmd_serve(a) -> int:
@@ -146,7 +177,7 @@ def cmd_serve(a) -> int:
               run_id=a.run_id)
     if a.role == "broker":
         scene, _ = _load(a.scene, a.set)
-        kw.update(scene=scene, out_dir=Path(a.out) if a.out else Path("runs") / scene.name)
+        kw.update(scene=scene, out_dir=Path(a.out) if a.out else Path("runs") / scene.name, insecure=a.insecure)
     return int(serve(a.role, **kw))
 
 
@@ -239,10 +270,16 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--out", help="output folder (default runs/<scene name>)")
     sets(sp)
     sp.add_argument("--no-report", action="store_true", help="skip report.md and plots")
+    sp.add_argument("--force", action="store_true",
+                    help="run even when the cost estimate says it cannot fit this machine's memory")
     sp.add_argument("--checkpoint-every", type=int, metavar="N",
                     help="every N coupling steps, every service saves its state into OUT/checkpoint-<step>")
-    sp.add_argument("--resume", metavar="DIR",
-                    help="continue an interrupted run (same scene, same --out) from its OUT/checkpoint-<step>")
+    sp.add_argument("--keep-checkpoints", type=keep_option, default=KEEP_DEFAULT, metavar="K",
+                    help=f"after each new checkpoint keep only the newest K complete ones, or 'all' "
+                         f"(default {KEEP_DEFAULT})")
+    sp.add_argument("--resume", metavar="DIR|latest",
+                    help="continue an interrupted run (same scene, same --out) from its OUT/checkpoint-<step>, "
+                         "or from its newest complete one with 'latest'; the checkpoint is verified first")
     sp.set_defaults(func=cmd_run)
 
     sp = sub.add_parser("serve", parents=common, help="run one service (on any host)")
@@ -254,6 +291,8 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--scene", help="scene file (broker only)")
     sp.add_argument("--out", help="output folder (broker only)")
     sp.add_argument("--run-id", help="run id (default: derived from the scene; services take the broker's)")
+    sp.add_argument("--insecure", action="store_true",
+                    help="broker: listen where other hosts can reach it without TLS or user/password (not advised)")
     sets(sp)
     sp.set_defaults(func=cmd_serve)
 
@@ -321,9 +360,10 @@ def main(argv: list[str] | None = None) -> int:
         return args.func(args)
     except SystemExit as e:
         return int(e.code or 0)
-    except KeyboardInterrupt:
-        _err("interrupted")
-        return 130
+    except KeyboardInterrupt as e:   # wavecouple run stops on signals itself; this is any other command
+        signum = getattr(e, "signum", signal.SIGINT)   # a Stopped (services.broker.run) says which signal
+        _err("interrupted" if signum == signal.SIGINT else f"stopped by signal {signum}")
+        return 128 + signum
 
 
 if __name__ == "__main__":

@@ -52,6 +52,7 @@ class BrokerLink:
         self.run = run_id
         self.inbox = link.inbox
         self.refused: Counter[str] = Counter()
+        self._dropped_seen: Counter[str] = Counter()
         self.members: dict[str, Register] = {}   # sender -> accepted registration
         self.alive: set[str] = set()
         self.poll = poll                         # called at least every 0.2 s while waiting
@@ -74,16 +75,29 @@ class BrokerLink:
         if not self.quiet and self.refused[reason] <= 5:
             log(f"refused ({reason}): {detail}")
 
+    def _count_dropped(self) -> None:
+        """What the transport dropped unread since the last call, counted as refused (said once a batch)."""
+        for reason, n in self.link.dropped.items():
+            new = n - self._dropped_seen[reason]
+            if new > 0:
+                self.refused[reason] += new
+                self._dropped_seen[reason] = n
+                if not self.quiet:
+                    log(f"refused ({reason}): {new} message(s) dropped unread by the transport (limits: "
+                        f"{self.link.max_bytes:,} bytes, {self.link.max_queued:,} waiting)")
+
     # ---- receiving
     def next_event(self, deadline: float):
         """Next (kind, sender, message|None) before ``deadline`` (monotonic), or None at the deadline.
 
         Liveliness events come as ('alive'|'dead', sender, None); messages as ('msg', sender, msg).
-        Malformed, other-run and spoofed messages are refused here and never returned.
+        Malformed, other-run and spoofed messages are refused here and never returned; what the transport
+        dropped unread (oversized, a full inbox) is counted with them (``refused``).
         """
         while True:
             if self.poll is not None:
                 self.poll()
+            self._count_dropped()
             left = deadline - time.monotonic()
             if left <= 0:
                 return None
@@ -116,9 +130,11 @@ class BrokerLink:
             return "msg", sender, msg
 
     def wait_for(self, cls: type | tuple[type, ...], senders: Iterable[str], step: int, what: str,
-                 timeout: float) -> dict[str, Message]:
+                 timeout: float, check: Callable[[str, Message], None] | None = None) -> dict[str, Message]:
         """Block until every sender in ``senders`` has sent one ``cls`` message for ``step``.
 
+        ``check(sender, msg)`` raises ContractError for a message whose content does not fit what was
+        asked (shapes, zone): it is refused and counted before it is accepted, and the wait goes on.
         Returns {sender: message}.  Raises :class:`RunFailed` on timeout (naming the late senders
         and ``what``), on a member's death, or on a member's Error message.
         """
@@ -164,7 +180,14 @@ class BrokerLink:
             if sender in got:
                 self.refuse("duplicate", f"second {msg.kind} from {sender} for step {step}")
                 continue
+            if check is not None:
+                try:
+                    check(sender, msg)
+                except ContractError as e:
+                    self.refuse("malformed", f"{msg.kind} from {sender} for step {step}: {e}")
+                    continue
             got[sender] = msg
+        self._count_dropped()
         return got
 
     def send_error(self, reg: Register, text: str) -> None:

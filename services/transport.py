@@ -22,6 +22,7 @@ import json
 import queue
 import socket
 import time
+from collections import Counter
 from pathlib import Path
 from typing import Iterable, NamedTuple
 
@@ -62,11 +63,12 @@ def _as_list(v: str | Iterable[str] | None) -> list[str]:
 
 
 def make_config(mode: str, *, listen: str | Iterable[str] | None = None,
-                connect: str | Iterable[str] | None = None, config_file: str | Path | None = None) -> zenoh.Config:
+                connect: str | Iterable[str] | None = None, config_file: str | Path | None = None,
+                extra: dict | None = None) -> zenoh.Config:
     """A Zenoh config for ``mode`` ('router' for the broker, 'client' for services).
 
     ``config_file`` (JSON5, e.g. ``deploy/zenoh-tls-client.json5``) is loaded first; ``listen`` and
-    ``connect`` given here replace its endpoints.  Multicast scouting and gossip are always
+    ``connect`` given here replace its endpoints; ``extra``: more ``path: value`` pairs set on top.  Multicast scouting and gossip are always
     turned off and the scouting delay set to 0.
     """
     if mode not in ("router", "client", "peer"):
@@ -81,6 +83,8 @@ def make_config(mode: str, *, listen: str | Iterable[str] | None = None,
         cfg.insert_json5("listen/endpoints", json.dumps(listen_l))
     if connect_l or not config_file:
         cfg.insert_json5("connect/endpoints", json.dumps(connect_l))
+    for path, value in (extra or {}).items():  # e.g. the run's credentials and access control
+        cfg.insert_json5(path, json.dumps(value))
     if mode == "client" and not connect_l and not _as_list(json.loads(cfg.get_json("connect/endpoints") or "[]")):
         raise ValueError("a client session needs at least one --connect endpoint (e.g. tcp/127.0.0.1:7447)")
     return cfg
@@ -101,7 +105,8 @@ def open_session(mode: str, *, listen=None, connect=None, config_file=None, retr
                           f"connect={_as_list(connect)}): {last}") from last
 
 
-def open_router(listen: str | Iterable[str] | None = None, *, config_file=None, tries: int = 5):
+def open_router(listen: str | Iterable[str] | None = None, *, config_file=None, extra: dict | None = None,
+                tries: int = 5):
     """Open the broker's router session.  ``listen`` None or a ``:0`` port → pick a free loopback port.
 
     Returns (session, endpoints actually listened on).
@@ -114,7 +119,7 @@ def open_router(listen: str | Iterable[str] | None = None, *, config_file=None, 
                 ep = f"{ep.split('/', 1)[0]}/{host}:{free_port(host)}"
             eps.append(ep)
         try:
-            return zenoh.open(make_config("router", listen=eps, config_file=config_file)), eps
+            return zenoh.open(make_config("router", listen=eps, config_file=config_file, extra=extra)), eps
         except zenoh.ZError as e:
             last = e
             time.sleep(0.05)
@@ -122,17 +127,40 @@ def open_router(listen: str | Iterable[str] | None = None, *, config_file=None, 
 
 
 def open_serving_router(*, listen: str | Iterable[str] | None = None, connect: str | Iterable[str] | None = None,
-                        config_file: str | Path | None = None) -> tuple[zenoh.Session, list[str]]:
+                        config_file: str | Path | None = None,
+                        insecure: bool = False) -> tuple[zenoh.Session, list[str]]:
     """The router of ``wavecouple serve broker``, which other hosts connect to.
 
-    ``listen`` defaults to ``tcp/0.0.0.0:DEFAULT_PORT`` unless ``config_file`` names the endpoints;
-    ``connect``: other routers to join.  Returns (session, the ``listen`` endpoints given or defaulted:
-    empty when they come from ``config_file``).
+    ``listen`` defaults to ``tcp/127.0.0.1:DEFAULT_PORT`` unless ``config_file`` names the endpoints; an
+    endpoint other hosts can reach needs TLS (``tls/``, ``quic/``) or user/password authentication in
+    ``config_file`` (deploy/zenoh-router-auth.json5), or ``insecure``: else ValueError before anything
+    listens.  ``connect``: other routers to join.  Returns (session, the ``listen`` endpoints given or
+    defaulted: empty when they come from ``config_file``).
     """
     listen_l = _as_list(listen)
     if not listen_l and not config_file:
-        listen_l = [f"tcp/0.0.0.0:{DEFAULT_PORT}"]
-    return zenoh.open(make_config("router", listen=listen_l, connect=connect, config_file=config_file)), listen_l
+        listen_l = [f"tcp/127.0.0.1:{DEFAULT_PORT}"]
+    cfg = make_config("router", listen=listen_l, connect=connect, config_file=config_file)
+    exposed = [ep for ep in (listen_l or json.loads(cfg.get_json("listen/endpoints") or "[]"))
+               if not _loopback(ep) and not ep.split("/", 1)[0] in ("tls", "quic")]
+    authenticated = json.loads(cfg.get_json("transport/auth/usrpwd") or "{}").get("dictionary_file")
+    if exposed and not authenticated and not insecure:
+        raise ValueError(f"--listen {', '.join(exposed)}: other hosts could connect without credentials; give "
+                         "--zenoh-config with TLS or user/password authentication (deploy/zenoh-router-auth.json5, "
+                         "deploy/zenoh-router-tls.json5), listen on 127.0.0.1, or say --insecure")
+    return zenoh.open(cfg), listen_l
+
+
+def _loopback(endpoint: str) -> bool:
+    host = endpoint.split("/", 1)[-1].rsplit(":", 1)[0].strip("[]")
+    return host in ("localhost", "::1") or host.startswith("127.")
+
+
+# before a run's sizes are known: larger than any control message and most states (a run sets its own:
+# :func:`wavecouple.services.broker.lockstep.largest_payload`)
+MAX_BYTES = 16 * 2 ** 20
+# a coupled step brings 1 + zones messages; 4096 waiting is a stalled or flooded consumer
+MAX_QUEUED = 4096
 
 
 class Link:
@@ -146,6 +174,11 @@ class Link:
         self._tokens: list = []
         self.sent = 0
         self.bytes_sent = 0
+        # what arrives: a payload over max_bytes is dropped unread; past max_queued waiting items the
+        # newest are dropped (a flood cannot grow the inbox without bound); both counted in ``dropped``
+        self.max_bytes = MAX_BYTES
+        self.max_queued = MAX_QUEUED
+        self.dropped: Counter[str] = Counter()
 
     # ---- publishing
     def publisher(self, key: str) -> zenoh.Publisher:
@@ -173,9 +206,14 @@ class Link:
         """Raw payloads on ``keyexpr`` go to ``q`` (default: this link's inbox) as Inbound('msg', ...)."""
         target = q if q is not None else self.inbox
 
-        def on_sample(sample, _put=target.put_nowait, _now=time.perf_counter):
-            # never work or block here: copy the bytes out and hand them over
-            _put(Inbound("msg", str(sample.key_expr), sample.payload.to_bytes(), _now()))
+        def on_sample(sample, _put=target.put_nowait, _size=target.qsize, _now=time.perf_counter):
+            # never work or block here: check the size, copy the bytes out and hand them over
+            if len(sample.payload) > self.max_bytes:
+                self.dropped["oversized"] += 1
+            elif _size() >= self.max_queued:
+                self.dropped["inbox-full"] += 1
+            else:
+                _put(Inbound("msg", str(sample.key_expr), sample.payload.to_bytes(), _now()))
 
         kw = {"allowed_origin": zenoh.Locality.REMOTE} if remote_only else {}
         sub = self.session.declare_subscriber(keyexpr, on_sample, **kw)

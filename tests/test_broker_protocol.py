@@ -147,3 +147,38 @@ def test_registration_refusals_and_late_joiner():
     assert isinstance(out["old"], Refused) and "version 9.9.9" in str(out["old"])
     assert out["good"].mode == "none" and out["good"].scene["name"] == "p"
     assert broker.refused["registration"] >= 1
+
+
+def test_bad_content_oversized_and_flood_are_refused_before_acceptance(net):
+    """A state whose shapes or zone do not fit the awaited step is refused and counted, and the wait goes on
+    to take the genuine one; a payload over the size limit is dropped unread; a flood past the inbox
+    limit is dropped, counted, and the run's own message still gets through."""
+    from wavecouple.schemas.codec import ContractError
+
+    broker, client, _ = net
+    c = client()
+    k = keys.key(RUN, "nearfield", "z1", "state")
+    _settle(c, k)
+
+    def fits(sender, msg):
+        if msg.zone != "z1" or len(msg.eta_sph) != 2:
+            raise ContractError("zone", f"{msg.zone!r} / {len(msg.eta_sph)} points do not answer the Drive")
+
+    bad = nfstate("z1", 4).model_copy(update={"zone": "z9"})  # z1's sender naming a foreign zone
+    c.publish(k, bad)
+    broker.link.max_bytes = 50_000
+    c.publish_raw(k, b"\x00" * 200_000)           # oversized: never decoded
+    c.publish(k, nfstate("z1", 4))
+    got = broker.wait_for(NearfieldState, ["nearfield/z1"], 4, "NearfieldState", 5.0, check=fits)
+    assert got["nearfield/z1"].zone == "z1"
+    assert broker.refused["malformed"] == 1 and broker.refused["oversized"] == 1
+    # a flood: 2,000 messages at an inbox that holds 100 before the broker reads it
+    broker.link.max_queued = 100
+    for _ in range(2000):
+        c.publish(k, nfstate("z1", 3))
+    c.publish(k, nfstate("z1", 5))
+    time.sleep(1.0)
+    assert broker.inbox.qsize() <= 100
+    with pytest.raises(RunFailed, match="timeout"):   # the step-5 state came after the inbox was full
+        broker.wait_for(NearfieldState, ["nearfield/z1"], 5, "NearfieldState", 1.0, check=fits)
+    assert broker.refused["inbox-full"] >= 1800 and broker.refused["wrong-step"] >= 1

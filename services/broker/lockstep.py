@@ -16,11 +16,11 @@ import numpy as np
 from wavecouple.schemas.messages import (SIDES, Announce, Checkpoint, CheckpointDone, Configure, Drive, FarfieldReady,
                                          FarfieldState, Feedback, NearfieldReady, NearfieldState, Register, Step,
                                          ZoneInfo, check_farfield_state, check_nearfield_state, scene_hash)
-from wavecouple.schemas.codec import ContractError
 from wavecouple.services import __version__
 from wavecouple.services.protocol import BrokerLink, RunFailed, log
 from wavecouple.services.broker.state import BrokerState
-from wavecouple.services.coupling.step import Coupling, drive, number_of_steps, points, step, writer_zones
+from wavecouple.services.coupling.step import (Coupling, drive, number_of_steps, points, step, wall_limit_reached,
+                                              writer_zones)
 from wavecouple.services.coupling.zone import ZonePlan, zone_plan
 
 
@@ -146,30 +146,24 @@ def form_run(bl: BrokerLink, scene, run_id: str, *, timeout: float | None = None
         if len(plan.zones[z.name].x_req) < 2:
             raise RunFailed(f"zone {z.name}: the far field has only {len(plan.zones[z.name].x_req)} grid points "
                             f"inside {list(z.x)} m; refine farfield.dx")
-    log(f"run {run_id} formed: {', '.join(needs)}; {plan.nsteps} steps of {plan.dt:g} s, mode {mode}")
+    bl.link.max_bytes = largest_payload(plan, ffr.nx)
+    log(f"run {run_id} formed: {', '.join(needs)}; {plan.nsteps} steps of {plan.dt:g} s, mode {mode}; "
+        f"messages over {bl.link.max_bytes:,} bytes are dropped unread")
     return plan
 
 
-def resume_files(scene, path: Path) -> tuple[BrokerState, dict[str, str]]:
-    """The broker state and every service's checkpoint file in a checkpoint folder (see :func:`checkpoint`),
-    checked against the scene.  Raises RunFailed naming what is missing or does not match."""
-    path = Path(path)
-    try:
-        state = BrokerState.load(path / "broker.json")
-    except (OSError, ValueError, TypeError) as e:
-        raise RunFailed(f"cannot resume from {path}: broker.json unreadable ({type(e).__name__}: {e}); "
-                        "pass a folder written by --checkpoint-every / --checkpoint-at") from None
-    sh = scene_hash(scene.model_dump(mode="json"))
-    if state.scene_hash != sh:
-        raise RunFailed(f"cannot resume from {path}: it is a checkpoint of scene {state.scene_hash}, this scene is "
-                        f"{sh} (resume with the scene and --set options of the interrupted run)")
-    files = {"farfield": path / "farfield.h5"}
-    if scene.coupling.mode != "none":
-        files.update({f"nearfield/{z.name}": path / f"nearfield-{z.name}.h5" for z in scene.zones})
-    missing = [f"{k} ({v.name})" for k, v in files.items() if not v.exists()]
-    if missing:
-        raise RunFailed(f"cannot resume from {path}: no checkpoint for {', '.join(missing)}")
-    return state, {k: str(v) for k, v in files.items()}
+def largest_payload(plan: Plan, nx: int) -> int:
+    """The size limit of a message to the broker (bytes): 4x the largest state this run can send (every
+    array a float64, two snapshots included: a zone's particles 64 B each, the far field's surface 16 B a
+    point) and 1 MB for the rest."""
+    ff = 16 * len(plan.gauges) + 2 * 16 * nx
+    nf = 0
+    for z in plan.zones.values():
+        nodes = sum(len(g[0]) * len(g[1]) for g in z.relax_grid.values())
+        layers = sum(len(v) for v in z.layer_z.values())
+        ff += 8 * (4 * (layers + nodes) + 2 * len(z.x_req))
+        nf = max(nf, 2 * 64 * z.particles + 24 * len(z.x_req))
+    return 4 * max(ff, nf) + 2 ** 20
 
 
 def initial_state(plan: Plan) -> BrokerState:
@@ -184,14 +178,18 @@ def initial_state(plan: Plan) -> BrokerState:
 
 def run_lockstep(bl: BrokerLink, plan: Plan, state: BrokerState, results=None, *,
                  progress: Callable[[BrokerState, Plan], None] | None = None,
-                 checkpoint_at: dict[int, Path] | None = None, stop_after: int | None = None) -> BrokerState:
+                 checkpoint_at=None, stop_after: int | None = None) -> BrokerState:
     """Drive steps state.step … plan.nsteps−1 in lockstep (docs/architecture.md#the-coupling-step).
     Raises RunFailed.  Each step: send the Step → wait for the far field → send every zone its Drive →
     wait for the zones → the pure coupling step (wavecouple.services.coupling.step) → send the Feedback.
 
     Step n is recorded (its results handed to the writer, the progress shown) just after Step n+1 has
     gone to the far field, so that this work overlaps the far field's compute instead of delaying it;
-    before a checkpoint, at the end and when a step fails, the finished step is recorded at once."""
+    before a checkpoint, at the end and when a step fails, the finished step is recorded at once.
+
+    ``checkpoint_at``: the steps to checkpoint after, asked as ``step in checkpoint_at`` and
+    ``checkpoint_at[step]`` → folder: a {step: folder} dict or a lazy
+    :class:`wavecouple.services.checkpoints.Schedule` (whose ``keep`` prunes the older ones)."""
     c = Coupling.from_scene(plan.scene, plan.zones if plan.coupled else {})
     dt, timeout = plan.dt, plan.scene.coupling.timeout_s
     hdr = lambda n, t: dict(run_id=plan.run_id, step=n, t=t, sender="broker")  # noqa: E731
@@ -252,10 +250,13 @@ def run_lockstep(bl: BrokerLink, plan: Plan, state: BrokerState, results=None, *
                             surface_snapshots=[s.model_dump() for s in ff.snapshots],
                             timing=dict(wall_s=wall_s, farfield_s=ff.compute_s, nearfield_s=nf_s, broker_s=broker_s,
                                         messaging_s=max(messaging, 0.0)))
+            over = wall_limit_reached(plan.scene, time.perf_counter() - wall0, state.step)
+            if over:
+                raise RunFailed(over)
             if checkpoint_at and state.step in checkpoint_at:
                 item, finished = finished, None
                 record(item)  # the results up to the checkpoint are on disk with it
-                checkpoint(bl, plan, state, checkpoint_at[state.step])
+                checkpoint(bl, plan, state, checkpoint_at[state.step], keep=getattr(checkpoint_at, "keep", None))
     except BaseException:
         if finished is not None:  # the step finished before the failure is kept
             try:
@@ -271,12 +272,9 @@ def run_lockstep(bl: BrokerLink, plan: Plan, state: BrokerState, results=None, *
 
 def wait_farfield(bl: BrokerLink, plan: Plan, stp: Step, wait_s: float, note: str) -> FarfieldState:
     """The far field's state of Step ``stp``, checked against it.  Raises RunFailed."""
-    ff: FarfieldState = bl.wait_for(FarfieldState, ["farfield"], stp.step, "FarfieldState" + note, wait_s)["farfield"]
-    try:
-        check_farfield_state(stp, ff, {z.name: z.x_req for z in plan.zones.values()} if plan.coupled else {})
-    except ContractError as e:
-        raise RunFailed(f"farfield sent a malformed state at step {stp.step}: {e}") from None
-    return ff
+    x_req = {z.name: z.x_req for z in plan.zones.values()} if plan.coupled else {}
+    return bl.wait_for(FarfieldState, ["farfield"], stp.step, "FarfieldState" + note, wait_s,
+                       check=lambda _s, m: check_farfield_state(stp, m, x_req))["farfield"]
 
 
 def wait_nearfields(bl: BrokerLink, plan: Plan, drives: dict[str, Drive], n: int, wait_s: float,
@@ -284,29 +282,43 @@ def wait_nearfields(bl: BrokerLink, plan: Plan, drives: dict[str, Drive], n: int
     """Every driven zone's state of step ``n`` (zone name → state), checked against its Drive.  Raises RunFailed."""
     if not drives:
         return {}
-    got = bl.wait_for(NearfieldState, [f"nearfield/{zn}" for zn in drives], n, "NearfieldState" + note, wait_s)
-    out = {}
-    for zn, d in drives.items():
-        out[zn] = got[f"nearfield/{zn}"]
-        try:
-            check_nearfield_state(d, out[zn], plan.zones[zn].nbodies)
-        except ContractError as e:
-            raise RunFailed(f"nearfield/{zn} sent a malformed state at step {n}: {e}") from None
-    return out
+    def fits(sender: str, msg: NearfieldState) -> None:
+        zn = sender.split("/", 1)[1]
+        check_nearfield_state(drives[zn], msg, plan.zones[zn].nbodies)
+
+    got = bl.wait_for(NearfieldState, [f"nearfield/{zn}" for zn in drives], n, "NearfieldState" + note, wait_s,
+                      check=fits)
+    return {zn: got[f"nearfield/{zn}"] for zn in drives}
 
 # --------------------------------------------------------------------------- checkpoint
 
+CHECKPOINT_HISTORY = 16   # the checkpoint folders broker.json remembers
 
-def checkpoint(bl: BrokerLink, plan: Plan, state: BrokerState, path: Path) -> dict[str, str]:
-    """Every service saves its state under ``path``; the broker adds ``broker.json``.  Returns sender → file."""
+
+def checkpoint(bl: BrokerLink, plan: Plan, state: BrokerState, path: Path, *, keep: int | None = None) -> dict[str, str]:
+    """Every service saves its state under ``path`` (each file written atomically); then the broker
+    writes ``broker.json``: its state and the manifest of every file (name, size, SHA-256, step), the
+    commit marker, written last and atomically: a folder without it is no checkpoint
+    (wavecouple.services.checkpoints).  ``keep``: then delete the complete checkpoints beside it beyond
+    the newest ``keep``.  Returns sender → file."""
+    from wavecouple.services import checkpoints
+
     path = Path(path)
     path.mkdir(parents=True, exist_ok=True)
+    checkpoints.uncommit(path)  # a folder written again is no checkpoint until its new manifest
     tag = f"step{state.step}"
     bl.broadcast(Checkpoint(run_id=plan.run_id, step=state.step, t=state.t, sender="broker", path=str(path), tag=tag))
     done = bl.wait_for(CheckpointDone, list(plan.members), state.step, f"CheckpointDone ({tag})",
                        plan.scene.coupling.timeout_s)
     files = {s: m.path for s, m in done.items()}
-    state.checkpoints.append(str(path))
-    files["broker"] = str(state.save(path / "broker.json"))
+    # bounded: a run checkpointed every step would otherwise rewrite an ever longer list each time
+    state.checkpoints = (state.checkpoints + [str(path)])[-CHECKPOINT_HISTORY:]
+    try:
+        man = checkpoints.manifest(path, files, step=state.step, t=state.t, scene_hash=plan.scene_hash,
+                                   version=__version__, state_json=state.to_json())
+    except checkpoints.CheckpointError as e:
+        raise RunFailed(str(e)) from None
+    files["broker"] = str(state.save(path / checkpoints.BROKER_FILE, manifest=man))
     log(f"checkpoint {tag} written to {path}")
+    checkpoints.prune(path, keep)
     return files

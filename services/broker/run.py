@@ -3,7 +3,7 @@
 * :func:`run_scene` — ``wavecouple run SCENE``: the embedded default.  Opens the Zenoh router on
   127.0.0.1 inside the broker, starts the far field and one near field per zone as child
   processes, drives the run with a progress bar, writes ``results.h5`` and then the report,
-  and stops every child it started on success, failure or Ctrl-C.
+  and stops every child it started on success, failure, Ctrl-C (exit 130) or SIGTERM (exit 143).
 * :func:`serve_broker` — ``wavecouple serve broker``: the broker alone, on any host (the per-role
   dispatch of ``wavecouple serve`` is :func:`wavecouple.services.serve.serve`; the broker starts the
   solvers only as processes, never imports them: tests/test_architecture.py).
@@ -25,10 +25,12 @@ from wavecouple.schemas.messages import Shutdown
 from wavecouple.services import BLAS_THREADS
 from wavecouple.services import __version__
 from wavecouple.services import logs
-from wavecouple.services.broker.lockstep import form_run, initial_state, resume_files, run_lockstep
+from wavecouple.services import checkpoints
+from wavecouple.services.broker.lockstep import form_run, initial_state, run_lockstep
 from wavecouple.services.logs import Progress   # the bar of `wavecouple run`, `validate` and `case`
 from wavecouple.services.protocol import BrokerLink, RunFailed
 from wavecouple.services.broker.results import open_writer
+from wavecouple.services.access import RunAccess
 from wavecouple.services.transport import Link, open_router, open_serving_router
 
 _LOG = logging.getLogger("wavecouple.broker")
@@ -38,16 +40,98 @@ def new_run_id() -> str:
     return "r" + uuid.uuid4().hex[:10]
 
 
+# --------------------------------------------------------------------------- stopping on a signal
+
+
+class Stopped(KeyboardInterrupt):
+    """The run stopped by a signal: SIGINT (Ctrl-C) or SIGTERM (a batch scheduler, ``kill``).  ``reason``
+    goes into results.h5's status; ``exit_code`` is 128 + the signal's number, as shells report it."""
+
+    WORDS = {signal.SIGINT: "interrupted (Ctrl-C)", signal.SIGTERM: "terminated (SIGTERM)"}
+
+    def __init__(self, signum: int = signal.SIGINT):
+        self.signum = int(signum)
+        super().__init__(self.WORDS.get(self.signum, f"stopped by signal {self.signum}"))
+
+    @property
+    def reason(self) -> str:
+        return str(self.args[0])
+
+    @property
+    def exit_code(self) -> int:
+        return 128 + self.signum
+
+    @classmethod
+    def of(cls, e: KeyboardInterrupt) -> "Stopped":
+        """A plain KeyboardInterrupt (no handler of ours installed) is Ctrl-C."""
+        return e if isinstance(e, Stopped) else cls(signal.SIGINT)
+
+
+class StopSignals:
+    """While entered (main thread only), SIGINT and SIGTERM raise :class:`Stopped`, once: a later signal,
+    or one during :meth:`hold` (the clean-up: Shutdown, results.h5's status, stopping the children), is
+    remembered in ``signum`` and logged, not raised, so that the clean-up runs to its end.  A signal
+    ignored when the run starts (a job started with ``&``) stays ignored, as Python itself does."""
+
+    def __init__(self):
+        self.signum: int | None = None
+        self.held = False
+        self._old: dict = {}
+
+    def __enter__(self) -> "StopSignals":
+        for s in (signal.SIGINT, signal.SIGTERM):
+            try:
+                if signal.getsignal(s) is not signal.SIG_IGN:
+                    self._old[s] = signal.signal(s, self._handler)
+            except ValueError:  # not the main thread: the caller's handlers stay
+                break
+        return self
+
+    def __exit__(self, *exc) -> bool:
+        for s, h in self._old.items():
+            signal.signal(s, h)
+        self._old.clear()
+        return False
+
+    def hold(self) -> None:
+        self.held = True
+
+    def _handler(self, signum, frame) -> None:
+        first = self.signum is None
+        if first:
+            self.signum = signum
+        if first and not self.held:
+            raise Stopped(signum)
+        _LOG.warning(f"{signal.Signals(signum).name}: already stopping; closing the services and results.h5 first")
+
+
+def resume_checkpoint(scene, resume, out_dir: Path) -> checkpoints.Resume:
+    """The verified checkpoint to resume ``scene`` from: ``resume`` a checkpoint folder, or ``latest``
+    (the newest complete one under ``out_dir``).  Reads only; raises CheckpointError with the reason."""
+    out_dir = Path(out_dir)
+    results = out_dir / "results.h5"
+    if str(resume) == "latest":
+        cp = checkpoints.latest(out_dir, scene, results=results)
+    else:
+        cp = checkpoints.verify(Path(resume), scene, results=results)
+    _LOG.info(f"checkpoint {cp.folder} verified: step {cp.step} (t = {cp.t:g} s), {len(cp.files)} service file(s)")
+    return cp
+
+
 # --------------------------------------------------------------------------- the broker proper
 
 
 def broker_main(link: Link, scene, run_id: str, out_dir: Path, *, progress: bool = True,
-                poll: Callable[[], None] | None = None, checkpoint_at: dict | None = None,
-                quiet: bool = False, resume: Path | None = None, label: str = "") -> tuple[bool, str]:
-    """Form the run, drive it, write ``out_dir/results.h5``.  Returns (ok, reason).
-    ``resume``: a checkpoint folder of an interrupted run of this scene in ``out_dir``: every service
-    restores its state from it, results.h5 is continued from that step.  ``label``: the progress lines'
-    prefix (the validation campaign's run)."""
+                poll: Callable[[], None] | None = None, checkpoint_at=None,
+                quiet: bool = False, resume=None, label: str = "",
+                signals: StopSignals | None = None) -> tuple[bool, str]:
+    """Form the run, drive it, write ``out_dir/results.h5``.  Returns (ok, reason); a signal
+    (:class:`Stopped`) is recorded as the status, then raised again.
+    ``checkpoint_at``: {step: folder} or a :class:`~wavecouple.services.checkpoints.Schedule`.
+    ``resume``: a verified :class:`~wavecouple.services.checkpoints.Resume` (or a checkpoint folder, verified
+    here) of an interrupted run of this scene in ``out_dir``: every service restores its state from it,
+    results.h5 is continued from that step.  ``label``: the progress lines' prefix (the validation
+    campaign's run).  ``signals``: held during the clean-up, so that a second signal cannot cut it short."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -55,23 +139,28 @@ def broker_main(link: Link, scene, run_id: str, out_dir: Path, *, progress: bool
     results = None
     bar = Progress(progress, label=label)
     status, ok = "failed: unknown", False
+    stopped = None
     try:
-        resumed, files = resume_files(scene, resume) if resume is not None else (None, None)
-        plan = form_run(bl, scene, run_id, checkpoints=files)
+        if resume is not None and not isinstance(resume, checkpoints.Resume):
+            try:
+                resume = resume_checkpoint(scene, resume, out_dir)
+            except checkpoints.CheckpointError as e:
+                raise RunFailed(f"cannot resume: {e}") from None
+        plan = form_run(bl, scene, run_id, checkpoints=None if resume is None else resume.files)
         zones = {z.name: dict(x=z.x_req, nbodies=z.nbodies, nlayers=(len(z.layer_z["left"]), len(z.layer_z["right"])))
                  for z in plan.zones.values()}
         try:
             results = open_writer(out_dir / "results.h5", scene_json=plan.scene_json, version=__version__,
                                    run_id=run_id, mode=plan.mode, gauges_x=plan.gauges, zones=zones,
-                                   resume_step=None if resumed is None else resumed.step,
+                                   resume_step=None if resume is None else resume.step,
                                    attrs=dict(farfield_path=plan.farfield_path,
                                               farfield_path_reason=plan.farfield_path_reason))
         except (OSError, ValueError) as e:
             raise RunFailed(str(e)) from None
-        if resumed is not None:
-            state = resumed
+        if resume is not None:
+            state = resume.state
             state.run_id = run_id
-            _LOG.info(f"resumed from {resume} at step {state.step} (t = {state.t:g} s)")
+            _LOG.info(f"resumed from {resume.folder} at step {state.step} (t = {state.t:g} s)")
         else:
             state = initial_state(plan)
         import wavecouple.services.coupling.interface  # noqa: F401 - its scipy import is not the first step's wall time
@@ -81,13 +170,16 @@ def broker_main(link: Link, scene, run_id: str, out_dir: Path, *, progress: bool
         reason = f"complete: {state.step} steps, {state.t:g} s simulated"
     except RunFailed as e:
         status, reason = f"failed: {e}", str(e)
-    except KeyboardInterrupt:
-        status, reason = "failed: interrupted (Ctrl-C)", "interrupted (Ctrl-C)"
+    except KeyboardInterrupt as e:
+        stopped = Stopped.of(e)
+        status, reason = f"failed: {stopped.reason}", stopped.reason
     except Exception as e:  # noqa: BLE001 - a broker bug still ends the run cleanly, with its reason
         reason = f"broker error: {type(e).__name__}: {e}"
         _LOG.exception(reason)
         status = f"failed: {reason}"
     finally:
+        if signals is not None:
+            signals.hold()
         bar.close()
         try:
             bl.broadcast(Shutdown(run_id=run_id, step=-1, t=0.0, sender="broker",
@@ -101,6 +193,8 @@ def broker_main(link: Link, scene, run_id: str, out_dir: Path, *, progress: bool
                                                           for s, r in bl.members.items()})})
     if sum(bl.refused.values()):
         _LOG.warning(f"refused messages: {dict(bl.refused)}")
+    if stopped is not None:
+        raise stopped
     return ok, reason
 
 
@@ -176,8 +270,11 @@ class Children:
             fh.close()
 
 
-def service_argv(role: str, zone: str | None, endpoint: str, run_id: str, factory: str | None = None) -> list[str]:
+def service_argv(role: str, zone: str | None, endpoint: str, run_id: str, factory: str | None = None, *,
+                 zenoh_config: Path | None = None) -> list[str]:
     argv = [f"wavecouple.services.{role}.service", "--connect", endpoint, "--run-id", run_id, "--wait", "120"]
+    if zenoh_config is not None:  # a path: the password stays in the file, off the command line
+        argv += ["--zenoh-config", str(zenoh_config)]
     if zone is not None:
         argv += ["--zone", zone]
     if factory:
@@ -188,60 +285,81 @@ def service_argv(role: str, zone: str | None, endpoint: str, run_id: str, factor
 # --------------------------------------------------------------------------- CLI entry points
 
 
-def _on_sigterm_interrupt():
-    """SIGTERM behaves like Ctrl-C (children are stopped either way); returns the old handler."""
-    def handler(signum, frame):
-        raise KeyboardInterrupt()
-    try:
-        return signal.signal(signal.SIGTERM, handler)
-    except ValueError:  # not the main thread
-        return None
+def checkpoint_schedule(scene, out_dir: Path, *, every: int | None = None, at: dict | None = None,
+                        keep: int | None = checkpoints.KEEP_DEFAULT) -> checkpoints.Schedule:
+    """The run's checkpoint steps, decided step by step (nothing is listed per future step)."""
+    from wavecouple.services.broker.lockstep import number_of_steps
+
+    return checkpoints.Schedule(out_dir, every=every, at=at, nsteps=number_of_steps(scene), keep=keep)
 
 
 def run_scene(scene, out_dir: Path, *, progress: bool = True, listen: str | None = None, report: bool = True,
               factories: dict[str, str] | None = None, checkpoint_at: dict | None = None,
-              child_env: dict[str, dict] | None = None, resume: Path | None = None,
-              checkpoint_every: int | None = None, label: str = "") -> int:
+              child_env: dict[str, dict] | None = None, resume: Path | str | None = None,
+              checkpoint_every: int | None = None, keep_checkpoints: int | None = checkpoints.KEEP_DEFAULT,
+              label: str = "") -> int:
     """``wavecouple run``: the whole coupled run on this machine.  Returns 0 on success, 1 on failure
-    (the reason is printed).  ``listen``: router endpoint (default ``tcp/127.0.0.1:0``, a free port).
+    (the reason is printed), 2 when the checkpoint to resume from is refused (nothing is touched then),
+    130 on SIGINT (Ctrl-C) and 143 on SIGTERM (every child is stopped either way).
+    ``listen``: router endpoint (default ``tcp/127.0.0.1:0``, a free port).
     ``factories``: {'farfield'|'nearfield': 'module:function'} solver factories (tests: fakes).
     ``child_env``: extra environment per service name (tests).  ``checkpoint_every``: every that many
-    steps every service saves its state into ``out_dir/checkpoint-<step>``; ``resume``: such a folder
-    of an interrupted run of this scene into this ``out_dir`` (results.h5 is continued from it).
+    steps every service saves its state into ``out_dir/checkpoint-<step>`` (and at the steps of
+    ``checkpoint_at``, {step: folder}); ``keep_checkpoints``: after each, only the newest that many
+    complete checkpoints stay (None: all).  ``resume``: such a folder of an interrupted run of this
+    scene into this ``out_dir``, or ``"latest"`` for its newest complete one; it is verified
+    (checkpoints.verify) before anything starts, and results.h5 is continued from it.
     ``label``: the progress lines' prefix."""
     from wavecouple.services.broker.lockstep import needed_services
 
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     factories = factories or {}
     child_env = child_env or {}
+    if resume is not None:  # verified before anything is started or written
+        try:
+            resume = resume_checkpoint(scene, resume, out_dir)
+        except checkpoints.CheckpointError as e:
+            _LOG.error(f"wavecouple run: cannot resume: {e}")
+            return 2
+    schedule = checkpoint_schedule(scene, out_dir, every=checkpoint_every, at=checkpoint_at, keep=keep_checkpoints)
+    out_dir.mkdir(parents=True, exist_ok=True)
     run_id = new_run_id()
-    if checkpoint_every:
-        from wavecouple.services.broker.lockstep import number_of_steps
-        checkpoint_at = dict(checkpoint_at or {})
-        checkpoint_at.update({n: out_dir / f"checkpoint-{n}"
-                              for n in range(checkpoint_every, number_of_steps(scene), checkpoint_every)})
-    session, eps = open_router(listen or "tcp/127.0.0.1:0")
+    # the run's own credentials and access control: only the services started here can connect, each
+    # saying only its own messages (wavecouple.services.access)
+    access = RunAccess(run_id, needed_services(scene))
+    try:
+        session, eps = open_router(listen or "tcp/127.0.0.1:0", extra=access.router_config())
+    except BaseException:
+        access.close()
+        raise
     link = Link(session)
     kids = Children(out_dir / "logs")
-    old = _on_sigterm_interrupt()
-    ok, reason = False, "not started"
-    try:
-        # the broker's subscriptions exist before any child starts (BrokerLink is built in broker_main,
-        # but registration repeats until configured, so a child that is early loses nothing)
-        for name in needed_services(scene):
-            role, _, zone = name.partition("/")
-            kids.start(name, service_argv(role, zone or None, eps[0], run_id, factories.get(role)),
-                       env=child_env.get(name))
-        ok, reason = broker_main(link, scene, run_id, out_dir, progress=progress, poll=kids.check,
-                                 checkpoint_at=checkpoint_at, resume=resume, label=label)
-    except KeyboardInterrupt:
-        reason = "interrupted (Ctrl-C)"
-    finally:
-        if old is not None:
-            signal.signal(signal.SIGTERM, old)
-        kids.stop(grace_s=5.0 if ok else 1.0)
-        link.close()
+    ok, reason, stopped = False, "not started", None
+    with StopSignals() as signals:
+        try:
+            # the broker's subscriptions exist before any child starts (BrokerLink is built in broker_main,
+            # but registration repeats until configured, so a child that is early loses nothing)
+            for name in needed_services(scene):
+                role, _, zone = name.partition("/")
+                kids.start(name, service_argv(role, zone or None, eps[0], run_id, factories.get(role),
+                                              zenoh_config=access.client_config(name)),
+                           env=child_env.get(name))
+            ok, reason = broker_main(link, scene, run_id, out_dir, progress=progress, poll=kids.check,
+                                     checkpoint_at=schedule or None, resume=resume, label=label, signals=signals)
+        except KeyboardInterrupt as e:
+            stopped = Stopped.of(e)
+            ok, reason = False, stopped.reason
+        finally:
+            signals.hold()  # from here a signal is remembered, not raised: every child is stopped
+            kids.stop(grace_s=5.0 if ok else 1.0)
+            link.close()
+            access.close()
+    if stopped is None and signals.signum is not None:  # it came during the clean-up of a finished run
+        stopped = Stopped(signals.signum)
+    if stopped is not None:
+        _LOG.error(f"wavecouple run {reason}: the services are stopped; results so far in {out_dir / 'results.h5'}"
+                   f" (service logs in {out_dir / 'logs'})")
+        return stopped.exit_code
     if not ok:
         _LOG.error(f"wavecouple run failed: {reason} (service logs in {out_dir / 'logs'})")
         return 1
@@ -253,11 +371,12 @@ def run_scene(scene, out_dir: Path, *, progress: bool = True, listen: str | None
 
 def serve_broker(scene, *, connect: list[str] | None = None, listen: list[str] | None = None,
                  zenoh_config: str | None = None, run_id: str | None = None, out_dir: Path | str = "out",
-                 progress: bool = True, report: bool = True) -> int:
+                 progress: bool = True, report: bool = True, insecure: bool = False) -> int:
     """``wavecouple serve broker``: the broker alone (the services are started elsewhere).
 
     ``scene``: a Scene or a path to a scene TOML/JSON.  Opens a router listening on ``listen``
-    (default ``tcp/0.0.0.0:7447``) and, if given, connected to ``connect``; waits for the services
+    (default ``tcp/127.0.0.1:7447``; an address other hosts reach needs TLS or user/password in
+    ``zenoh_config``, or ``insecure``) and, if given, connected to ``connect``; waits for the services
     (scene.coupling.timeout_s), runs, writes ``out_dir/results.h5`` and the report.
     """
     if scene is None:
@@ -265,14 +384,20 @@ def serve_broker(scene, *, connect: list[str] | None = None, listen: list[str] |
         return 2
     if isinstance(scene, (str, Path)):
         scene = load_any_scene(scene)
-    session, listen = open_serving_router(listen=listen, connect=connect, config_file=zenoh_config)
+    try:
+        session, listen = open_serving_router(listen=listen, connect=connect, config_file=zenoh_config,
+                                              insecure=insecure)
+    except ValueError as e:
+        _LOG.error(f"serve broker: {e}")
+        return 2
     link = Link(session)
     rid = run_id or new_run_id()
     _LOG.info(f"run {rid}: listening on {listen or 'the endpoints of ' + str(zenoh_config)}; waiting for the services")
-    try:
-        ok, reason = broker_main(link, scene, rid, Path(out_dir), progress=progress)
-    finally:
-        link.close()
+    with StopSignals() as signals:   # a signal is recorded in results.h5, then raised (cli: exit 128 + signal)
+        try:
+            ok, reason = broker_main(link, scene, rid, Path(out_dir), progress=progress, signals=signals)
+        finally:
+            link.close()
     (_LOG.info if ok else _LOG.error)(f"wavecouple serve broker: {reason}")
     if ok and report:
         _write_report(Path(out_dir))
@@ -307,7 +432,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--no-report", action="store_true")
     p.add_argument("--checkpoint-at", type=int, action="append", default=[],
                    help="after this many steps, checkpoint every service into OUT/checkpoint-<n>")
-    p.add_argument("--resume", default=None, help="continue an interrupted run from OUT/checkpoint-<n>")
+    p.add_argument("--checkpoint-every", type=int, default=None, metavar="N",
+                   help="every N steps, checkpoint every service into OUT/checkpoint-<step>")
+    p.add_argument("--keep-checkpoints", type=checkpoints.keep_option, default=checkpoints.KEEP_DEFAULT,
+                   metavar="K", help=f"keep the newest K complete checkpoints, or 'all' (default {checkpoints.KEEP_DEFAULT})")
+    p.add_argument("--resume", default=None, metavar="DIR|latest",
+                   help="continue an interrupted run from OUT/checkpoint-<n>, or from its newest complete one")
     a = p.parse_args(argv)
     logs.setup()
     scene = load_any_scene(a.scene, a.set)
@@ -316,8 +446,12 @@ def main(argv: list[str] | None = None) -> int:
         return serve_broker(scene, listen=[a.listen] if a.listen else None, out_dir=a.out,
                             progress=not a.no_progress, report=not a.no_report)
     cps = {n: Path(a.out) / f"checkpoint-{n}" for n in a.checkpoint_at}
+    if a.checkpoint_every is not None and a.checkpoint_every < 1:
+        _LOG.error(f"--checkpoint-every = {a.checkpoint_every}: give a number of coupling steps >= 1")
+        return 2
     return run_scene(scene, Path(a.out), progress=not a.no_progress, listen=a.listen, report=not a.no_report,
-                     factories=fac, checkpoint_at=cps or None, resume=Path(a.resume) if a.resume else None)
+                     factories=fac, checkpoint_at=cps or None, resume=a.resume, checkpoint_every=a.checkpoint_every,
+                     keep_checkpoints=a.keep_checkpoints)
 
 
 if __name__ == "__main__":

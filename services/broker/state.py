@@ -1,5 +1,6 @@
 """The broker's own state: small, plain and serialisable (JSON), so that a run can be resumed
-from the services' checkpoints plus this file without any redesign."""
+from the services' checkpoints plus this file without any redesign.  In a checkpoint folder the file
+(``broker.json``) also carries the checkpoint's manifest (wavecouple.services.checkpoints)."""
 from __future__ import annotations
 
 import json
@@ -47,12 +48,16 @@ class BrokerState:
 
     @classmethod
     def from_json(cls, text: str) -> "BrokerState":
-        return cls(**json.loads(text))
+        data = json.loads(text)
+        data.pop("manifest", None)  # a checkpoint's manifest, checked by checkpoints.verify, is not state
+        return cls(**data)
 
-    def save(self, path: Path) -> Path:
-        path = Path(path)
-        path.write_text(self.to_json())
-        return path
+    def save(self, path: Path, manifest: dict | None = None) -> Path:
+        """Write the state (with a checkpoint's ``manifest`` beside its fields) atomically."""
+        from wavecouple.services.checkpoints import write_text
+
+        data = asdict(self) if manifest is None else {**asdict(self), "manifest": manifest}
+        return write_text(path, json.dumps(data, sort_keys=True))
 
     @classmethod
     def load(cls, path: Path) -> "BrokerState":

@@ -21,7 +21,8 @@ from typing import Callable
 import numpy as np
 
 from wavecouple.schemas.messages import Drive, Step
-from wavecouple.services.coupling.step import Coupling, Layers, drive, number_of_steps, points, step, writer_zones
+from wavecouple.services.coupling.step import (Coupling, Layers, drive, number_of_steps, points, step,
+                                              wall_limit_reached, writer_zones)
 from wavecouple.services.coupling.zone import zone_plan
 from wavecouple.services.farfield.exchange import farfield_state
 from wavecouple.services.nearfield.exchange import nearfield_state
@@ -107,6 +108,9 @@ def run_inprocess(scene, out, *, farfield: str | Callable | None = None,
                            timing=dict(wall_s=wall_s, farfield_s=farfield_s, nearfield_s=nf_s, broker_s=t_end - tb,
                                        messaging_s=0.0),
                            wall_time_s=time.perf_counter() - wall0)
+            over = wall_limit_reached(scene, time.perf_counter() - wall0, n + 1)
+            if over:
+                raise RuntimeError(over)
         status = "complete"
     except Exception as e:  # noqa: BLE001 - recorded in results.h5, then raised
         status = f"failed: {type(e).__name__}: {e}"

@@ -23,7 +23,7 @@ from wavecouple.services.coupling.interface import update_layers
 from wavecouple.services.coupling.zone import ZonePlan
 
 __all__ = ["Coupling", "Layers", "StepResult", "LAYER_METHOD", "number_of_steps", "points", "drive", "step", "returned_surface",
-           "relax_targets", "writer_zones"]
+           "relax_targets", "writer_zones", "wall_limit_reached"]
 
 # scene.coupling.layer_update → interface.update_layers(method=...)
 LAYER_METHOD = {"euler": "euler", "heun": "ab2", "ab2": "ab2"}  # 'heun' (older scenes) = the 2nd-order update
@@ -200,3 +200,12 @@ def returned_surface(zp: ZonePlan, eta_sph, u_s, w_s, eta_ff, phi_ff, *, filter:
         phi_sph = phi_sph - (phi_sph[-1] - float(phi_ff[-1])) * (x - x[0]) / (x[-1] - x[0])
     phi = zp.relax(phi_sph, phi_ff)
     return eta, phi
+
+
+def wall_limit_reached(scene, wall_s: float, steps: int) -> str | None:
+    """Why the run stops now, past its ``run.wall_limit_s`` after ``wall_s`` s and ``steps`` steps; None to go on."""
+    limit = scene.run.wall_limit_s
+    if limit is None or wall_s <= limit:
+        return None
+    return (f"wall-clock limit: run.wall_limit_s = {limit:g} s reached after {steps} steps ({wall_s:.1f} s); "
+            "every finished step is in results.h5")

@@ -25,15 +25,10 @@ DEFAULT_FACTORY = "wavecouple.services.farfield.build:farfield_from_scene"
 
 def restore_farfield(path: str):
     """(FarField, next step) from a checkpoint file this service wrote (``farfield.h5``)."""
-    import h5py
-
+    from wavecouple.services.checkpoints import restore
     from wavecouple.services.farfield.solver import FarField
 
-    try:
-        with h5py.File(path, "r") as f:
-            return FarField.load_checkpoint(f["farfield"]), int(f.attrs["step"])
-    except (OSError, KeyError) as e:
-        raise RunFailed(f"cannot resume the far field from {path}: {type(e).__name__}: {e}") from None
+    return restore(path, "farfield", FarField.load_checkpoint, "the far field")
 
 
 def _body(link: ServiceLink, cfg: Configure, factory) -> int:
@@ -89,7 +84,9 @@ def _body(link: ServiceLink, cfg: Configure, factory) -> int:
             path.mkdir(parents=True, exist_ok=True)
             fname = path / "farfield.h5"
             import h5py
-            with h5py.File(fname, "w") as f:
+
+            from wavecouple.services.checkpoints import atomic_file
+            with atomic_file(fname) as tmp, h5py.File(tmp, "w") as f:  # never a half-written farfield.h5
                 g = f.create_group("farfield")
                 ff.save_checkpoint(g)
                 f.attrs["step"] = expect

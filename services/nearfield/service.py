@@ -22,17 +22,10 @@ DEFAULT_FACTORY = "wavecouple.services.nearfield.build:nearfield_from_zone"
 
 def restore_nearfield(path: str, zone: str):
     """(NearField, next step) from a checkpoint file this service wrote (``nearfield-<zone>.h5``)."""
-    import h5py
-
+    from wavecouple.services.checkpoints import restore
     from wavecouple.services.nearfield.solver import NearField
 
-    try:
-        with h5py.File(path, "r") as f:
-            if f.attrs.get("zone") != zone:
-                raise RunFailed(f"{path} holds zone {f.attrs.get('zone')!r}, not {zone!r}")
-            return NearField.load_checkpoint(f["nearfield"]), int(f.attrs["step"])
-    except (OSError, KeyError) as e:
-        raise RunFailed(f"cannot resume zone {zone} from {path}: {type(e).__name__}: {e}") from None
+    return restore(path, "nearfield", NearField.load_checkpoint, f"zone {zone}", zone=zone)
 
 
 def _body(link: ServiceLink, cfg: Configure, factory) -> int:
@@ -66,7 +59,9 @@ def _body(link: ServiceLink, cfg: Configure, factory) -> int:
             path.mkdir(parents=True, exist_ok=True)
             fname = path / f"nearfield-{link.zone}.h5"
             import h5py
-            with h5py.File(fname, "w") as f:
+
+            from wavecouple.services.checkpoints import atomic_file
+            with atomic_file(fname) as tmp, h5py.File(tmp, "w") as f:  # never a half-written zone file
                 g = f.create_group("nearfield")
                 nf.save_checkpoint(g)
                 f.attrs["step"] = expect
