@@ -1,67 +1,49 @@
-# Three hosts, one service each, as a Docker Swarm stack:
-#   docker stack deploy -c deploy/compose.yaml wavecouple
-# Label the nodes first:  docker node update --label-add wavecouple=broker  host-a   (farfield: host-b, nearfield: host-c)
-# The broker's router listens on 7447 of host-a; the services connect to it by name (no multicast
-# scouting, no gossip: every endpoint is explicit, see deploy/zenoh-*.json5).
-# The scene lives only on the broker host: it is sent to the services at registration.
-# Who may connect and say what: the router runs deploy/zenoh-router-acl.json5 (user/password for every
-# service, each role only its own keys); the passwords are swarm secrets, created once, e.g.
-#   printf 'farfield:%s\nnearfield-z1:%s\n' "$FF_PW" "$NF_PW" | docker secret create wavecouple-users -
-#   sed "s/CHANGE-ME/$FF_PW/" deploy/zenoh-client-auth.json5 | docker secret create wavecouple-farfield -
-#   sed "s/CHANGE-ME/$NF_PW/; s/\"farfield\"/\"nearfield-z1\"/" deploy/zenoh-client-auth.json5 | docker secret create wavecouple-nearfield-z1 -
+# One machine, every service in its own container: the broker, the far field and the near field of zone z1.
+#   SCENE=wave2_stokes2_quick docker compose -f deploy/compose.yaml up --build     # then: ... down
+# SCENE names a shipped scene (wavecouple scenes) or a file under ./scenes of this checkout (mounted at
+# /scenes: SCENE=/scenes/my.toml); a scene with more zones needs one nearfield service each (copy
+# nearfield-z1, change the zone). Results: the named volume wavecouple-runs (docker volume inspect).
+# The network is internal (no route out, no published port): only these containers reach the broker,
+# which is why it may listen without credentials (--insecure). Several hosts: deploy/stack.yaml.
+name: wavecouple
+
+x-service: &service
+  image: wavecouple:local
+  networks: [flume]
+  volumes:
+    - ../scenes:/scenes:ro
+
 services:
   broker:
-    image: wavecouple:latest
-    command: ["wavecouple", "serve", "broker", "--scene", "/scenes/wave2_stokes2_quick.toml",
-              "--zenoh-config", "/deploy/zenoh-router-acl.json5", "--listen", "tcp/0.0.0.0:7447", "--out", "/runs/wave2"]
-    ports:
-      - target: 7447
-        published: 7447
-        protocol: tcp
-        mode: host
+    <<: *service
+    build:
+      context: ..
+      dockerfile: deploy/Containerfile
+    command: ["serve", "broker", "--scene", "${SCENE:-wave2_stokes2_quick}", "--listen", "tcp/0.0.0.0:7447",
+              "--insecure", "--out", "/runs/${SCENE:-wave2_stokes2_quick}"]
     volumes:
       - ../scenes:/scenes:ro
-      - ./:/deploy:ro
-      - ./runs:/runs
-    secrets:
-      - source: wavecouple-users
-        target: /etc/wavecouple/auth/users.txt
-        mode: 0400
-    networks: [flume]
-    deploy:
-      placement:
-        constraints: ["node.labels.wavecouple == broker"]
-      restart_policy: {condition: none}
+      - runs:/runs
 
   farfield:
-    image: wavecouple:latest
-    command: ["wavecouple", "serve", "farfield", "--connect", "tcp/broker:7447",
-              "--zenoh-config", "/run/secrets/wavecouple-farfield"]
-    secrets: [wavecouple-farfield]
-    networks: [flume]
-    deploy:
-      placement:
-        constraints: ["node.labels.wavecouple == farfield"]
-      restart_policy: {condition: on-failure, max_attempts: 3}
+    <<: *service
+    command: ["serve", "farfield", "--connect", "tcp/broker:7447"]
+    depends_on: [broker]
+    restart: on-failure
 
   nearfield-z1:
-    image: wavecouple:latest
-    command: ["wavecouple", "serve", "nearfield", "--zone", "z1", "--connect", "tcp/broker:7447",
-              "--zenoh-config", "/run/secrets/wavecouple-nearfield-z1"]
-    secrets: [wavecouple-nearfield-z1]
+    <<: *service
+    command: ["serve", "nearfield", "--zone", "z1", "--connect", "tcp/broker:7447"]
     environment:
-      NUMBA_NUM_THREADS: "16"
-    networks: [flume]
-    deploy:
-      placement:
-        constraints: ["node.labels.wavecouple == nearfield"]
-      restart_policy: {condition: on-failure, max_attempts: 3}
+      NUMBA_NUM_THREADS: "${NEARFIELD_THREADS:-2}"   # the SPH's threads (a scene's zones.<i>.sph.threads can lower it)
+    depends_on: [broker]
+    restart: on-failure
 
 networks:
   flume:
-    driver: overlay
+    driver: bridge
+    internal: true
 
-secrets:
-  wavecouple-users: {external: true}
-  wavecouple-farfield: {external: true}
-  wavecouple-nearfield-z1: {external: true}
+volumes:
+  runs:
+    name: wavecouple-runs

@@ -154,9 +154,14 @@ def cmd_run(a) -> int:
         return refused
     if _has_sph(scene):
         _say_if_cold()
+    if a.restarts < 0:
+        _err(f"--restarts = {a.restarts}: give a number of restarts >= 0")
+        return EXIT_BAD_INPUT
+    if a.restarts and not a.checkpoint_every:
+        _LOG.warning("--restarts without --checkpoint-every: a restart begins again from the start")
     return int(run_scene(scene, out, progress=not _quiet(a), report=not a.no_report,
                          checkpoint_every=a.checkpoint_every, keep_checkpoints=a.keep_checkpoints,
-                         resume=a.resume))
+                         resume=a.resume, restarts=a.restarts))
 
 
 def cmd_serve(a) -> int:
@@ -270,6 +275,9 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--out", help="output folder (default runs/<scene name>)")
     sets(sp)
     sp.add_argument("--no-report", action="store_true", help="skip report.md and plots")
+    sp.add_argument("--restarts", type=int, default=0, metavar="K",
+                    help="when a service dies, hangs or fails, start again from the newest checkpoint, up to K times "
+                         "(with --checkpoint-every)")
     sp.add_argument("--force", action="store_true",
                     help="run even when the cost estimate says it cannot fit this machine's memory")
     sp.add_argument("--checkpoint-every", type=int, metavar="N",

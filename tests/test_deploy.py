@@ -44,36 +44,79 @@ def test_config_parses_and_follows_the_rules(path):
     assert json.loads(m.get_json("scouting/multicast/enabled")) is False
 
 
-def test_compose_three_hosts():
-    doc = yaml.safe_load((DEPLOY / "compose.yaml").read_text())
-    svcs = doc["services"]
-    roles = {}
-    for name, s in svcs.items():
-        cmd = s["command"]
-        assert cmd[:2] == ["wavecouple", "serve"]
-        roles[name] = cmd[2]
-        cons = s["deploy"]["placement"]["constraints"]
-        assert len(cons) == 1
+def _scene_of(cmd: list[str]) -> Path:
+    """The shipped scene a broker command names (a path under /scenes, or a name with a ${SCENE:-default})."""
+    arg = cmd[cmd.index("--scene") + 1]
+    name = re.sub(r"\$\{SCENE:-([^}]+)\}", r"\1", arg)
+    return DEPLOY.parent / "scenes" / (Path(name).name if name.endswith(".toml") else name + ".toml")
+
+
+def _zones(scene: Path) -> list[str]:
+    import tomllib
+    return [z["name"] for z in tomllib.loads(scene.read_text()).get("zones", [])]
+
+
+def _check_roles(svcs: dict) -> dict:
+    """Every service runs `serve <role>` (the image's entrypoint is wavecouple); the far field and each zone
+    connect to the broker's listen port by its service name; each zone is one of the scene's."""
+    roles = {name: s["command"][1] for name, s in svcs.items()}
+    assert all(s["command"][0] == "serve" for s in svcs.values())
     assert sorted(roles.values()) == ["broker", "farfield", "nearfield"]
+    b = svcs[next(n for n, r in roles.items() if r == "broker")]["command"]
+    port = b[b.index("--listen") + 1].rsplit(":", 1)[1]
+    scene = _scene_of(b)
+    assert scene.exists(), scene
+    for name, s in svcs.items():
+        c = s["command"]
+        if roles[name] != "broker":
+            assert c[c.index("--connect") + 1] == f"tcp/broker:{port}"
+        if roles[name] == "nearfield":
+            assert c[c.index("--zone") + 1] in _zones(scene)
+    return roles
+
+
+def test_stack_three_hosts():
+    """deploy/stack.yaml: the Swarm stack, one service a node, every service with credentials."""
+    doc = yaml.safe_load((DEPLOY / "stack.yaml").read_text())
+    svcs = doc["services"]
+    _check_roles(svcs)
     hosts = {tuple(s["deploy"]["placement"]["constraints"]) for s in svcs.values()}
     assert len(hosts) == 3, "three services on three different nodes"
-    b = svcs["broker"]["command"]
-    listen = b[b.index("--listen") + 1]
-    port = listen.rsplit(":", 1)[1]
-    scene = b[b.index("--scene") + 1]
-    assert (DEPLOY.parent / "scenes" / Path(scene).name).exists()
-    for name, s in svcs.items():
-        if roles[name] == "broker":
-            continue
-        c = s["command"]
-        assert c[c.index("--connect") + 1] == f"tcp/broker:{port}"
-        if roles[name] == "nearfield":
-            zone = c[c.index("--zone") + 1]
-            import tomllib
-            zones = [z["name"] for z in tomllib.loads((DEPLOY.parent / "scenes" / Path(scene).name).read_text())
-                     .get("zones", [])]
-            assert zone in zones
+    for s in svcs.values():
+        assert "--zenoh-config" in s["command"] and s.get("secrets")
     assert "HOSTS.md" in {p.name for p in DEPLOY.iterdir()}
+
+
+# keys of the Compose Specification that only Swarm honours, or that tie a service to a node
+SWARM_ONLY = {"deploy", "configs"}
+
+
+def test_local_compose_builds_and_runs_on_one_machine():
+    """deploy/compose.yaml: `docker compose up` on one machine: the image built from the Containerfile,
+    no Swarm-only keys, an internal bridge network (no route out, no published port), a named volume for
+    the runs, and a near field for every zone of its default scene."""
+    doc = yaml.safe_load((DEPLOY / "compose.yaml").read_text())
+    svcs = {k: v for k, v in doc["services"].items()}
+    roles = _check_roles(svcs)
+    assert not any(SWARM_ONLY & set(s) for s in svcs.values())
+    assert all(net.get("driver") == "bridge" and net.get("internal") is True for net in doc["networks"].values())
+    assert not any(s.get("ports") for s in svcs.values())
+    build = [s["build"] for s in svcs.values() if "build" in s]
+    assert build and build[0]["context"] == ".." and (DEPLOY.parent / build[0]["dockerfile"]).exists()
+    broker = next(s for n, s in svcs.items() if roles[n] == "broker")
+    assert any(v.startswith("runs:") for v in broker["volumes"]) and "runs" in doc["volumes"]
+    zones = {svcs[n]["command"][svcs[n]["command"].index("--zone") + 1] for n, r in roles.items() if r == "nearfield"}
+    assert zones == set(_zones(_scene_of(broker["command"])))
+
+
+def test_containerfile_pins_runs_unprivileged_and_compiles_at_build():
+    text = (DEPLOY / "Containerfile").read_text()
+    assert "-c deploy/constraints.txt" in text and (DEPLOY / "constraints.txt").exists()
+    pins = [ln for ln in (DEPLOY / "constraints.txt").read_text().splitlines() if ln and not ln.startswith("#")]
+    assert all(re.match(r"^[a-z0-9_.-]+==[0-9][^ ]*$", p) for p in pins) and len(pins) > 10
+    assert {"numba", "eclipse-zenoh", "numpy", "h5py"} <= {p.split("==")[0] for p in pins}
+    assert re.search(r"^USER (?!root)\w+", text, re.M) and 'ENTRYPOINT ["wavecouple"]' in text
+    assert "wavecouple case still-water" in text  # the SPH kernels compiled into the image
 
 
 def _auth_router(tmp_path, port):

@@ -56,6 +56,7 @@ class RunData:
     zones: dict[str, ZoneData] = field(default_factory=dict)
     farfield_path: str = ""
     farfield_path_reason: str = ""
+    resumed: list[dict] = field(default_factory=list)  # the earlier tries of a resumed run: run_id, steps, status
     notes: list[str] = field(default_factory=list)
 
 
@@ -148,6 +149,10 @@ def open_results(path) -> RunData:
         run.version = _s(a.get("version", "?"))
         run.farfield_path = _s(a.get("farfield_path", ""))
         run.farfield_path_reason = _s(a.get("farfield_path_reason", ""))
+        try:
+            run.resumed = list(json.loads(_s(a.get("resumed", "[]"))))
+        except (TypeError, ValueError):
+            notes.append("resumed attribute is not valid JSON")
         try:
             run.wall_time_s = float(a["wall_time_s"]) if "wall_time_s" in a else None
         except (TypeError, ValueError):

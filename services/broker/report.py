@@ -502,6 +502,11 @@ def write_report(out_dir: Path, *, reference: Path | None = None) -> Path:
               f"| gauge steps written | {nt}" + (f" (t = {run.gauge_time[0]:g}–{run.gauge_time[-1]:g} s)" if nt else "")
               + " |",
               f"| far-field-alone reference | {reference if ref is not None else 'none'} |", ""]
+    if run.resumed:  # the faults this run came back from (--restarts, or --resume by hand)
+        lines += ["Faults and restarts: the run was continued from a checkpoint after each earlier try below.", "",
+                  "| try | run id | steps written | how it ended |", "|---|---|---|---|"]
+        lines += [f"| {i + 1} | {r.get('run_id')} | {r.get('steps')} | {r.get('status')} |"
+                  for i, r in enumerate(run.resumed)] + [""]
     lines += ["## Accuracy (the paper's Table III form)", "",
               "Crest and trough are averaged over the steady window (wavecouple.services.broker.accuracy.steady_window: "
               "after the ramp, the travel from the generation zone at the group velocity and two periods of "

@@ -297,7 +297,7 @@ def run_scene(scene, out_dir: Path, *, progress: bool = True, listen: str | None
               factories: dict[str, str] | None = None, checkpoint_at: dict | None = None,
               child_env: dict[str, dict] | None = None, resume: Path | str | None = None,
               checkpoint_every: int | None = None, keep_checkpoints: int | None = checkpoints.KEEP_DEFAULT,
-              label: str = "") -> int:
+              label: str = "", restarts: int = 0) -> int:
     """``wavecouple run``: the whole coupled run on this machine.  Returns 0 on success, 1 on failure
     (the reason is printed), 2 when the checkpoint to resume from is refused (nothing is touched then),
     130 on SIGINT (Ctrl-C) and 143 on SIGTERM (every child is stopped either way).
@@ -309,7 +309,29 @@ def run_scene(scene, out_dir: Path, *, progress: bool = True, listen: str | None
     complete checkpoints stay (None: all).  ``resume``: such a folder of an interrupted run of this
     scene into this ``out_dir``, or ``"latest"`` for its newest complete one; it is verified
     (checkpoints.verify) before anything starts, and results.h5 is continued from it.
-    ``label``: the progress lines' prefix."""
+    ``label``: the progress lines' prefix.  ``restarts``: when the run fails (a service died, hung past its
+    deadline, or failed), stop everything and start again from the newest complete checkpoint (from the
+    start without one), up to that many times; each fault is in results.h5's ``resumed`` attribute and
+    the report, and the result equals an uninterrupted run's bit for bit."""
+    for attempt in range(restarts + 1):
+        rc = _run_once(scene, out_dir, progress=progress, listen=listen, report=report, factories=factories,
+                       checkpoint_at=checkpoint_at, child_env=child_env, resume=resume,
+                       checkpoint_every=checkpoint_every, keep_checkpoints=keep_checkpoints, label=label)
+        if rc != 1 or attempt == restarts:  # done, refused, or stopped by a signal: not a fault to recover
+            return rc
+        try:
+            resume = checkpoints.latest(out_dir, scene).folder
+        except checkpoints.CheckpointError:
+            resume = None
+        _LOG.warning(f"restart {attempt + 1} of {restarts}: from {resume or 'the start (no checkpoint yet)'}")
+    return rc
+
+
+def _run_once(scene, out_dir: Path, *, progress: bool, listen: str | None, report: bool,
+              factories: dict[str, str] | None, checkpoint_at: dict | None, child_env: dict[str, dict] | None,
+              resume: Path | str | None, checkpoint_every: int | None, keep_checkpoints: int | None,
+              label: str) -> int:
+    """One try of :func:`run_scene` (the same arguments but ``restarts``)."""
     from wavecouple.services.broker.lockstep import needed_services
 
     out_dir = Path(out_dir)
