@@ -51,6 +51,21 @@ SPH_OPTIONS = frozenset({
 SPH_SET_BY_SCENE = {"x0": "zone.x", "x1": "zone.x", "dp": "zone.dp", "depth": "flume.depth",
                     "bathymetry": "flume.bathymetry", "wave_height": "wave.height", "bodies": "zone.bodies"}
 SPH_BOUNDARY_METHODS = ("dbc", "mdbc")
+# the options above that are one real number
+SPH_NUMBERS = frozenset({"z_top", "coefsound", "cfl", "alpha", "delta", "h_factor", "gamma", "rho0", "g",
+                         "bed_extension", "gauge_mass_limit", "rho_out", "grid_top", "body_inset",
+                         "visco_bound_factor", "neighbour_skin"})
+
+
+def _non_finite(v) -> bool:
+    """Whether a value holds inf or nan anywhere (in lists and tables too)."""
+    if isinstance(v, float):
+        return not math.isfinite(v)
+    if isinstance(v, (list, tuple)):
+        return any(_non_finite(e) for e in v)
+    if isinstance(v, dict):
+        return any(_non_finite(e) for e in v.values())
+    return False
 
 THEORIES = ("airy", "stokes2", "stokes3", "stokes5", "stream", "jonswap")
 NAME_RE = re.compile(r"^[A-Za-z][A-Za-z0-9_-]{0,31}$")
@@ -364,8 +379,10 @@ def scene_problems(s: Scene) -> tuple[list[str], list[str]]:
                             "the SPH surface where it should force the SPH, and the zone reflects more "
                             "(measured on wave III quick: Kr 0.12 at 0.5 m against 0.06 at 1.0 m); set them equal")
         for k, v in z.sph.items():
-            if isinstance(v, float) and not math.isfinite(v):
-                errors.append(f"{key}.sph.{k} = {v}: must be a finite number")
+            if _non_finite(v):
+                errors.append(f"{key}.sph.{k} = {v}: must be finite (no inf or nan)")
+            elif k in SPH_NUMBERS and (isinstance(v, bool) or not isinstance(v, (int, float))):
+                errors.append(f"{key}.sph.{k} = {v!r}: must be a number")
             elif k in SPH_SET_BY_SCENE:
                 errors.append(f"{key}.sph.{k} = {v!r} is set by the scene ({SPH_SET_BY_SCENE[k]}): remove it from sph")
             elif k not in SPH_OPTIONS and k not in ("relax_length", "relax_rate"):

@@ -219,9 +219,10 @@ class ServiceLink:
                                       retries=50))
         self.ignored = 0
 
-    def log(self, msg: str) -> None:
-        """An INFO record of this service: logger ``wavecouple.farfield`` or ``wavecouple.nearfield.<zone>``."""
-        logging.getLogger("wavecouple." + self.sender.replace("/", ".")).info(msg)
+    def log(self, msg: str, level: int = logging.INFO) -> None:
+        """A record of this service (INFO unless ``level``): logger ``wavecouple.farfield`` or
+        ``wavecouple.nearfield.<zone>``."""
+        logging.getLogger("wavecouple." + self.sender.replace("/", ".")).log(level, msg)
 
     # ---- joining
     def _find_run(self) -> str:
@@ -380,14 +381,17 @@ def run_service(link: ServiceLink, body: Callable[[ServiceLink, Configure], int]
         link.log(f"refused by the broker: {e}")
         return 2
     except RunFailed as e:
-        link.log(f"stopping: {e}")
+        link.log(f"stopping: {e}", logging.ERROR)
+        if link.run is not None and cfg is not None:  # the broker hears why, not only that the token vanished
+            link.fail(-1, 0.0, str(e))
+            time.sleep(0.1)
         return 1
     except KeyboardInterrupt:
         link.log("interrupted")
         return 130
     except Exception as e:  # noqa: BLE001 - report to the broker, then exit non-zero
         tb = traceback.format_exc()
-        link.log(tb)
+        link.log(tb, logging.ERROR)
         if link.run is not None:
             link.fail(-1, 0.0, f"{type(e).__name__}: {e}\n{tb}")
             time.sleep(0.1)  # let the error leave before the session closes

@@ -80,13 +80,28 @@ def test_fake_solvers_in_process_as_over_zenoh(tmp_path, mode, zones):
 
 
 @pytest.mark.slow
-def test_real_solvers_in_process_as_over_zenoh(tmp_path):
+def test_real_solvers_in_process_as_over_zenoh(tmp_path, cached_kernels):
     """A shipped scene with a zone, 1 s of it with particle snapshots: far field, SPH and interface maths
-    in one process give the services' results.h5 exactly."""
+    in one process give the services' results.h5 exactly.  Both sides load the SPH kernels from numba's
+    cache (the in-process run in a fresh interpreter): see the ``cached_kernels`` fixture."""
+    import json
+    import subprocess
+    import sys
+
     from wavecouple import scenes
+    from wavecouple.services.broker.run import run_scene
 
     scene, _ = load_scene(scenes.path("wave3_stokes3_quick"), ["run.duration=1.0", "run.snapshot_every=0.5"])
-    a, b = both(tmp_path, scene)
+    cached_kernels(scene)
+    assert run_scene(scene, tmp_path / "zenoh", progress=False, report=False) == 0, tmp_path / "zenoh" / "logs"
+    (tmp_path / "scene.json").write_text(json.dumps(scene.model_dump(mode="json")))
+    code = ("import json, sys; from wavecouple.schemas.scene import validate_scene; "
+            "from wavecouple.services.coupling.inprocess import run_inprocess; "
+            "s, _ = validate_scene(json.load(open(sys.argv[1]))); run_inprocess(s, sys.argv[2])")
+    r = subprocess.run([sys.executable, "-c", code, str(tmp_path / "scene.json"), str(tmp_path / "inprocess")],
+                       capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stderr[-3000:]
+    a, b = tmp_path / "zenoh" / "results.h5", tmp_path / "inprocess" / "results.h5"
     with h5py.File(b, "r") as f:
         assert f["zones/z1/eta_sph"].shape[0] == 20 and f["zones/z1/substeps"][-1] > 20
         assert f["zones/z1/snapshots/time"].shape == f["gauges/snapshots/time"].shape == (3,)  # t = 0, 0.5, 1

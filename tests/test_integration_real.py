@@ -48,12 +48,13 @@ def test_real_solvers_complete(tmp_path, mode, zones):
             assert g.attrs["particles"] > 100 and g.attrs["substeps"] > 3
 
 
-def test_resume_from_checkpoint_continues_bit_identically(tmp_path):
+def test_resume_from_checkpoint_continues_bit_identically(tmp_path, cached_kernels):
     """A run checkpointed after step 3 and resumed from there (results.h5 cut back to 3 steps, every
     service restored from its own file) ends with the same results.h5 series as the uninterrupted run."""
     import shutil
 
     scene = tiny_scene("two-way", 1, duration=0.3, timeout_s=300)
+    cached_kernels(scene)
     p = tmp_path / "scene.json"
     p.write_text(json.dumps(scene))
     out = tmp_path / "full"

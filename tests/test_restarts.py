@@ -60,8 +60,9 @@ def _killer(out: Path, plan: list[tuple[int, str]], done: list, stop: threading.
             time.sleep(0.01)
 
 
-def test_kill_9_at_random_steps_recovers_bit_for_bit(tmp_path):
+def test_kill_9_at_random_steps_recovers_bit_for_bit(tmp_path, cached_kernels):
     scene, _ = validate_scene(tiny_scene("two-way", 1, duration=3.0, timeout_s=60))
+    cached_kernels(scene)
     assert run_scene(scene, tmp_path / "clean", progress=False, report=False) == 0
     rng = random.Random(7)
     plan = [(rng.randint(6, 20), "farfield.service"), (rng.randint(30, 45), "nearfield.service")]
