@@ -137,7 +137,10 @@ def main(argv=None) -> int:
         tries = f.attrs.get("resumed", "[]")
     import json
     tries = json.loads(tries)
-    ok = rc1 == 0 and equal and steps == n and len(faults) == len(plan) and "connected" not in [k for _, k in knocks]
+    # budgets: the broker process (with its results writer's pipe) under 1 GB, no file handles left open
+    # beyond the interpreter's own few dozen, every fault injected, every intruder refused
+    ok = (rc1 == 0 and equal and steps == n and len(faults) == len(plan) and "connected" not in [k for _, k in knocks]
+          and peak_mb < 1024 and fds < 64)
     print(f"\ncommand: python bench/soak.py --duration {a.duration:g} --checkpoint-every {a.checkpoint_every} "
           f"--seed {a.seed}\n")
     print(markdown_table(
@@ -147,6 +150,8 @@ def main(argv=None) -> int:
         [[n, "; ".join(f"{w} ({s})" for s, w in faults), len(tries), steps, "yes" if equal else "NO",
           f"{sum(1 for _, k in knocks if k == 'refused')}/{len(knocks)}", f"{peak_mb:.0f}", fds, f"{p99:.1f}",
           f"{wall0:.0f} / {wall1:.0f}"]]))
+    print(f"\nbudgets (peak RSS < 1024 MB, open files < 64, results equal, every intruder refused): "
+          f"{'held' if ok else 'NOT held'}")
     return 0 if ok else 1
 
 
