@@ -29,7 +29,8 @@ SERIES = ["gauges/time", "gauges/eta", "zones/z1/eta_sph", "zones/z1/eta", "zone
           "zones/z1/layer_right", "zones/z1/substeps"]
 
 
-def _children(pattern: str) -> list[int]:
+def children(pattern: str) -> list[int]:
+    """The pids of this process's children whose command line holds ``pattern``."""
     me = str(os.getpid())
     out = []
     for d in Path("/proc").iterdir():
@@ -44,7 +45,8 @@ def _children(pattern: str) -> list[int]:
     return out
 
 
-def _steps(path: Path) -> int:
+def steps_written(path: Path) -> int:
+    """The steps a results.h5 holds so far (0 while it cannot be read)."""
     try:
         with h5py.File(path, "r", locking=False) as f:
             return int(f.attrs.get("steps", 0))
@@ -52,13 +54,13 @@ def _steps(path: Path) -> int:
         return 0
 
 
-def _inject(out: Path, plan, log: list, stop: threading.Event) -> None:
+def inject(out: Path, plan, log: list, stop: threading.Event) -> None:
     """Each (step, what) of ``plan`` once results.h5 holds that many steps."""
     for step, what in plan:
-        while not stop.is_set() and _steps(out / "results.h5") < step:
+        while not stop.is_set() and steps_written(out / "results.h5") < step:
             time.sleep(0.01)
         pattern = "farfield.service" if "farfield" in what else "nearfield.service"
-        for pid in _children(pattern)[:1]:
+        for pid in children(pattern)[:1]:
             os.kill(pid, signal.SIGSTOP if "SIGSTOP" in what else signal.SIGKILL)
             log.append((step, what))
 
@@ -119,7 +121,7 @@ def main(argv=None) -> int:
 
     import wavecouple.services.broker.run as R
     R.open_router = spy
-    threads = [threading.Thread(target=_inject, args=(out / "faulty", plan, faults, stop), daemon=True),
+    threads = [threading.Thread(target=inject, args=(out / "faulty", plan, faults, stop), daemon=True),
                threading.Thread(target=_intruder, args=(eps, knocks, stop), daemon=True)]
     for t in threads:
         t.start()
