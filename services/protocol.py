@@ -47,7 +47,8 @@ def log(msg: str) -> None:
 class BrokerLink:
     """The broker's end of the protocol for one run."""
 
-    def __init__(self, link: Link, run_id: str, *, poll: Callable[[], None] | None = None, quiet: bool = False):
+    def __init__(self, link: Link, run_id: str, *, poll: Callable[[], None] | None = None, quiet: bool = False,
+                 process_alive: Callable[[str], bool | None] | None = None):
         self.link = link
         self.run = run_id
         self.inbox = link.inbox
@@ -56,6 +57,7 @@ class BrokerLink:
         self.members: dict[str, Register] = {}   # sender -> accepted registration
         self.alive: set[str] = set()
         self.poll = poll                         # called at least every 0.2 s while waiting
+        self.process_alive = process_alive       # sender → its process still runs (None: not known here)
         self.quiet = quiet
         self.on_register: Callable[[Register], None] | None = None
         link.subscribe(f"{keys.PREFIX}/{run_id}/farfield/**")
@@ -150,8 +152,10 @@ class BrokerLink:
             kind, sender, msg = ev
             if kind == "dead":
                 if sender in self.members or sender in want:
-                    raise RunFailed(f"{sender} died (its liveliness token vanished) while the broker waited for "
-                                    f"{what} (step {step})")
+                    alive = self.process_alive(sender) if self.process_alive is not None else None
+                    how = ("hung: its process runs but stopped answering (its liveliness lease lapsed)" if alive
+                           else "died (its liveliness token vanished)")
+                    raise RunFailed(f"{sender} {how} while the broker waited for {what} (step {step})")
                 continue
             if kind == "alive":
                 continue

@@ -42,3 +42,26 @@ def test_kill_9_at_random_steps_recovers_bit_for_bit(tmp_path, cached_kernels):
             assert np.array_equal(a[k][()], b[k][()], equal_nan=True), k
     report = (out / "report.md").read_text()
     assert "Faults and restarts" in report and report.count("died") + report.count("failed") >= 2
+
+
+def test_a_hung_service_is_told_from_a_dead_one(tmp_path):
+    """SIGSTOP of the near field with a per-step deadline longer than the liveliness lease: the run fails
+    within the lease (~10 s), saying the service hung (its process runs), not that it died."""
+    import time
+
+    scene, _ = validate_scene(tiny_scene("two-way", 1, duration=60.0, timeout_s=120))
+    out, done, stop = tmp_path / "hung", [], threading.Event()
+    t = threading.Thread(target=inject, args=(out, [(5, "SIGSTOP nearfield")], done, stop), daemon=True)
+    t.start()
+    t0 = time.perf_counter()
+    try:
+        rc = run_scene(scene, out, progress=False, report=False,
+                       factories={"farfield": "wavecouple.services.broker.fakes:farfield",
+                                  "nearfield": "wavecouple.services.broker.fakes:nearfield"})
+    finally:
+        stop.set()
+        t.join(5)
+    assert done and rc == 1 and time.perf_counter() - t0 < 60
+    with h5py.File(out / "results.h5", "r") as f:
+        status = str(f.attrs["status"])
+    assert "nearfield/z1 hung: its process runs" in status, status

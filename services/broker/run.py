@@ -124,7 +124,8 @@ def resume_checkpoint(scene, resume, out_dir: Path) -> checkpoints.Resume:
 def broker_main(link: Link, scene, run_id: str, out_dir: Path, *, progress: bool = True,
                 poll: Callable[[], None] | None = None, checkpoint_at=None,
                 quiet: bool = False, resume=None, label: str = "",
-                signals: StopSignals | None = None) -> tuple[bool, str]:
+                signals: StopSignals | None = None,
+                process_alive: Callable[[str], bool | None] | None = None) -> tuple[bool, str]:
     """Form the run, drive it, write ``out_dir/results.h5``.  Returns (ok, reason); a signal
     (:class:`Stopped`) is recorded as the status, then raised again.
     ``checkpoint_at``: {step: folder} or a :class:`~wavecouple.services.checkpoints.Schedule`.
@@ -135,7 +136,7 @@ def broker_main(link: Link, scene, run_id: str, out_dir: Path, *, progress: bool
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    bl = BrokerLink(link, run_id, poll=poll, quiet=quiet)
+    bl = BrokerLink(link, run_id, poll=poll, quiet=quiet, process_alive=process_alive)
     results = None
     bar = Progress(progress, label=label)
     status, ok = "failed: unknown", False
@@ -233,6 +234,11 @@ class Children:
         self.procs[name] = subprocess.Popen([sys.executable, "-m", *argv], stdout=fh, stderr=subprocess.STDOUT,
                                             env=e, start_new_session=True)
         _LOG.debug(f"started {name} (pid {self.procs[name].pid}): {' '.join(argv)}; its log: {fh.name}")
+
+    def alive(self, name: str) -> bool | None:
+        """Whether the child ``name`` still runs (None: not started here)."""
+        p = self.procs.get(name)
+        return None if p is None else p.poll() is None
 
     def check(self) -> None:
         """Raise RunFailed if a child exited with an error (covers deaths before registration)."""
@@ -367,7 +373,8 @@ def _run_once(scene, out_dir: Path, *, progress: bool, listen: str | None, repor
                                               zenoh_config=access.client_config(name)),
                            env=child_env.get(name))
             ok, reason = broker_main(link, scene, run_id, out_dir, progress=progress, poll=kids.check,
-                                     checkpoint_at=schedule or None, resume=resume, label=label, signals=signals)
+                                     checkpoint_at=schedule or None, resume=resume, label=label, signals=signals,
+                                     process_alive=kids.alive)
         except KeyboardInterrupt as e:
             stopped = Stopped.of(e)
             ok, reason = False, stopped.reason
