@@ -38,9 +38,11 @@ def username(sender: str) -> str:
     return sender.replace("/", "-")
 
 
-def router_acl(run: str, senders: list[str]) -> dict:
+def router_acl(run: str, senders: list[str], *, by: str = "usernames") -> dict:
     """The router's ``access_control`` for run ``run`` (``*``: any run) and these services
-    (``farfield``, ``nearfield/<zone>``): deny by default, each role its own keys."""
+    (``farfield``, ``nearfield/<zone>``): deny by default, each role its own keys.  ``by``: how a service
+    is known, ``usernames`` (user/password) or ``cert_common_names`` (mutual TLS: its certificate's CN,
+    the same names)."""
     base = f"{keys.PREFIX}/{run}"
     rules, subjects, policies = [
         {"id": "to-clients", "permission": "allow", "flows": ["egress"], "messages": ["put", "declare_subscriber"],
@@ -63,7 +65,7 @@ def router_acl(run: str, senders: list[str]) -> dict:
             {"id": f"{u}-alive", "permission": "allow", "flows": ["ingress", "egress"], "messages": ["liveliness_token"],
              "key_exprs": [f"{base}/alive/{role}/{zone or keys.NOZONE}"]},
         ]
-        subjects.append({"id": u, "usernames": [u]})
+        subjects.append({"id": u, by: [u]})
         policies.append({"rules": ["to-clients", "announce", "broker-alive", f"{u}-says", f"{u}-hears", f"{u}-alive"],
                          "subjects": [u]})
     return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects, "policies": policies}
