@@ -90,6 +90,6 @@ def test_the_shipped_acl_is_the_generated_one():
 
 def test_serve_broker_refuses_an_open_port_without_credentials():
     with pytest.raises(ValueError, match="--insecure"):
-        open_serving_router(listen="tcp/0.0.0.0:0")
+        open_serving_router(listen="tcp/192.0.2.1:7447")  # a documentation address: refused before binding
     s, eps = open_serving_router(listen="tcp/127.0.0.1:0")  # loopback only: no one else can reach it
     s.close()
