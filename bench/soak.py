@@ -110,26 +110,17 @@ def main(argv=None) -> int:
     cuts = sorted(rng.sample(range(n // 8, 7 * n // 8), 3))
     plan = list(zip(cuts, ["kill -9 farfield", "kill -9 nearfield", "SIGSTOP nearfield"]))
     faults, knocks, stop = [], [], threading.Event()
-    eps: list = []
-    from wavecouple.services import transport
-    open_router = transport.open_router
-
-    def spy(*args, **kw):  # the run's router endpoints, for the intruder
-        s, e = open_router(*args, **kw)
-        eps[:] = e
-        return s, e
-
-    import wavecouple.services.broker.run as R
-    R.open_router = spy
+    from wavecouple.services.transport import loopback_endpoint
+    eps = [loopback_endpoint()]  # the run's router, every try on this port: the intruder knocks there
     threads = [threading.Thread(target=inject, args=(out / "faulty", plan, faults, stop), daemon=True),
                threading.Thread(target=_intruder, args=(eps, knocks, stop), daemon=True)]
     for t in threads:
         t.start()
     try:
-        rc1, wall1 = run(scene, out / "faulty", checkpoint_every=a.checkpoint_every, restarts=len(plan))
+        rc1, wall1 = run(scene, out / "faulty", listen=eps[0], checkpoint_every=a.checkpoint_every,
+                         restarts=len(plan))
     finally:
         stop.set()
-        R.open_router = open_router
     peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     fds = len(os.listdir("/proc/self/fd"))
     with h5py.File(out / "clean" / "results.h5", "r") as c, h5py.File(out / "faulty" / "results.h5", "r") as f:
