@@ -1,12 +1,10 @@
 # One machine, every service in its own container: the broker, the far field and the near field of zone z1.
-#   SCENE=wave2_stokes2_quick docker compose -f deploy/compose.yaml up --build     # then: ... down
+#   SCENE=wave2_stokes2_quick docker compose -p wavecouple -f deploy/compose.yaml up --build     # then: ... down
 # SCENE names a shipped scene (wavecouple scenes) or a file under ./scenes of this checkout (mounted at
 # /scenes: SCENE=/scenes/my.toml); a scene with more zones needs one nearfield service each (copy
 # nearfield-z1, change the zone). Results: the named volume wavecouple-runs (docker volume inspect).
 # The network is internal (no route out, no published port): only these containers reach the broker,
 # which is why it may listen without credentials (--insecure). Several hosts: deploy/stack.yaml.
-name: wavecouple
-
 x-service: &service
   image: wavecouple:local
   networks: [flume]

@@ -3,7 +3,10 @@ with explicit endpoints; the compose file is consistent; user/password auth work
 from __future__ import annotations
 
 import json
+import os
 import re
+import shutil
+import subprocess
 import time
 from pathlib import Path
 
@@ -107,6 +110,45 @@ def test_local_compose_builds_and_runs_on_one_machine():
     assert any(v.startswith("runs:") for v in broker["volumes"]) and "runs" in doc["volumes"]
     zones = {svcs[n]["command"][svcs[n]["command"].index("--zone") + 1] for n, r in roles.items() if r == "nearfield"}
     assert zones == set(_zones(_scene_of(broker["command"])))
+
+
+def _compose_config(path: Path) -> subprocess.CompletedProcess:
+    """`docker-compose config` (Debian's docker-compose: the Compose file schema, client side only; no
+    engine is contacted) on one file."""
+    exe = shutil.which("docker-compose")
+    if exe is None:
+        if os.environ.get("WAVECOUPLE_REQUIRE_COMPOSE") == "1":
+            pytest.fail("docker-compose is not installed (apt-get install docker-compose), and this run requires it")
+        pytest.skip("docker-compose is not installed (apt-get install docker-compose): the compose files are not validated")
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("DOCKER_", "COMPOSE_", "SCENE"))}
+    return subprocess.run([exe, "-f", str(path), "config"], capture_output=True, text=True, timeout=120, env=env,
+                          cwd=path.parent)
+
+
+def test_compose_validator_refuses_a_bad_file(tmp_path):
+    """The validator below can fail: an unknown service key and a network that is not a mapping."""
+    bad = tmp_path / "compose.yaml"
+    bad.write_text("services:\n  broker:\n    image: wavecouple:local\n    comand: [serve]\n")
+    r = _compose_config(bad)
+    assert r.returncode != 0 and "comand" in (r.stdout + r.stderr)
+
+
+@pytest.mark.parametrize("name", ["compose.yaml", "stack.yaml"])
+def test_compose_files_are_valid(name):
+    """Both compose files pass the Compose file schema, and what compose reads from them is what the
+    static checks above assume: the local file's default scene, its internal network and no Swarm keys;
+    the stack's placement by node label."""
+    r = _compose_config(DEPLOY / name)
+    assert r.returncode == 0, r.stderr
+    doc = yaml.safe_load(r.stdout)
+    svcs = doc["services"]
+    assert {"broker", "farfield"} <= set(svcs) and any(n.startswith("nearfield") for n in svcs)
+    if name == "compose.yaml":
+        assert not any(SWARM_ONLY & set(s) for s in svcs.values())
+        assert svcs["broker"]["command"][:4] == ["serve", "broker", "--scene", "wave2_stokes2_quick"]
+        assert all(net.get("internal") is True for net in doc["networks"].values())
+    else:
+        assert all(s["deploy"]["placement"]["constraints"] for s in svcs.values())
 
 
 def test_containerfile_pins_runs_unprivileged_and_compiles_at_build():
