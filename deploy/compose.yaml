@@ -4,12 +4,15 @@
 # /scenes: SCENE=/scenes/my.toml); a scene with more zones needs one nearfield service each (copy
 # nearfield-z1, change the zone). Results: the named volume wavecouple-runs (docker volume inspect).
 # The network is internal (no route out, no published port): only these containers reach the broker,
-# which is why it may listen without credentials (--insecure). Several hosts: deploy/stack.yaml.
+# which is why it may listen without credentials (--insecure). A service that dies is started again
+# (restart: on-failure) and joins the broker's next try, resumed from the newest checkpoint (the volume).
+# Several hosts: deploy/stack.yaml.
 x-service: &service
   image: wavecouple:local
   networks: [flume]
   volumes:
     - ../scenes:/scenes:ro
+    - runs:/runs                  # the broker's results, every service's checkpoint files
 
 services:
   broker:
@@ -18,7 +21,7 @@ services:
       context: ..
       dockerfile: deploy/Containerfile
     command: ["serve", "broker", "--scene", "${SCENE:-wave2_stokes2_quick}", "--listen", "tcp/0.0.0.0:7447",
-              "--insecure", "--out", "/runs/${SCENE:-wave2_stokes2_quick}"]
+              "--insecure", "--out", "/runs/${SCENE:-wave2_stokes2_quick}", "--checkpoint-every", "50", "--restarts", "2"]
     volumes:
       - ../scenes:/scenes:ro
       - runs:/runs

@@ -7,6 +7,9 @@
 # The broker's router listens on 7447 of host-a; the services connect to it by name (no multicast
 # scouting, no gossip: every endpoint is explicit, see deploy/zenoh-*.json5).
 # The scene lives only on the broker host: it is sent to the services at registration.
+# Recovery: every 50 steps each service saves its state under /runs on its own node (a volume there, kept
+# when swarm starts the task again); when one dies the broker resumes from the newest checkpoint as a new
+# run, the others join it, and swarm's on-failure policy brings the dead one back to join as well.
 # Who may connect and say what: the router runs deploy/zenoh-router-acl.json5 (user/password for every
 # service, each role only its own keys); the passwords are swarm secrets, created once, e.g.
 #   printf 'farfield:%s\nnearfield-z1:%s\n' "$FF_PW" "$NF_PW" | docker secret create wavecouple-users -
@@ -16,7 +19,8 @@ services:
   broker:
     image: wavecouple:latest
     command: ["serve", "broker", "--scene", "/scenes/wave2_stokes2_quick.toml",
-              "--zenoh-config", "/deploy/zenoh-router-acl.json5", "--listen", "tcp/0.0.0.0:7447", "--out", "/runs/wave2"]
+              "--zenoh-config", "/deploy/zenoh-router-acl.json5", "--listen", "tcp/0.0.0.0:7447", "--out", "/runs/wave2",
+              "--checkpoint-every", "50", "--restarts", "3"]
     ports:
       - target: 7447
         published: 7447
@@ -41,6 +45,8 @@ services:
     command: ["serve", "farfield", "--connect", "tcp/broker:7447",
               "--zenoh-config", "/run/secrets/wavecouple-farfield"]
     secrets: [wavecouple-farfield]
+    volumes:
+      - runs:/runs                # its checkpoint files, on this node
     networks: [flume]
     deploy:
       placement:
@@ -52,6 +58,8 @@ services:
     command: ["serve", "nearfield", "--zone", "z1", "--connect", "tcp/broker:7447",
               "--zenoh-config", "/run/secrets/wavecouple-nearfield-z1"]
     secrets: [wavecouple-nearfield-z1]
+    volumes:
+      - runs:/runs                # its checkpoint files, on this node
     environment:
       NUMBA_NUM_THREADS: "16"   # the SPH's threads, unless the scene's zones.<i>.sph.threads sets fewer
     networks: [flume]
@@ -63,6 +71,9 @@ services:
 networks:
   flume:
     driver: overlay
+
+volumes:
+  runs: {}                        # a local volume on each service's node
 
 secrets:
   wavecouple-users: {external: true}

@@ -33,7 +33,8 @@ from pydantic import (BaseModel, ConfigDict, Field, PlainSerializer, PlainValida
 
 from wavecouple.schemas.codec import ContractError
 
-SCHEMA_VERSION = 3  # 2: series packed as one (2|4, n) array; 3: NearfieldState carries particle snapshots
+SCHEMA_VERSION = 4  # 2: series packed as one (2|4, n) array; 3: NearfieldState carries particle snapshots;
+# 4: CheckpointDone carries its file's size and SHA-256, Configure the SHA-256 to restore, Shutdown a retry
 SIDES = ("left", "right")
 Role = Literal["broker", "farfield", "nearfield"]
 
@@ -196,6 +197,8 @@ class Configure(Message):
     zones: list[ZoneInfo] = Field(default_factory=list, description="zones the far field must serve")
     gauges: list[float] = Field(default_factory=list, description="far-field gauge positions, m")
     checkpoint: Optional[str] = Field(default=None, description="resume: restore from this checkpoint file (written by the service on a Checkpoint command) before Ready")
+    checkpoint_sha256: Optional[str] = Field(default=None, pattern=r"^[0-9a-f]{64}$",
+                                             description="the SHA-256 that file had when written (CheckpointDone): the service refuses another")
 
 
 class FarfieldReady(Message):
@@ -238,15 +241,23 @@ class Checkpoint(Message):
 
 
 class CheckpointDone(Message):
+    """Service → broker: the state is saved; the file's size and SHA-256 go into the checkpoint's manifest,
+    so that a file on a host the broker cannot see is still checked before it is restored."""
+
     kind: Literal["checkpoint_done"] = "checkpoint_done"
     path: str = Field(description="the file written")
     tag: str = ""
+    size: int = Field(ge=0, description="the file's size, bytes")
+    sha256: str = Field(pattern=r"^[0-9a-f]{64}$", description="the file's SHA-256")
 
 
 class Shutdown(Message):
     kind: Literal["shutdown"] = "shutdown"
     reason: str
     ok: bool = True
+    retry: Optional[str] = Field(default=None, min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_-]+$",
+                                 description="the run id of the next try (serve broker --restarts): a service that "
+                                             "gets this Shutdown joins that run instead of exiting")
 
 
 class Error(Message):

@@ -25,6 +25,7 @@ Limits used here (documented for users in the README):
 """
 from __future__ import annotations
 
+import json
 import math
 import re
 import tomllib
@@ -532,11 +533,21 @@ def apply_overrides(data: dict, overrides: list[tuple[str, Any]]) -> dict:
 
 
 def read_scene_dict(path: str | Path) -> dict:
+    """The scene file's dict: TOML (the user format), or JSON when the name ends in ``.json`` (a scene as
+    ``Scene.model_dump(mode="json")`` writes it, which the broker also sends to the services)."""
     path = Path(path)
     try:
         text = path.read_text()
     except OSError as e:
         raise SceneError([f"cannot read scene file: {e}"], str(path))
+    if path.suffix == ".json":
+        try:
+            data = json.loads(text)
+        except ValueError as e:
+            raise SceneError([f"not valid JSON: {e}"], str(path)) from None
+        if not isinstance(data, dict):
+            raise SceneError([f"a JSON scene is an object of tables, not {type(data).__name__}"], str(path))
+        return data
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:

@@ -23,7 +23,7 @@ import re
 import shutil
 import uuid
 from contextlib import contextmanager, suppress
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterator
 
@@ -77,13 +77,37 @@ def write_text(path, text: str) -> Path:
     return path
 
 
-def restore(path, group: str, load, what: str, *, zone: str | None = None):
+def save_service_file(folder, name: str, group: str, save, **attrs) -> dict:
+    """A service's checkpoint: ``save(h5 group)`` into ``folder/name`` (through :func:`atomic_file`, with the
+    root attributes ``attrs``: step, zone, version).  Returns the CheckpointDone fields: path, size, sha256."""
+    import h5py
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    fname = folder / name
+    with atomic_file(fname) as tmp, h5py.File(tmp, "w") as f:  # never a half-written file
+        save(f.create_group(group))
+        f.attrs.update(attrs)
+    return dict(path=str(fname), size=fname.stat().st_size, sha256=sha256_of(fname))
+
+
+def restore(path, group: str, load, what: str, *, zone: str | None = None, sha256: str | None = None):
     """(state, next step) from a service's checkpoint file: ``load(h5 group)`` of its ``group``; ``zone``: the
-    zone the file must hold.  Raises RunFailed naming the file and what to do."""
+    zone the file must hold; ``sha256``: the checksum it had when written (the manifest's), checked first.
+    Raises RunFailed naming the file and what to do."""
+    import socket
+
     import h5py
 
     from wavecouple.services.protocol import RunFailed
 
+    if sha256 is not None:
+        if not Path(path).is_file():
+            raise RunFailed(f"cannot resume {what}: {path} is not on this host ({socket.gethostname()}); a service "
+                            "resumes from the file it wrote itself: start it where it ran, with that folder kept")
+        if sha256_of(path) != sha256:
+            raise RunFailed(f"cannot resume {what}: {path} differs from the file written at the checkpoint (its "
+                            "SHA-256 changed: altered or replaced); resume from another checkpoint")
     try:
         with h5py.File(path, "r") as f:
             if zone is not None and f.attrs.get("zone") != zone:
@@ -107,24 +131,29 @@ def sha256_text(text: str) -> str:
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
-def manifest(folder, files: dict[str, str], *, step: int, t: float, scene_hash: str, version: str,
-             state_json: str) -> dict:
-    """The manifest of the checkpoint in ``folder``: ``files`` service → the file it wrote (inside
-    ``folder``), ``state_json`` the broker state stored beside the manifest.  Raises CheckpointError
-    when a service's file is not in ``folder`` or cannot be read here."""
+def manifest(folder, files: dict[str, dict], *, step: int, t: float, scene_hash: str, version: str,
+             state_json: str, hosts: dict[str, str] | None = None) -> dict:
+    """The manifest of the checkpoint in ``folder``: ``files`` service → what it reported of the file it
+    wrote (CheckpointDone: path inside ``folder``, size, sha256), ``state_json`` the broker state stored
+    beside the manifest.  A file this host sees is checked against the report (``local``: verified again
+    before a resume); one it does not (a service on another host, ``hosts`` service → host name) is
+    entered as reported, and its service checks it before restoring.  Raises CheckpointError when a
+    file is outside ``folder`` or differs here from its report."""
     folder = Path(folder)
     entries = []
-    for service, p in sorted(files.items()):
-        p = Path(p)
+    for service, d in sorted(files.items()):
+        p = Path(d["path"])
         if p.parent.resolve() != folder.resolve():
             raise CheckpointError(f"checkpoint {folder}: {service} wrote {p}, outside the checkpoint folder; "
                                   "its service must write into the folder of the Checkpoint command")
-        try:
-            entries.append(dict(service=service, name=p.name, size=p.stat().st_size, sha256=sha256_of(p)))
-        except OSError as e:
-            raise CheckpointError(f"checkpoint {folder}: the broker cannot read {service}'s file {p} "
-                                  f"({e.strerror or e}); checkpoints need the services' files in a folder the "
-                                  "broker's host sees") from None
+        e = dict(service=service, name=p.name, size=int(d["size"]), sha256=str(d["sha256"]), local=p.is_file())
+        if e["local"] and (p.stat().st_size != e["size"] or sha256_of(p) != e["sha256"]):
+            raise CheckpointError(f"checkpoint {folder}: {service}'s file {p} here is not the one it reports "
+                                  f"writing ({e['size']} bytes, SHA-256 {e['sha256'][:12]}…): two services "
+                                  "write one folder, or the file was replaced")
+        if not e["local"]:
+            e["host"] = (hosts or {}).get(service, "")
+        entries.append(e)
     return dict(format=MANIFEST_FORMAT, step=int(step), t=float(t), scene_hash=scene_hash, version=version,
                 files=entries, state_sha256=sha256_text(state_json))
 
@@ -183,13 +212,15 @@ class Schedule:
 
 @dataclass
 class Resume:
-    """A verified checkpoint: ``state`` the broker's BrokerState, ``files`` service → its file."""
+    """A verified checkpoint: ``state`` the broker's BrokerState, ``files`` service → its file, ``sha256``
+    service → that file's checksum when written (a service on another host checks its own file)."""
     folder: Path
     step: int
     t: float
     state: object
     files: dict[str, str]
     version: str
+    sha256: dict[str, str] = field(default_factory=dict)
 
 
 def _h5_attrs(path: Path) -> dict | None:
@@ -284,9 +315,13 @@ def verify(folder, scene, *, results=None) -> Resume:
     if absent:
         raise CheckpointError(f"{bj}: its manifest lists no file for {', '.join(absent)}, which this scene needs; "
                               "resume from a checkpoint of this scene")
-    files = {}
+    files, sums = {}, {}
     for service, e in listed.items():
         p = folder / e["name"]
+        sums[service] = e.get("sha256")
+        if e.get("local") is False:  # kept by its service on its own host: that service checks it (restore)
+            files[service] = str(p)
+            continue
         if not p.is_file():
             raise CheckpointError(f"{p}: missing ({service}'s state, {e.get('size')} bytes in the manifest); "
                                   "resume from another checkpoint")
@@ -313,7 +348,7 @@ def verify(folder, scene, *, results=None) -> Resume:
     if man["version"] != __version__:
         _LOG.warning(f"{bj}: written by wavecouple {man['version']}, this is {__version__}: a resume is bit for bit "
                      "the uninterrupted run only with the same version")
-    return Resume(folder=folder, step=step, t=t, state=state, files=files, version=str(man["version"]))
+    return Resume(folder=folder, step=step, t=t, state=state, files=files, version=str(man["version"]), sha256=sums)
 
 
 def _check_results(path: Path, step: int) -> None:

@@ -146,22 +146,33 @@ def cmd_run(a) -> int:
     scene, _ = _load(a.scene, a.set)
     out = Path(a.out) if a.out else Path("runs") / scene.name
     run_scene = _need("wavecouple.services.broker.run", "run_scene", "the coupled run")
-    if a.checkpoint_every is not None and a.checkpoint_every < 1:
-        _err(f"--checkpoint-every = {a.checkpoint_every}: give a number of coupling steps >= 1")
-        return EXIT_BAD_INPUT
+    bad = _recovery_refused(a)
+    if bad is not None:
+        return bad
     refused = _refuse_unaffordable(scene, force=a.force)
     if refused is not None:
         return refused
     if _has_sph(scene):
         _say_if_cold()
+    return int(run_scene(scene, out, progress=not _quiet(a), report=not a.no_report, **_recovery(a)))
+
+
+def _recovery_refused(a) -> int | None:
+    """Exit 2 with the reason when --checkpoint-every or --restarts is out of range (run, serve broker)."""
+    if a.checkpoint_every is not None and a.checkpoint_every < 1:
+        _err(f"--checkpoint-every = {a.checkpoint_every}: give a number of coupling steps >= 1")
+        return EXIT_BAD_INPUT
     if a.restarts < 0:
         _err(f"--restarts = {a.restarts}: give a number of restarts >= 0")
         return EXIT_BAD_INPUT
     if a.restarts and not a.checkpoint_every:
         _LOG.warning("--restarts without --checkpoint-every: a restart begins again from the start")
-    return int(run_scene(scene, out, progress=not _quiet(a), report=not a.no_report,
-                         checkpoint_every=a.checkpoint_every, keep_checkpoints=a.keep_checkpoints,
-                         resume=a.resume, restarts=a.restarts))
+    return None
+
+
+def _recovery(a) -> dict:
+    return dict(checkpoint_every=a.checkpoint_every, keep_checkpoints=a.keep_checkpoints, resume=a.resume,
+                restarts=a.restarts)
 
 
 def cmd_serve(a) -> int:
@@ -181,8 +192,12 @@ def cmd_serve(a) -> int:
     kw = dict(zone=a.zone, connect=a.connect or [], listen=a.listen or [], zenoh_config=a.zenoh_config,
               run_id=a.run_id)
     if a.role == "broker":
+        bad = _recovery_refused(a)
+        if bad is not None:
+            return bad
         scene, _ = _load(a.scene, a.set)
-        kw.update(scene=scene, out_dir=Path(a.out) if a.out else Path("runs") / scene.name, insecure=a.insecure)
+        kw.update(scene=scene, out_dir=Path(a.out) if a.out else Path("runs") / scene.name, insecure=a.insecure,
+                  **_recovery(a))
     return int(serve(a.role, **kw))
 
 
@@ -270,24 +285,28 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="override a scene key (dotted path, TOML value), e.g. --set coupling.mode=none")
 
+    def recovery(sp, restart_how: str) -> None:
+        sp.add_argument("--restarts", type=int, default=0, metavar="K",
+                        help=f"when a service dies, hangs or fails, up to K times: {restart_how} "
+                             "(with --checkpoint-every)")
+        sp.add_argument("--checkpoint-every", type=int, metavar="N",
+                        help="every N coupling steps, every service saves its state into OUT/checkpoint-<step> "
+                             "(on its own host)")
+        sp.add_argument("--keep-checkpoints", type=keep_option, default=KEEP_DEFAULT, metavar="K",
+                        help=f"after each new checkpoint keep only the newest K complete ones, or 'all' "
+                             f"(default {KEEP_DEFAULT})")
+        sp.add_argument("--resume", metavar="DIR|latest",
+                        help="continue an interrupted run (same scene, same --out) from its OUT/checkpoint-<step>, "
+                             "or from its newest complete one with 'latest'; the checkpoint is verified first")
+
     sp = sub.add_parser("run", parents=common, help="run a whole coupled simulation on the embedded default")
     sp.add_argument("scene")
     sp.add_argument("--out", help="output folder (default runs/<scene name>)")
     sets(sp)
     sp.add_argument("--no-report", action="store_true", help="skip report.md and plots")
-    sp.add_argument("--restarts", type=int, default=0, metavar="K",
-                    help="when a service dies, hangs or fails, start again from the newest checkpoint, up to K times "
-                         "(with --checkpoint-every)")
+    recovery(sp, "start again from the newest checkpoint: the services this run started are started again")
     sp.add_argument("--force", action="store_true",
                     help="run even when the cost estimate says it cannot fit this machine's memory")
-    sp.add_argument("--checkpoint-every", type=int, metavar="N",
-                    help="every N coupling steps, every service saves its state into OUT/checkpoint-<step>")
-    sp.add_argument("--keep-checkpoints", type=keep_option, default=KEEP_DEFAULT, metavar="K",
-                    help=f"after each new checkpoint keep only the newest K complete ones, or 'all' "
-                         f"(default {KEEP_DEFAULT})")
-    sp.add_argument("--resume", metavar="DIR|latest",
-                    help="continue an interrupted run (same scene, same --out) from its OUT/checkpoint-<step>, "
-                         "or from its newest complete one with 'latest'; the checkpoint is verified first")
     sp.set_defaults(func=cmd_run)
 
     sp = sub.add_parser("serve", parents=common, help="run one service (on any host)")
@@ -302,6 +321,8 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--insecure", action="store_true",
                     help="broker: listen where other hosts can reach it without TLS or user/password (not advised)")
     sets(sp)
+    recovery(sp, "broker: resume from the newest checkpoint as a new run that the surviving services join; "
+                 "a dead one must be started again on its host (a restart policy)")
     sp.set_defaults(func=cmd_serve)
 
     sp = sub.add_parser("scenes", parents=common, help="list the shipped scenes (run one by name: wavecouple run NAME)")

@@ -222,6 +222,7 @@ class ServiceLink:
         self.link = Link(open_session("client", connect=connect, listen=listen, config_file=zenoh_config,
                                       retries=50))
         self.ignored = 0
+        self.retry: str | None = None   # the run id of the broker's next try, from its Shutdown
 
     def log(self, msg: str, level: int = logging.INFO) -> None:
         """A record of this service (INFO unless ``level``): logger ``wavecouple.farfield`` or
@@ -361,7 +362,8 @@ class ServiceLink:
         if msg is None:
             raise RunFailed(f"no message from the broker for {timeout:g} s")
         if isinstance(msg, Shutdown):
-            self.log(f"shutdown: {msg.reason}")
+            self.retry = msg.retry
+            self.log(f"shutdown: {msg.reason}" + (f"; the broker tries again as run {msg.retry}" if msg.retry else ""))
             return None
         return msg
 
@@ -412,13 +414,19 @@ def serve_role(role: str, zone: str | None, body: Callable, default_factory: str
                listen: list[str] | None = None, zenoh_config: str | None = None, run_id: str | None = None,
                factory: str | None = None, announce_version: str | None = None, wait_s: float = 600.0) -> int:
     """Run one service until the broker shuts it down: ``body(link, cfg, factory)`` does the role's work.
+    A Shutdown that names the broker's next try (``retry``: a service elsewhere failed and the broker
+    resumes from its last checkpoint) is followed: this service joins that run and restores its own state.
     Returns the exit code (0 done, 1 failed, 2 refused by the broker)."""
     from wavecouple.services import logs
     logs.setup()   # a service process's log (DIR/logs/ under the embedded broker); kept as set inside the CLI
     fac = load_factory(factory, default_factory)
-    link = ServiceLink(role, zone, connect=connect, listen=listen, zenoh_config=zenoh_config, run_id=run_id,
-                       version=announce_version or __version__, wait_s=wait_s)
-    return run_service(link, lambda lk, cfg: body(lk, cfg, fac))
+    while True:
+        link = ServiceLink(role, zone, connect=connect, listen=listen, zenoh_config=zenoh_config, run_id=run_id,
+                           version=announce_version or __version__, wait_s=wait_s)
+        rc = run_service(link, lambda lk, cfg: body(lk, cfg, fac))
+        if rc != 0 or link.retry is None:
+            return rc
+        run_id = link.retry
 
 
 def service_options(a) -> dict:

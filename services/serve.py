@@ -11,11 +11,12 @@ from pathlib import Path
 
 def serve(role: str, *, zone: str | None = None, connect: list[str] | None = None, listen: list[str] | None = None,
           zenoh_config: str | None = None, run_id: str | None = None, scene=None, out_dir: Path | str = "out",
-          progress: bool = True, report: bool = True, factory: str | None = None, insecure: bool = False) -> int:
+          progress: bool = True, report: bool = True, factory: str | None = None, insecure: bool = False,
+          **recovery) -> int:
     """Run one service on this host; returns its exit code.
 
-    * broker: needs ``scene`` (a Scene or a path to a scene TOML); see
-      :func:`wavecouple.services.broker.run.serve_broker`.
+    * broker: needs ``scene`` (a Scene or a path to a scene TOML); ``recovery``: checkpoint_every,
+      keep_checkpoints, restarts, resume; see :func:`wavecouple.services.broker.run.serve_broker`.
     * farfield / nearfield (``zone`` required): connect to the broker at ``connect``; join the run
       ``run_id`` or the first broker that announces one.
     """
@@ -23,7 +24,7 @@ def serve(role: str, *, zone: str | None = None, connect: list[str] | None = Non
     if role == "broker":
         from wavecouple.services.broker.run import serve_broker
         return serve_broker(scene, connect=connect, listen=listen, zenoh_config=zenoh_config, run_id=run_id,
-                            out_dir=out_dir, progress=progress, report=report, insecure=insecure)
+                            out_dir=out_dir, progress=progress, report=report, insecure=insecure, **recovery)
     if not connect and not zenoh_config:
         print(f"serve {role}: --connect ENDPOINT (the broker's router) or --zenoh-config FILE is required",
               file=sys.stderr)

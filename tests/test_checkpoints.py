@@ -384,3 +384,35 @@ def test_a_coupled_run_stopped_by_sigterm_stops_every_service(tmp_path):
                                                 "--no-report", "--no-progress"],
                                       out, signal.SIGTERM, env={"WAVECOUPLE_FAKE_SLEEP": "0.02"})
     _check_stopped(out, signal.SIGTERM, rc, err, {"farfield", "nearfield/z1", "nearfield/z2"})
+
+
+def test_a_service_file_on_another_host_is_checked_by_its_service(tmp_path):
+    """A file the broker cannot see enters the manifest as its service reported it (size, SHA-256, not
+    local); verify() passes it on with its checksum, and the service's restore() refuses it when it is
+    missing on its host or altered, naming the file; a file the broker sees must match the report."""
+    from wavecouple.services.protocol import RunFailed
+
+    ff_disk, folder = tmp_path / "farfield-host" / "checkpoint-5", tmp_path / "run" / "checkpoint-5"
+    done = checkpoints.save_service_file(ff_disk, "farfield.h5", "farfield", lambda g: g.create_dataset("x", data=[1.0]),
+                                         step=5, version="v")
+    assert done["size"] == (ff_disk / "farfield.h5").stat().st_size
+    assert done["sha256"] == hashlib.sha256((ff_disk / "farfield.h5").read_bytes()).hexdigest()
+    reported = dict(done, path=str(folder / "farfield.h5"))   # the path the broker gave, on the far field's disk
+    folder.mkdir(parents=True)
+    man = checkpoints.manifest(folder, {"farfield": reported}, step=5, t=0.25, scene_hash="h", version="v",
+                               state_json="{}", hosts={"farfield": "ff-host"})
+    assert man["files"] == [dict(service="farfield", name="farfield.h5", size=done["size"], sha256=done["sha256"],
+                                 local=False, host="ff-host")]
+    load = lambda g: g["x"][()].tolist()  # noqa: E731
+    assert checkpoints.restore(ff_disk / "farfield.h5", "farfield", load, "the far field",
+                               sha256=done["sha256"]) == ([1.0], 5)
+    with pytest.raises(RunFailed, match="is not on this host"):
+        checkpoints.restore(folder / "farfield.h5", "farfield", load, "the far field", sha256=done["sha256"])
+    with h5py.File(ff_disk / "farfield.h5", "a") as f:
+        f["farfield/x"][0] = 2.0
+    with pytest.raises(RunFailed, match="SHA-256 changed"):
+        checkpoints.restore(ff_disk / "farfield.h5", "farfield", load, "the far field", sha256=done["sha256"])
+    shutil.copy(ff_disk / "farfield.h5", folder / "farfield.h5")   # now the broker sees a file, not the reported one
+    with pytest.raises(CheckpointError, match="not the one it reports"):
+        checkpoints.manifest(folder, {"farfield": reported}, step=5, t=0.25, scene_hash="h", version="v",
+                             state_json="{}")

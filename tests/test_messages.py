@@ -31,8 +31,8 @@ def samples() -> dict[str, object]:
                                           layer_z_left=Z, layer_z_right=Z, layer_x_rest_left=1.0,
                                           layer_x_rest_right=2.0, build_s=0.0),
         "checkpoint": Checkpoint(**H, path="/tmp/x"),
-        "checkpoint_done": CheckpointDone(**{**H, "sender": "farfield"}, path="/tmp/x/ff.h5"),
-        "shutdown": Shutdown(**H, reason="done"),
+        "checkpoint_done": CheckpointDone(**{**H, "sender": "farfield"}, path="/tmp/x/ff.h5", size=10, sha256="0" * 64),
+        "shutdown": Shutdown(**H, reason="failed: farfield died", ok=False, retry="r2"),
         "error": Error(**H, message="boom", target="farfield"),
         "step": Step(**H, dt=0.05, points={"z1": {"left": Points(x=Z * 0, z=Z), "right": Points(x=Z * 0 + 1, z=Z)}}),
         "farfield_state": FarfieldState(**{**H, "sender": "farfield"}, velocities={"z1": {"left": v, "right": v}},
@@ -191,7 +191,7 @@ def test_json_schema_files_are_fresh():
     from wavecouple.schemas.export import stale
     bad = stale()
     assert not bad, f"stale schemas/json files {bad}: run `python -m wavecouple.schemas.export`"
-    assert SCHEMA_VERSION == 3
+    assert SCHEMA_VERSION == 4  # a change of the wire format bumps it (the json files above show the change)
 
 
 def test_packed_series_read_back_by_name():

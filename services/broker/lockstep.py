@@ -15,7 +15,8 @@ import numpy as np
 
 from wavecouple.schemas.messages import (SIDES, Announce, Checkpoint, CheckpointDone, Configure, Drive, FarfieldReady,
                                          FarfieldState, Feedback, NearfieldReady, NearfieldState, Register, Step,
-                                         ZoneInfo, check_farfield_state, check_nearfield_state, scene_hash)
+                                         ZoneInfo, check_farfield_state, check_nearfield_state, scene_hash,
+                                         sender_name)
 from wavecouple.services import __version__
 from wavecouple.services.protocol import BrokerLink, RunFailed, log
 from wavecouple.services.broker.state import BrokerState
@@ -60,10 +61,11 @@ def startup_timeout(scene, timeout: float) -> float:
 
 
 def form_run(bl: BrokerLink, scene, run_id: str, *, timeout: float | None = None, version: str = __version__,
-             checkpoints: dict[str, str] | None = None) -> Plan:
+             checkpoints: dict[str, str] | None = None, checkpoint_sha256: dict[str, str] | None = None) -> Plan:
     """Announce, accept the registrations the scene needs, configure, and wait for every Ready.
-    ``checkpoints``: sender → checkpoint file each service restores before its Ready (resume)."""
-    checkpoints = checkpoints or {}
+    ``checkpoints``: sender → checkpoint file each service restores before its Ready (resume), with the
+    SHA-256 it had when written (``checkpoint_sha256``: the service refuses another file)."""
+    checkpoints, checkpoint_sha256 = checkpoints or {}, checkpoint_sha256 or {}
     timeout = scene.coupling.timeout_s if timeout is None else timeout
     sj = scene.model_dump(mode="json")
     sh = scene_hash(sj)
@@ -78,7 +80,8 @@ def form_run(bl: BrokerLink, scene, run_id: str, *, timeout: float | None = None
         bl.send(reg.role, reg.zone, Configure(
             run_id=run_id, step=-1, t=0.0, sender="broker", instance=reg.instance, scene=sj, scene_hash=sh,
             mode=mode, zone=reg.zone, zones=zones if reg.role == "farfield" else [],
-            checkpoint=checkpoints.get(reg.role if reg.zone is None else f"{reg.role}/{reg.zone}"),
+            checkpoint=checkpoints.get(sender_name(reg.role, reg.zone)),
+            checkpoint_sha256=checkpoint_sha256.get(sender_name(reg.role, reg.zone)),
             gauges=list(map(float, gauges)) if reg.role == "farfield" else []))
 
     # 1. registration: announce until every needed service has registered
@@ -314,8 +317,9 @@ def checkpoint(bl: BrokerLink, plan: Plan, state: BrokerState, path: Path, *, ke
     # bounded: a run checkpointed every step would otherwise rewrite an ever longer list each time
     state.checkpoints = (state.checkpoints + [str(path)])[-CHECKPOINT_HISTORY:]
     try:
-        man = checkpoints.manifest(path, files, step=state.step, t=state.t, scene_hash=plan.scene_hash,
-                                   version=__version__, state_json=state.to_json())
+        man = checkpoints.manifest(path, {s: dict(path=m.path, size=m.size, sha256=m.sha256) for s, m in done.items()},
+                                   step=state.step, t=state.t, scene_hash=plan.scene_hash, version=__version__,
+                                   state_json=state.to_json(), hosts={s: r.host for s, r in bl.members.items()})
     except checkpoints.CheckpointError as e:
         raise RunFailed(str(e)) from None
     files["broker"] = str(state.save(path / checkpoints.BROKER_FILE, manifest=man))

@@ -125,14 +125,17 @@ def broker_main(link: Link, scene, run_id: str, out_dir: Path, *, progress: bool
                 poll: Callable[[], None] | None = None, checkpoint_at=None,
                 quiet: bool = False, resume=None, label: str = "",
                 signals: StopSignals | None = None,
-                process_alive: Callable[[str], bool | None] | None = None) -> tuple[bool, str]:
+                process_alive: Callable[[str], bool | None] | None = None,
+                retry_as: str | None = None) -> tuple[bool, str]:
     """Form the run, drive it, write ``out_dir/results.h5``.  Returns (ok, reason); a signal
     (:class:`Stopped`) is recorded as the status, then raised again.
     ``checkpoint_at``: {step: folder} or a :class:`~wavecouple.services.checkpoints.Schedule`.
     ``resume``: a verified :class:`~wavecouple.services.checkpoints.Resume` (or a checkpoint folder, verified
     here) of an interrupted run of this scene in ``out_dir``: every service restores its state from it,
     results.h5 is continued from that step.  ``label``: the progress lines' prefix (the validation
-    campaign's run).  ``signals``: held during the clean-up, so that a second signal cannot cut it short."""
+    campaign's run).  ``signals``: held during the clean-up, so that a second signal cannot cut it short.
+    ``retry_as``: the run id of the next try, named in the Shutdown of a failed run (not of a stopped one)
+    so that the services still running join it."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -147,7 +150,8 @@ def broker_main(link: Link, scene, run_id: str, out_dir: Path, *, progress: bool
                 resume = resume_checkpoint(scene, resume, out_dir)
             except checkpoints.CheckpointError as e:
                 raise RunFailed(f"cannot resume: {e}") from None
-        plan = form_run(bl, scene, run_id, checkpoints=None if resume is None else resume.files)
+        plan = form_run(bl, scene, run_id, checkpoints=None if resume is None else resume.files,
+                        checkpoint_sha256=None if resume is None else resume.sha256)
         zones = {z.name: dict(x=z.x_req, nbodies=z.nbodies, nlayers=(len(z.layer_z["left"]), len(z.layer_z["right"])))
                  for z in plan.zones.values()}
         try:
@@ -183,8 +187,9 @@ def broker_main(link: Link, scene, run_id: str, out_dir: Path, *, progress: bool
             signals.hold()
         bar.close()
         try:
-            bl.broadcast(Shutdown(run_id=run_id, step=-1, t=0.0, sender="broker",
-                                  reason=status, ok=status == "complete"))
+            bl.broadcast(Shutdown(run_id=run_id, step=-1, t=0.0, sender="broker", reason=status,
+                                  ok=status == "complete",
+                                  retry=retry_as if status != "complete" and stopped is None else None))
         except Exception:  # noqa: BLE001 - the session may be gone already
             pass
         if results is not None:
@@ -400,19 +405,34 @@ def _run_once(scene, out_dir: Path, *, progress: bool, listen: str | None, repor
 
 def serve_broker(scene, *, connect: list[str] | None = None, listen: list[str] | None = None,
                  zenoh_config: str | None = None, run_id: str | None = None, out_dir: Path | str = "out",
-                 progress: bool = True, report: bool = True, insecure: bool = False) -> int:
+                 progress: bool = True, report: bool = True, insecure: bool = False,
+                 checkpoint_every: int | None = None, keep_checkpoints: int | None = checkpoints.KEEP_DEFAULT,
+                 restarts: int = 0, resume: Path | str | None = None) -> int:
     """``wavecouple serve broker``: the broker alone (the services are started elsewhere).
 
     ``scene``: a Scene or a path to a scene TOML/JSON.  Opens a router listening on ``listen``
     (default ``tcp/127.0.0.1:7447``; an address other hosts reach needs TLS or user/password in
     ``zenoh_config``, or ``insecure``) and, if given, connected to ``connect``; waits for the services
-    (scene.coupling.timeout_s), runs, writes ``out_dir/results.h5`` and the report.
+    (scene.coupling.timeout_s), runs, writes ``out_dir/results.h5`` and the report.  ``checkpoint_every``,
+    ``keep_checkpoints``, ``resume``: as :func:`run_scene` (each service writes its file on its own host;
+    the manifest holds its checksum).  ``restarts``: when the run fails, up to that many times, resume
+    from the newest complete checkpoint as a new run: its id is in the failed run's Shutdown, which the
+    surviving services follow; a service that died registers again when its host starts it again
+    (a restart policy: deploy/), within scene.coupling.timeout_s.  Returns 0, 1 (failed), 2 (refused
+    input or checkpoint).
     """
     if scene is None:
         _LOG.error("serve broker: a scene is required (a Scene or the path of a scene TOML/JSON)")
         return 2
     if isinstance(scene, (str, Path)):
         scene = load_any_scene(scene)
+    out_dir = Path(out_dir)
+    if resume is not None:  # verified before anything is opened or written
+        try:
+            resume = resume_checkpoint(scene, resume, out_dir)
+        except checkpoints.CheckpointError as e:
+            _LOG.error(f"serve broker: cannot resume: {e}")
+            return 2
     try:
         session, listen = open_serving_router(listen=listen, connect=connect, config_file=zenoh_config,
                                               insecure=insecure)
@@ -421,27 +441,37 @@ def serve_broker(scene, *, connect: list[str] | None = None, listen: list[str] |
         return 2
     link = Link(session)
     rid = run_id or new_run_id()
-    _LOG.info(f"run {rid}: listening on {listen or 'the endpoints of ' + str(zenoh_config)}; waiting for the services")
+    ok, reason = False, "not started"
     with StopSignals() as signals:   # a signal is recorded in results.h5, then raised (cli: exit 128 + signal)
         try:
-            ok, reason = broker_main(link, scene, rid, Path(out_dir), progress=progress, signals=signals)
+            for attempt in range(restarts + 1):
+                _LOG.info(f"run {rid}: listening on {listen or 'the endpoints of ' + str(zenoh_config)}; "
+                          "waiting for the services")
+                retry_as = new_run_id() if attempt < restarts else None
+                schedule = checkpoint_schedule(scene, out_dir, every=checkpoint_every, keep=keep_checkpoints)
+                ok, reason = broker_main(link, scene, rid, out_dir, progress=progress, signals=signals,
+                                         checkpoint_at=schedule or None, resume=resume, retry_as=retry_as)
+                if ok or retry_as is None:
+                    break
+                try:
+                    resume = checkpoints.latest(out_dir, scene)
+                except checkpoints.CheckpointError:
+                    resume = None
+                _LOG.warning(f"restart {attempt + 1} of {restarts} after: {reason}; run {retry_as} from "
+                             f"{resume.folder if resume else 'the start (no checkpoint yet)'}")
+                rid = retry_as
         finally:
             link.close()
     (_LOG.info if ok else _LOG.error)(f"wavecouple serve broker: {reason}")
     if ok and report:
-        _write_report(Path(out_dir))
+        _write_report(out_dir)
     return 0 if ok else 1
 
 
 def load_any_scene(path, overrides=None):
     """A scene from TOML (the user format) or JSON (``scene.model_dump(mode='json')``, as tests write it)."""
-    import json
+    from wavecouple.schemas.scene import load_scene
 
-    from wavecouple.schemas.scene import apply_overrides, load_scene, parse_set, validate_scene
-
-    if str(path).endswith(".json"):
-        data = apply_overrides(json.loads(Path(path).read_text()), parse_set(overrides))
-        return validate_scene(data, str(path))[0]
     return load_scene(path, overrides)[0]
 
 

@@ -11,24 +11,24 @@ FarfieldState.  In two-way mode the Feedback of step n is applied before Step n+
 from __future__ import annotations
 
 import time
-from pathlib import Path
 
 import numpy as np
 
 from wavecouple.schemas.messages import Checkpoint, CheckpointDone, Configure, FarfieldReady, Feedback, Step
 from wavecouple.services import __version__
+from wavecouple.services.checkpoints import save_service_file
 from wavecouple.services.farfield.exchange import farfield_state
 from wavecouple.services.protocol import RunFailed, ServiceLink, serve_role, service_argparser, service_options
 
 DEFAULT_FACTORY = "wavecouple.services.farfield.build:farfield_from_scene"
 
 
-def restore_farfield(path: str):
+def restore_farfield(path: str, sha256: str | None = None):
     """(FarField, next step) from a checkpoint file this service wrote (``farfield.h5``)."""
     from wavecouple.services.checkpoints import restore
     from wavecouple.services.farfield.solver import FarField
 
-    return restore(path, "farfield", FarField.load_checkpoint, "the far field")
+    return restore(path, "farfield", FarField.load_checkpoint, "the far field", sha256=sha256)
 
 
 def _body(link: ServiceLink, cfg: Configure, factory) -> int:
@@ -38,7 +38,7 @@ def _body(link: ServiceLink, cfg: Configure, factory) -> int:
     t0 = time.perf_counter()
     expect = 0                 # next step to take
     if cfg.checkpoint is not None:  # resume: the state this service saved on a Checkpoint command
-        ff, expect = restore_farfield(cfg.checkpoint)
+        ff, expect = restore_farfield(cfg.checkpoint, cfg.checkpoint_sha256)
     else:
         ff = factory(scene)
     x_req = {z.name: np.asarray(ff.grid_points_in(z.x[0], z.x[1]), float) for z in cfg.zones}
@@ -80,18 +80,9 @@ def _body(link: ServiceLink, cfg: Configure, factory) -> int:
                 ff.overwrite(ow.x_lo, ow.x_hi, ow.x, ow.eta, ow.phi)
             feedback, overwrite_s = None, time.perf_counter() - tc
         if isinstance(msg, Checkpoint):
-            path = Path(msg.path)
-            path.mkdir(parents=True, exist_ok=True)
-            fname = path / "farfield.h5"
-            import h5py
-
-            from wavecouple.services.checkpoints import atomic_file
-            with atomic_file(fname) as tmp, h5py.File(tmp, "w") as f:  # never a half-written farfield.h5
-                g = f.create_group("farfield")
-                ff.save_checkpoint(g)
-                f.attrs["step"] = expect
-                f.attrs["version"] = __version__
-            link.send(CheckpointDone(**link.header(msg.step, ff.t), path=str(fname), tag=msg.tag))
+            done = save_service_file(msg.path, "farfield.h5", "farfield", ff.save_checkpoint, step=expect,
+                                     version=__version__)
+            link.send(CheckpointDone(**link.header(msg.step, ff.t), tag=msg.tag, **done))
             continue
         if not isinstance(msg, Step):
             continue

@@ -8,24 +8,24 @@ Per step n: Drive(n, t_n â†’ t_{n+1}, layer displacements at both ends, x_req) â
 from __future__ import annotations
 
 import time
-from pathlib import Path
 
 import numpy as np
 
 from wavecouple.schemas.messages import BodyInfo, Checkpoint, CheckpointDone, Configure, Drive, NearfieldReady
 from wavecouple.services import __version__
+from wavecouple.services.checkpoints import save_service_file
 from wavecouple.services.nearfield.exchange import nearfield_state
 from wavecouple.services.protocol import RunFailed, ServiceLink, serve_role, service_argparser, service_options
 
 DEFAULT_FACTORY = "wavecouple.services.nearfield.build:nearfield_from_zone"
 
 
-def restore_nearfield(path: str, zone: str):
+def restore_nearfield(path: str, zone: str, sha256: str | None = None):
     """(NearField, next step) from a checkpoint file this service wrote (``nearfield-<zone>.h5``)."""
     from wavecouple.services.checkpoints import restore
     from wavecouple.services.nearfield.solver import NearField
 
-    return restore(path, "nearfield", NearField.load_checkpoint, f"zone {zone}", zone=zone)
+    return restore(path, "nearfield", NearField.load_checkpoint, f"zone {zone}", zone=zone, sha256=sha256)
 
 
 def _body(link: ServiceLink, cfg: Configure, factory) -> int:
@@ -36,7 +36,7 @@ def _body(link: ServiceLink, cfg: Configure, factory) -> int:
     t0 = time.perf_counter()
     expect = 0
     if cfg.checkpoint is not None:  # resume: the state this service saved on a Checkpoint command
-        nf, expect = restore_nearfield(cfg.checkpoint, link.zone)
+        nf, expect = restore_nearfield(cfg.checkpoint, link.zone, cfg.checkpoint_sha256)
         nf.threads = (zone.sph or {}).get("threads")
     else:
         nf = factory(scene, link.zone)
@@ -55,19 +55,9 @@ def _body(link: ServiceLink, cfg: Configure, factory) -> int:
         if msg is None:
             return 0
         if isinstance(msg, Checkpoint):
-            path = Path(msg.path)
-            path.mkdir(parents=True, exist_ok=True)
-            fname = path / f"nearfield-{link.zone}.h5"
-            import h5py
-
-            from wavecouple.services.checkpoints import atomic_file
-            with atomic_file(fname) as tmp, h5py.File(tmp, "w") as f:  # never a half-written zone file
-                g = f.create_group("nearfield")
-                nf.save_checkpoint(g)
-                f.attrs["step"] = expect
-                f.attrs["zone"] = link.zone
-                f.attrs["version"] = __version__
-            link.send(CheckpointDone(**link.header(msg.step, nf.t), path=str(fname), tag=msg.tag))
+            done = save_service_file(msg.path, f"nearfield-{link.zone}.h5", "nearfield", nf.save_checkpoint,
+                                     step=expect, zone=link.zone, version=__version__)
+            link.send(CheckpointDone(**link.header(msg.step, nf.t), tag=msg.tag, **done))
             continue
         if not isinstance(msg, Drive):
             continue
