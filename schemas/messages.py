@@ -34,7 +34,8 @@ from pydantic import (BaseModel, ConfigDict, Field, PlainSerializer, PlainValida
 from wavecouple.schemas.codec import ContractError
 
 SCHEMA_VERSION = 4  # 2: series packed as one (2|4, n) array; 3: NearfieldState carries particle snapshots;
-# 4: CheckpointDone carries its file's size and SHA-256, Configure the SHA-256 to restore, Shutdown a retry
+# 4: CheckpointDone carries its file's size and SHA-256, Configure the SHA-256 to restore, Shutdown a retry;
+# a service's messages carry its instance_key
 SIDES = ("left", "right")
 Role = Literal["broker", "farfield", "nearfield"]
 
@@ -132,6 +133,10 @@ class Message(_Model):
     t: float = Field(description="simulated time, s")
     sender: str = Field(pattern=r"^(broker|farfield|nearfield/[A-Za-z][A-Za-z0-9_-]{0,31})$",
                         description="broker | farfield | nearfield/<zone>")
+    instance_key: Optional[str] = Field(
+        default=None, pattern=r"^[0-9a-f]{32}$",
+        description="service → broker: the secret its Register carried; the broker refuses a message of a registered "
+                    "sender without it (no role may subscribe to its own outgoing keys, so no one else has it)")
 
     @model_validator(mode="after")
     def _version(self):
@@ -168,6 +173,8 @@ class Register(Message):
     pid: int = Field(ge=0)
     host: str
     instance: str = Field(min_length=1, description="random id of this process, tells two processes of one role apart")
+    instance_key: str = Field(pattern=r"^[0-9a-f]{32}$", description="a random secret of this process, in every "
+                              "message it sends after this one")
     scene_hash: Optional[str] = Field(default=None, description="if set, the scene this service insists on")
 
     @model_validator(mode="after")

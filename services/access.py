@@ -9,14 +9,18 @@ publish only its own messages and subscribe only to what is addressed to it:
 ========================  =======================================================  ===========================
 user                      may publish (put)                                        may subscribe to
 ========================  =======================================================  ===========================
-``farfield``              ``<run>/farfield/_/{register,ready,state,checkpoint_done,  its channel; the broker's
-                          error}``; its liveliness token                           broadcasts and token
+``farfield``              ``<run>/farfield/_/{register,ready,state,checkpoint_done,  the broker's kinds on its
+                          error}``; its liveliness token                           channel (not its own
+                                                                                   outgoing ones); the broker's
+                                                                                   broadcasts and token
 ``nearfield-<zone>``      the same on ``<run>/nearfield/<zone>/...``               likewise
 ========================  =======================================================  ===========================
 
 Everything else a client sends (a forged Step, Shutdown or another service's state) is dropped by the
-router before the broker sees it.  ``deploy/zenoh-router-acl.json5`` is the same list for separate
-hosts (:func:`router_acl` with the run ``*``).
+router before the broker sees it.  A second session holding the same credentials cannot hear what the
+service sends, and so not the secret ``instance_key`` of its Register, which every later message of
+the service carries and without which the broker refuses them (``impostor``).
+``deploy/zenoh-router-acl.json5`` is the same list for separate hosts (:func:`router_acl` with the run ``*``).
 """
 from __future__ import annotations
 
@@ -61,7 +65,7 @@ def router_acl(run: str, senders: list[str], *, by: str = "usernames") -> dict:
             {"id": f"{u}-says", "permission": "allow", "flows": ["ingress"], "messages": ["put"],
              "key_exprs": [f"{chan}/{kind}" for kind in keys.SERVICE_KINDS]},
             {"id": f"{u}-hears", "permission": "allow", "flows": ["ingress"], "messages": ["declare_subscriber"],
-             "key_exprs": [f"{chan}/*"]},
+             "key_exprs": [f"{chan}/{kind}" for kind in keys.BROKER_KINDS]},  # not its own outgoing keys
             {"id": f"{u}-alive", "permission": "allow", "flows": ["ingress", "egress"], "messages": ["liveliness_token"],
              "key_exprs": [f"{base}/alive/{role}/{zone or keys.NOZONE}"]},
         ]

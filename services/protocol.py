@@ -15,6 +15,7 @@ from __future__ import annotations
 import logging
 import os
 import queue
+import secrets
 import socket
 import time
 import uuid
@@ -129,6 +130,11 @@ class BrokerLink:
             if msg.sender != sender:
                 self.refuse("spoofed", f"{msg.kind} claims sender {msg.sender!r} on the channel of {sender}")
                 continue
+            reg = self.members.get(sender)
+            if reg is not None and msg.kind != "register" and msg.instance_key != reg.instance_key:
+                self.refuse("impostor", f"{msg.kind} from {sender} without the key of its registered process "
+                                        f"(pid {reg.pid} on {reg.host})")
+                continue
             return "msg", sender, msg
 
     def wait_for(self, cls: type | tuple[type, ...], senders: Iterable[str], step: int, what: str,
@@ -217,6 +223,7 @@ class ServiceLink:
         self.capabilities = list(capabilities)
         self.scene_hash = scene_hash
         self.instance = uuid.uuid4().hex[:12]
+        self.instance_key = secrets.token_hex(16)   # sent only to the broker: binds this process's messages
         self.wait_s = wait_s
         self.run: str | None = run_id
         self.link = Link(open_session("client", connect=connect, listen=listen, config_file=zenoh_config,
@@ -269,7 +276,8 @@ class ServiceLink:
         self.link.declare_alive(keys.alive(run, self.role, self.zone))  # after subscribing: alive = listening
         reg = Register(run_id=run, step=-1, t=0.0, sender=self.sender, role=self.role, zone=self.zone,
                        version=self.version, capabilities=self.capabilities, pid=os.getpid(),
-                       host=socket.gethostname(), instance=self.instance, scene_hash=self.scene_hash)
+                       host=socket.gethostname(), instance=self.instance, instance_key=self.instance_key,
+                       scene_hash=self.scene_hash)
         key = keys.key(run, self.role, self.zone, "register")
         deadline = time.monotonic() + self.wait_s
         next_send = 0.0
@@ -345,6 +353,8 @@ class ServiceLink:
         return None
 
     def send(self, msg: Message) -> None:
+        if msg.instance_key is None:
+            msg = msg.model_copy(update={"instance_key": self.instance_key})  # shallow: the arrays are not copied
         self.link.publish(keys.key(self.run, self.role, self.zone, keys.KEY_KIND[msg.kind]), msg)
 
     def header(self, step: int, t: float) -> dict:

@@ -57,11 +57,18 @@ def test_each_role_says_only_its_own_things(router):
     ff = _client(ep, acc.client_config("farfield"))
     heard = []
     remote = dict(allowed_origin=zenoh.Locality.REMOTE)  # not the client's own puts
-    ff.declare_subscriber(keys.channel(RUN, "farfield") + "/*", lambda s: heard.append(s.payload.to_bytes()), **remote)
+    for kind in keys.BROKER_KINDS:   # what is addressed to it, as the service subscribes
+        ff.declare_subscriber(f"{keys.channel(RUN, 'farfield')}/{kind}", lambda s: heard.append(s.payload.to_bytes()),
+                              **remote)
     ff.declare_subscriber(keys.broadcast(RUN, "shutdown"), lambda s: heard.append(s.payload.to_bytes()), **remote)
     eavesdrop = []
     ff.declare_subscriber(keys.channel(RUN, "nearfield", "z1") + "/*", lambda s: eavesdrop.append(1), **remote)
+    # a second session with the same credentials cannot hear the far field's own messages (its instance key)
+    twin = _client(ep, acc.client_config("farfield"))
+    twin.declare_subscriber(keys.key(RUN, "farfield", None, "state"), lambda s: eavesdrop.append(2), **remote)
+    twin.declare_subscriber(keys.key(RUN, "farfield", None, "register"), lambda s: eavesdrop.append(3), **remote)
     time.sleep(0.3)
+    ff.put(keys.key(RUN, "farfield", None, "register"), b"own register")
     ff.put(keys.key(RUN, "farfield", None, "state"), b"own state")
     ff.put(keys.key(RUN, "nearfield", "z1", "state"), b"forged zone state")
     ff.put(keys.broadcast(RUN, "shutdown"), b"forged shutdown")
@@ -71,9 +78,10 @@ def test_each_role_says_only_its_own_things(router):
     session.put(keys.key(RUN, "nearfield", "z1", "drive"), b"the broker's drive")
     time.sleep(0.5)
     from_clients = [p for k, p in got if not p.startswith(b"the broker")]
-    assert from_clients == [b"own state"]                    # the forgeries never reached the broker
+    assert from_clients == [b"own register", b"own state"]   # the forgeries never reached the broker
     assert sorted(heard) == [b"the broker's shutdown", b"the broker's step"]
-    assert eavesdrop == []                                   # nor another zone's traffic the client
+    assert eavesdrop == []                                   # nor another zone's traffic, nor its own, the client
+    twin.close()
     ff.close()
 
 

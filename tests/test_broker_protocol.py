@@ -1,5 +1,5 @@
 """The broker's waits, in one process over loopback Zenoh (router session + client sessions):
-refusal and counting of other-run, wrong-step, duplicate, spoofed and malformed messages;
+refusal and counting of other-run, wrong-step, duplicate, spoofed, impostor and malformed messages;
 timeouts naming who is late; a dead member failing the wait at once; registration refusals."""
 from __future__ import annotations
 
@@ -68,6 +68,27 @@ def test_refuses_and_counts_everything_not_awaited(net):
     with pytest.raises(RunFailed, match=r"timeout after 0.5 s waiting for FarfieldState \(step 4\) from farfield"):
         broker.wait_for(FarfieldState, ["farfield"], 4, "FarfieldState", timeout=0.5)
     assert broker.refused == {"other-run": 1, "wrong-step": 2, "malformed": 2, "spoofed": 1}
+
+
+def test_a_registered_service_is_known_by_its_key(net):
+    """Once the far field has registered, a FarfieldState for the awaited step without the key of that
+    registration, or with another key (a second session holding the same credentials), is refused and
+    counted; the registered process's own is accepted."""
+    from wavecouple.schemas.messages import Register
+
+    broker, client, _ = net
+    key = "ab" * 16
+    broker.members["farfield"] = Register(run_id=RUN, step=-1, t=0.0, sender="farfield", role="farfield", version="v",
+                                          pid=1, host="h", instance="i1", instance_key=key)
+    c = client()
+    k = keys.key(RUN, "farfield", None, "state")
+    _settle(c, k)
+    c.publish(k, ffstate(0))                                                  # no key
+    c.publish(k, ffstate(0).model_copy(update={"instance_key": "cd" * 16}))  # another process's
+    c.publish(k, ffstate(0).model_copy(update={"instance_key": key}))
+    got = broker.wait_for(FarfieldState, ["farfield"], 0, "FarfieldState", timeout=5)
+    assert got["farfield"].instance_key == key
+    assert broker.refused == {"impostor": 2}
 
 
 def test_parallel_zones_and_timeout_names_the_late_one(net):

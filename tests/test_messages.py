@@ -23,7 +23,7 @@ def samples() -> dict[str, object]:
     return {
         "announce": Announce(**H, version="0.1.0", scene_hash="abc", needs=["farfield"]),
         "register": Register(**{**H, "sender": "nearfield/z1"}, role="nearfield", zone="z1", version="0.1.0",
-                             capabilities=["checkpoint"], pid=12, host="h", instance="i1"),
+                             capabilities=["checkpoint"], pid=12, host="h", instance="i1", instance_key="0" * 32),
         "configure": Configure(**H, instance="i1", scene={"name": "x"}, scene_hash="abc", mode="two-way", zone="z1"),
         "farfield_ready": FarfieldReady(**{**H, "sender": "farfield"}, nx=11, dx=0.1, levels=8,
                                         x_req={"z1": np.arange(3.0)}, gauges=np.array([1.0]), build_s=0.1),
