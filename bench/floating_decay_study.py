@@ -36,7 +36,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 from wavecouple.services.bench import parse_variants  # noqa: E402
 from wavecouple.services.validation.render import machine_description  # noqa: E402
-from wavecouple.services.waves.decay import fit_decay  # noqa: E402
+from wavecouple.services.waves.decay import cycle_damping, fit_decay  # noqa: E402
 from wavecouple.services.nearfield.cases import run_case  # noqa: E402
 from wavecouple.services.waves.floating import Section, free_decay, natural_period_dof  # noqa: E402
 
@@ -68,14 +68,25 @@ def linear(mode: str, depth: float, cache: dict) -> dict:
     dof = "heave" if mode == "heave" else "pitch"
     mass = dict(kg=SECTION["kg"], radius_of_gyration=SECTION["radius_of_gyration"])
     key = json.dumps(dict(linear=mode, depth=depth, **MODES[mode], **mass), sort_keys=True)
-    if key not in cache:
+    if key not in cache or "zeta_cycles" not in cache[key]:
         tn, zeta = natural_period_dof(sec, dof, depth=depth, **mass)
         off = heave_offset(0.02) if mode == "heave" else MODES[mode]["pitch_offset"]
         t, x = free_decay(sec, dof, depth=depth, offset=off, duration=BASE["duration"], dt=BASE["output_dt"], **mass)
         fit = fit_decay(t, x)
-        cache[key] = dict(T_n=tn, zeta_rad=zeta, T_n_decay=fit["T_n"], zeta_decay=fit["zeta"])
+        cache[key] = dict(T_n=tn, zeta_rad=zeta, T_n_decay=fit["T_n"], zeta_decay=fit["zeta"],
+                          zeta_cycles=cycle_damping(t, x, fit["z_eq"], min_amplitude=0.1 * abs(off)))
         CACHE.write_text(json.dumps(cache, indent=1, sort_keys=True))
     return cache[key]
+
+
+def cycles(mode: str, r: dict) -> str:
+    """ζ of each whole cycle of the record (decay.cycle_damping), down to a tenth of the release."""
+    if "y_series" not in r:  # a run cached before the records were kept: run it again for this column
+        return "–"
+    y0 = r["y_series"][0] - (r["z_eq"] if mode == "heave" else 0.0)
+    z = cycle_damping(r["t_series"], r["y_series"], r["z_eq"] if mode == "heave" else 0.0,
+                      min_amplitude=0.1 * abs(y0))
+    return " / ".join(f"{v:.3f}" for v in z[:4])
 
 
 def settings(mode: str, dp: float, spec: dict) -> dict:
@@ -115,10 +126,10 @@ def run_one(mode: str, dp: float, spec: dict, cache: dict, log=print) -> dict:
 
 
 def table(mode: str, rows: list[tuple[str, float, dict, dict]], lin: dict) -> list[str]:
-    L = [f"| variant | boundary | body_inset (dp) | visco_bound_factor | alpha | dp (m) | draft/dp | ζ | ζ / linear | T_n (s) | "
-         f"T_n error | {'equilibrium − Archimedes (dp)' if mode == 'heave' else 'mean heave (dp)'} | particles | "
-         "wall (s) | SPH work (10⁶ particle-steps) |",
-         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    L = [f"| variant | boundary | body_inset (dp) | visco_bound_factor | alpha | dp (m) | draft/dp | ζ | ζ / linear | "
+         f"ζ by cycle | T_n (s) | T_n error | {'equilibrium − Archimedes (dp)' if mode == 'heave' else 'mean heave (dp)'} | "
+         "particles | wall (s) | SPH work (10⁶ particle-steps) |",
+         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for tag, dp, spec, r in rows:
         s = settings(mode, dp, spec)
         b = s.get("boundary", "dbc")
@@ -126,7 +137,7 @@ def table(mode: str, rows: list[tuple[str, float, dict, dict]], lin: dict) -> li
         inset = (1.0 if b == "dbc" else 0.5) if inset is None else inset
         off = r["eq_offset_dp"] if mode == "heave" else r["heave_mean_dp"]
         L.append(f"| {tag} | {b} | {inset:g} | {s.get('visco_bound_factor', 1.0):g} | {s.get('alpha', 0.01):g} | {dp:g} | "
-                 f"{SECTION['draft'] / dp:.0f} | {r['zeta']:.3f} | {r['zeta'] / lin['zeta_decay']:.2f} | "
+                 f"{SECTION['draft'] / dp:.0f} | {r['zeta']:.3f} | {r['zeta'] / lin['zeta_decay']:.2f} | {cycles(mode, r)} | "
                  f"{r['T_n']:.3f} | {100 * (r['T_n'] / lin['T_n_decay'] - 1):+.1f} % | {off:+.2f} | {r['particles']} | "
                  f"{r['wall_s']:.0f} | {r['particles'] * r['substeps'] / 1e6:.0f} |")
     return L
@@ -159,8 +170,12 @@ def main(argv=None) -> int:
     lines = [f"Linear potential flow for the same section and depth ({BASE['depth']} m; "
              f"{'heave' if a.mode == 'heave' else 'roll about the centre of mass, sway held'}): T_n {lin['T_n']:.3f} s, "
              f"ζ_rad {lin['zeta_rad']:.3f} at ω_n; its own free decay (Cummins' equation from the same coefficients, "
-             f"released as the SPH's, fitted as the SPH's) T_n {lin['T_n_decay']:.3f} s, ζ {lin['zeta_decay']:.3f}: the "
-             "columns \"ζ / linear\" and \"T_n error\" are against this decay.", ""] + table(a.mode, rows, lin)
+             f"released as the SPH's, fitted as the SPH's) T_n {lin['T_n_decay']:.3f} s, ζ {lin['zeta_decay']:.3f} "
+             f"(by cycle: {' / '.join(f'{v:.3f}' for v in lin['zeta_cycles'][:4])}): the "
+             "columns \"ζ / linear\" and \"T_n error\" are against this decay. \"ζ by cycle\": each whole cycle's "
+             "logarithmic decrement (decay.cycle_damping), the first four, down to a tenth of the release: the same "
+             "every cycle for a linear damping, growing as the motion decays for a loss of the same size each "
+             "cycle (friction); – where the run's record was not kept.", ""] + table(a.mode, rows, lin)
     print("\n".join(lines))
     if a.write:
         cmd = "python bench/floating_decay_study.py " + " ".join(

@@ -109,6 +109,27 @@ def test_fit_decay_recovers_period_and_damping():
     assert f["z_eq"] == pytest.approx(zeq, abs=1e-4)
 
 
+def test_cycle_damping_tells_viscous_from_coulomb_damping():
+    """A damped cosine gives its ζ every cycle; a Coulomb-damped oscillator (x'' + ω²x + f sgn x' = 0,
+    each half cycle 2f/ω² smaller) gives the growing ζ of that constant loss, exactly."""
+    from wavecouple.services.waves.decay import cycle_damping
+
+    t = np.arange(0, 6.0, 0.002)
+    zeta, wn = 0.06, 2 * math.pi / 1.27
+    z = 0.3 + 0.1 * np.exp(-zeta * wn * t) * np.cos(wn * math.sqrt(1 - zeta ** 2) * t)
+    got = cycle_damping(t, z, 0.3)
+    assert len(got) >= 6 and got == pytest.approx([zeta] * len(got), abs=1e-3)
+    f = 0.18                           # friction per unit mass, m/s²
+    step = 2 * f / wn ** 2              # the loss of amplitude each half cycle, 0.015 m
+    amp = [0.1 - k * step for k in range(6)]
+    tau = np.arange(0, math.pi / wn, 0.002)   # each half cycle from rest at (−1)^k a_k: friction pushes back
+    x = np.concatenate([(-1) ** k * ((a - f / wn ** 2) * np.cos(wn * tau) + f / wn ** 2) for k, a in enumerate(amp[:-1])])
+    got = cycle_damping(np.arange(x.size), x, min_amplitude=1e-3)
+    want = [math.log(amp[k] / amp[k + 2]) / math.sqrt(4 * math.pi ** 2 + math.log(amp[k] / amp[k + 2]) ** 2)
+            for k in range(3)]
+    assert got == pytest.approx(want, rel=0.02) and got[-1] > 1.5 * got[0]
+
+
 def test_piston_stroke_limits():
     """Biesel's H/S → kd in shallow water and → 2 in deep water."""
     from wavecouple.services.nearfield.wavemaker import piston_stroke, wavenumber

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-__all__ = ["fit_decay"]
+__all__ = ["fit_decay", "cycle_damping"]
 
 
 def fit_decay(t, z) -> dict:
@@ -55,3 +55,22 @@ def fit_decay(t, z) -> dict:
     return dict(z_eq=float(zeq), A=float(A), zeta=float(zeta), T_d=float(2 * math.pi / wd),
                 T_n=float(2 * math.pi / wn), rms=float(np.sqrt(np.mean(best.fun ** 2))), phi=float(phi), t0=float(t0))
 
+
+
+def cycle_damping(t, z, z_eq: float = 0.0, *, min_amplitude: float = 0.0) -> list[float]:
+    """The damping ratio of each whole cycle of a decay record: δ = ln(a_k / a_{k+2}) over the extremes
+    a_k of |z − z_eq| (one each half cycle, between zero crossings; the release counts) one period
+    apart, ζ_k = δ / √(4π² + δ²).  A linear (viscous) damping gives the same ζ every cycle; a loss of the
+    same size every cycle (Coulomb friction) gives a ζ that grows as the motion decays.  ``t`` only
+    orders the record (uniform or not); extremes below ``min_amplitude`` end the list (noise)."""
+    a = np.abs(np.asarray(z, float) - z_eq)
+    y = np.asarray(z, float) - z_eq
+    cross = np.flatnonzero(np.sign(y[:-1]) * np.sign(y[1:]) < 0)
+    amp = []
+    for lo, hi in zip(np.r_[0, cross + 1], np.r_[cross + 1, len(y)]):
+        k = lo + int(np.argmax(a[lo:hi]))
+        if k == len(y) - 1 or a[k] <= min_amplitude:  # the record ends before this extreme, or noise
+            break
+        amp.append(a[k])
+    return [math.log(amp[k] / amp[k + 2]) / math.sqrt(4 * math.pi ** 2 + math.log(amp[k] / amp[k + 2]) ** 2)
+            for k in range(len(amp) - 2)]
