@@ -55,7 +55,10 @@ def _solve_one(omega: float, d: float, g: float, U: float) -> float:
     if omega <= 0:
         raise ValueError("omega must be positive")
     y = omega * omega * d / g
-    k = y / d * (1.0 - np.exp(-(omega * np.sqrt(d / g)) ** 2.5)) ** -0.4  # Guo (2002), U = 0
+    if omega * np.sqrt(d / g) < 1e-4:  # very long waves: Guo's form underflows; the shallow-water limit
+        k = omega / np.sqrt(g * d)
+    else:
+        k = y / d * (1.0 - np.exp(-(omega * np.sqrt(d / g)) ** 2.5)) ** -0.4  # Guo (2002), U = 0
 
     def f(kk):
         return np.sqrt(g * kk * np.tanh(kk * d)) + kk * U - omega
