@@ -12,8 +12,11 @@ zones ``damping_length`` long at both ends; one numba thread.  The record is fit
 theory, the heave equilibrium's offset from Archimedes in dp, the wall time and the SPH work (particles ×
 sub-steps).  Finished runs are kept in ``bench/floating_decay_study.json`` (keyed by their settings) and reused.
 
-    python bench/floating_decay_study.py [--mode heave|roll] [--dp 0.04 0.02 0.01]
+    python bench/floating_decay_study.py [--mode heave|roll|heel] [--dp 0.04 0.02 0.01] [--angles 0 0.02 ...]
         [--variant 'TAG:{"boundary": "mdbc", "visco_bound_factor": 0}' ...] [--no-base] [--write]
+
+``--mode heel``: no decay, the static restoring moment of the section held at each heel angle (``--angles``,
+rad; a variant may give its own "angles") against the hydrostatic one (wall-sided GZ).
 
 A variant's JSON holds settings of the decay case (boundary, body_inset, visco_bound_factor, alpha, delta,
 h_factor, coefsound, offset, pitch_offset, depth, tank_length, damping_length, duration, ...) and optionally
@@ -24,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 import tempfile
@@ -31,6 +35,7 @@ import time
 from pathlib import Path
 
 import h5py
+import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -143,6 +148,70 @@ def table(mode: str, rows: list[tuple[str, float, dict, dict]], lin: dict) -> li
     return L
 
 
+# the static heel: the body held at pitch_offset by a huge inertia (its angle moves < 1e-6 rad in the record),
+# heave free; the restoring moment averaged once the fluid has settled
+HEEL = dict(offset=0.0, dof=["heave", "pitch"], radius_of_gyration=1000.0, duration=3.0)
+HEEL_SETTLED_S = 1.5
+
+
+def _metacentre() -> tuple[float, float]:
+    """(BM, GM), m, of the section at rest: BM = W³ / (12 S), GM = BM + z_B − z_G (waves.floating.Section)."""
+    sec = Section(shape="box", width=SECTION["width"], draft=SECTION["draft"], bilge_radius=SECTION["bilge_radius"])
+    bm = sec.waterplane ** 3 / (12.0 * sec.area)
+    return bm, bm + sec.buoyancy_centre - (SECTION["kg"] - SECTION["draft"])
+
+
+def hydrostatic_moment(theta: float, mass: float, g: float = 9.81) -> float:
+    """The section's restoring moment about its centre of mass, N m/m, at heel θ: −m g GZ with the wall-sided
+    GZ = sin θ (GM + BM tan²θ / 2) (valid while neither the deck edge nor the bilge reaches the waterline:
+    θ < 0.28 rad here)."""
+    bm, gm = _metacentre()
+    return -mass * g * math.sin(theta) * (gm + 0.5 * bm * math.tan(theta) ** 2)
+
+
+def heel_one(theta: float, dp: float, spec: dict, cache: dict, log=print) -> dict:
+    s = {**SECTION, **BASE, **HEEL, "dp": dp, "pitch_offset": theta}
+    s.update(spec)
+    key = json.dumps(dict(mode="heel", **s), sort_keys=True)
+    if key in cache:
+        return cache[key]
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        p = run_case("decay", s, tmp)
+        wall = time.perf_counter() - t0
+        with h5py.File(p) as f:
+            t = f["case/time"][:]
+            moment = f["case/bodies/0/force"][:, 2]
+            pitch = f["case/bodies/0/position"][:, 2]
+            mass = float(f["case/bodies/0"].attrs["mass"])
+            particles = int(f.attrs["particles"])
+    w = t > HEEL_SETTLED_S
+    out = dict(M=float(moment[w].mean()), M_sd=float(moment[w].std()), mass=mass, wall_s=wall, particles=particles,
+               pitch_moved=float(np.max(np.abs(pitch - theta))))
+    cache[key] = out
+    CACHE.write_text(json.dumps(cache, indent=1, sort_keys=True))
+    log(f"  heel {theta} rad, dp {dp}: M {out['M']:.3f} N m/m, wall {wall:.0f} s")
+    return out
+
+
+def heel_table(rows) -> list[str]:
+    bm, gm = _metacentre()
+    L = [f"Hydrostatics of the section: GM {gm:.4f} m, BM {bm:.4f} m; \"GM from the SPH\": the GM that the wall-sided "
+         "formula needs to give the SPH's moment.", "",
+         "| variant | dp (m) | draft/dp | heel θ (rad) | moment, SPH (N m/m) | its fluctuation (sd) | hydrostatic (N m/m) | "
+         "SPH / hydrostatic | GM from the SPH (m) | wall (s) |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for tag, dp, theta, r in rows:
+        mh = hydrostatic_moment(theta, r["mass"])
+        if theta:
+            ratio = f"{r['M'] / mh:.3f}"
+            gm_sph = f"{-r['M'] / (r['mass'] * 9.81 * math.sin(theta)) - 0.5 * bm * math.tan(theta) ** 2:.4f}"
+        else:
+            ratio = gm_sph = "–"
+        L.append(f"| {tag} | {dp:g} | {SECTION['draft'] / dp:.0f} | {theta:g} | {r['M']:+.3f} | {r['M_sd']:.3f} | "
+                 f"{mh:+.3f} | {ratio} | {gm_sph} | {r['wall_s']:.0f} |")
+    return L
+
+
 def write_section(mode: str, lines: list[str], command: str) -> None:
     """Replace this mode's block (between its markers) in bench/RESULTS_floating.md."""
     from wavecouple.services.bench import replace_section
@@ -151,7 +220,9 @@ def write_section(mode: str, lines: list[str], command: str) -> None:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--mode", choices=sorted(MODES), default="heave")
+    ap.add_argument("--mode", choices=sorted(MODES) + ["heel"], default="heave")
+    ap.add_argument("--angles", type=float, nargs="+", default=[0.0, 0.02, 0.05, 0.1, 0.2],
+                    help="heel: the angles held, rad")
     ap.add_argument("--dp", type=float, nargs="+", default=[0.04, 0.02, 0.01])
     ap.add_argument("--variant", action="append", default=[], help="TAG:JSON of decay-case settings")
     ap.add_argument("--no-base", action="store_true", help="leave out the base (DBC defaults) run")
@@ -159,6 +230,17 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     cache = json.loads(CACHE.read_text()) if CACHE.exists() else {}
+    if a.mode == "heel":
+        rows = []
+        for tag, spec in parse_variants(a.variant, base=not a.no_base):
+            spec = dict(spec)
+            dps, angles = spec.pop("dps", a.dp), spec.pop("angles", a.angles)
+            rows += [(tag, float(dp), float(th), heel_one(float(th), float(dp), spec, cache)) for dp in dps for th in angles]
+        lines = heel_table(rows)
+        print("\n".join(lines))
+        if a.write:
+            _write(a.mode, lines, argv)
+        return 0
     lin = linear(a.mode, BASE["depth"], cache)
     print(f"linear potential flow, depth {BASE['depth']} m: T_n {lin['T_n']:.4f} s, zeta_rad {lin['zeta_rad']:.4f}; "
           f"its decay fitted: T_n {lin['T_n_decay']:.4f} s, zeta {lin['zeta_decay']:.4f}")
@@ -178,11 +260,15 @@ def main(argv=None) -> int:
              "cycle (friction); – where the run's record was not kept.", ""] + table(a.mode, rows, lin)
     print("\n".join(lines))
     if a.write:
-        cmd = "python bench/floating_decay_study.py " + " ".join(
-            f"'{x}'" if (" " in x or "{" in x) else x for x in (argv if argv is not None else sys.argv[1:]))
-        machine = "; ".join(" ".join(x.split()) for x in machine_description().splitlines())
-        write_section(a.mode, lines + ["", f"Machine: {machine} (shared: wall times are a loaded machine's)."], cmd)
+        _write(a.mode, lines, argv)
     return 0
+
+
+def _write(mode: str, lines: list[str], argv) -> None:
+    cmd = "python bench/floating_decay_study.py " + " ".join(
+        f"'{x}'" if (" " in x or "{" in x) else x for x in (argv if argv is not None else sys.argv[1:]))
+    machine = "; ".join(" ".join(x.split()) for x in machine_description().splitlines())
+    write_section(mode, lines + ["", f"Machine: {machine} (shared: wall times are a loaded machine's)."], cmd)
 
 
 if __name__ == "__main__":
