@@ -102,32 +102,41 @@ def settings(mode: str, dp: float, spec: dict) -> dict:
     return s
 
 
-def run_one(mode: str, dp: float, spec: dict, cache: dict, log=print) -> dict:
-    s = settings(mode, dp, spec)
-    key = json.dumps(dict(mode=mode, **s), sort_keys=True)
-    if key in cache:
-        return cache[key]
+def _case(s: dict) -> dict:
+    """One ``wavecouple case decay`` run of settings ``s``: the body's record and the run's size and wall time."""
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
         p = run_case("decay", s, tmp)
         wall = time.perf_counter() - t0
         with h5py.File(p) as f:
-            t = f["case/time"][:]
-            pos = f["case/bodies/0/position"][:]
-            z_rest = float(f["case/bodies/0"].attrs["z_rest"])
-            particles = int(f.attrs["particles"])
-            substeps = int(f.attrs.get("substeps", 0))
+            b = f["case/bodies/0"]
+            return dict(wall_s=wall, t=f["case/time"][:], pos=b["position"][:], force=b["force"][:],
+                        z_rest=float(b.attrs["z_rest"]), mass=float(b.attrs["mass"]),
+                        particles=int(f.attrs["particles"]), substeps=int(f.attrs.get("substeps", 0)))
+
+
+def _keep(cache: dict, key: str, out: dict) -> dict:
+    cache[key] = out
+    CACHE.write_text(json.dumps(cache, indent=1, sort_keys=True))
+    return out
+
+
+def run_one(mode: str, dp: float, spec: dict, cache: dict, log=print) -> dict:
+    s = settings(mode, dp, spec)
+    key = json.dumps(dict(mode=mode, **s), sort_keys=True)
+    if key in cache:
+        return cache[key]
+    r = _case(s)
+    t, pos, z_rest = r["t"], r["pos"], r["z_rest"]
     y = pos[:, 1] if mode == "heave" else pos[:, 2]
     fit = fit_decay(t, y)
     k = max(1, int(round(0.02 / (t[1] - t[0]))))
-    out = dict(fit, wall_s=wall, particles=particles, substeps=substeps, t_series=t[::k].tolist(),
+    out = dict(fit, wall_s=r["wall_s"], particles=r["particles"], substeps=r["substeps"], t_series=t[::k].tolist(),
                y_series=y[::k].tolist(),
                eq_offset_dp=(fit["z_eq"] - z_rest) / dp if mode == "heave" else None,
                heave_mean_dp=(float(pos[t > 1.0, 1].mean()) - z_rest) / dp if mode == "roll" else None)
-    cache[key] = out
-    CACHE.write_text(json.dumps(cache, indent=1, sort_keys=True))
-    log(f"  {mode} dp {dp} {spec}: zeta {fit['zeta']:.4f}, T_n {fit['T_n']:.4f} s, wall {wall:.0f} s")
-    return out
+    log(f"  {mode} dp {dp} {spec}: zeta {fit['zeta']:.4f}, T_n {fit['T_n']:.4f} s, wall {r['wall_s']:.0f} s")
+    return _keep(cache, key, out)
 
 
 def table(mode: str, rows: list[tuple[str, float, dict, dict]], lin: dict) -> list[str]:
@@ -175,23 +184,13 @@ def heel_one(theta: float, dp: float, spec: dict, cache: dict, log=print) -> dic
     key = json.dumps(dict(mode="heel", **s), sort_keys=True)
     if key in cache:
         return cache[key]
-    with tempfile.TemporaryDirectory() as tmp:
-        t0 = time.perf_counter()
-        p = run_case("decay", s, tmp)
-        wall = time.perf_counter() - t0
-        with h5py.File(p) as f:
-            t = f["case/time"][:]
-            moment = f["case/bodies/0/force"][:, 2]
-            pitch = f["case/bodies/0/position"][:, 2]
-            mass = float(f["case/bodies/0"].attrs["mass"])
-            particles = int(f.attrs["particles"])
-    w = t > HEEL_SETTLED_S
-    out = dict(M=float(moment[w].mean()), M_sd=float(moment[w].std()), mass=mass, wall_s=wall, particles=particles,
-               pitch_moved=float(np.max(np.abs(pitch - theta))))
-    cache[key] = out
-    CACHE.write_text(json.dumps(cache, indent=1, sort_keys=True))
-    log(f"  heel {theta} rad, dp {dp}: M {out['M']:.3f} N m/m, wall {wall:.0f} s")
-    return out
+    r = _case(s)
+    w = r["t"] > HEEL_SETTLED_S
+    moment = r["force"][:, 2]
+    out = dict(M=float(moment[w].mean()), M_sd=float(moment[w].std()), mass=r["mass"], wall_s=r["wall_s"],
+               particles=r["particles"], pitch_moved=float(np.max(np.abs(r["pos"][:, 2] - theta))))
+    log(f"  heel {theta} rad, dp {dp}: M {out['M']:.3f} N m/m, wall {r['wall_s']:.0f} s")
+    return _keep(cache, key, out)
 
 
 def heel_table(rows) -> list[str]:

@@ -324,36 +324,43 @@ def run_scene(scene, out_dir: Path, *, progress: bool = True, listen: str | None
     deadline, or failed), stop everything and start again from the newest complete checkpoint (from the
     start without one), up to that many times; each fault is in results.h5's ``resumed`` attribute and
     the report, and the result equals an uninterrupted run's bit for bit."""
-    for attempt in range(restarts + 1):
-        rc = _run_once(scene, out_dir, progress=progress, listen=listen, report=report, factories=factories,
-                       checkpoint_at=checkpoint_at, child_env=child_env, resume=resume,
-                       checkpoint_every=checkpoint_every, keep_checkpoints=keep_checkpoints, label=label)
-        if rc != 1 or attempt == restarts:  # done, refused, or stopped by a signal: not a fault to recover
-            return rc
-        try:
-            resume = checkpoints.latest(out_dir, scene).folder
-        except checkpoints.CheckpointError:
-            resume = None
-        _LOG.warning(f"restart {attempt + 1} of {restarts}: from {resume or 'the start (no checkpoint yet)'}")
-    return rc
-
-
-def _run_once(scene, out_dir: Path, *, progress: bool, listen: str | None, report: bool,
-              factories: dict[str, str] | None, checkpoint_at: dict | None, child_env: dict[str, dict] | None,
-              resume: Path | str | None, checkpoint_every: int | None, keep_checkpoints: int | None,
-              label: str) -> int:
-    """One try of :func:`run_scene` (the same arguments but ``restarts``)."""
-    from wavecouple.services.broker.lockstep import needed_services
-
     out_dir = Path(out_dir)
-    factories = factories or {}
-    child_env = child_env or {}
     if resume is not None:  # verified before anything is started or written
         try:
             resume = resume_checkpoint(scene, resume, out_dir)
         except checkpoints.CheckpointError as e:
             _LOG.error(f"wavecouple run: cannot resume: {e}")
             return 2
+    for attempt in range(restarts + 1):
+        rc = _run_once(scene, out_dir, progress=progress, listen=listen, report=report, factories=factories,
+                       checkpoint_at=checkpoint_at, child_env=child_env, resume=resume,
+                       checkpoint_every=checkpoint_every, keep_checkpoints=keep_checkpoints, label=label)
+        if rc != 1 or attempt == restarts:  # done, refused, or stopped by a signal: not a fault to recover
+            return rc
+        resume = restart_point(scene, out_dir)
+        _LOG.warning(f"restart {attempt + 1} of {restarts}: from "
+                     f"{resume.folder if resume else 'the start (no checkpoint yet)'}")
+    return rc
+
+
+def restart_point(scene, out_dir: Path) -> checkpoints.Resume | None:
+    """Where a failed try starts again: the newest complete checkpoint under ``out_dir`` (verified as
+    ``--resume latest``), or None (from the start) when there is none."""
+    try:
+        return resume_checkpoint(scene, "latest", out_dir)
+    except checkpoints.CheckpointError:
+        return None
+
+
+def _run_once(scene, out_dir: Path, *, progress: bool, listen: str | None, report: bool,
+              factories: dict[str, str] | None, checkpoint_at: dict | None, child_env: dict[str, dict] | None,
+              resume: checkpoints.Resume | None, checkpoint_every: int | None, keep_checkpoints: int | None,
+              label: str) -> int:
+    """One try of :func:`run_scene` (the same arguments but ``restarts``; ``resume`` verified)."""
+    from wavecouple.services.broker.lockstep import needed_services
+
+    factories = factories or {}
+    child_env = child_env or {}
     schedule = checkpoint_schedule(scene, out_dir, every=checkpoint_every, at=checkpoint_at, keep=keep_checkpoints)
     out_dir.mkdir(parents=True, exist_ok=True)
     run_id = new_run_id()
@@ -453,10 +460,7 @@ def serve_broker(scene, *, connect: list[str] | None = None, listen: list[str] |
                                          checkpoint_at=schedule or None, resume=resume, retry_as=retry_as)
                 if ok or retry_as is None:
                     break
-                try:
-                    resume = checkpoints.latest(out_dir, scene)
-                except checkpoints.CheckpointError:
-                    resume = None
+                resume = restart_point(scene, out_dir)
                 _LOG.warning(f"restart {attempt + 1} of {restarts} after: {reason}; run {retry_as} from "
                              f"{resume.folder if resume else 'the start (no checkpoint yet)'}")
                 rid = retry_as
