@@ -18,7 +18,7 @@ sub-steps).  Finished runs are kept in ``bench/floating_decay_study.json`` (keye
 ``--mode heel``: no decay, the static restoring moment of the section held at each heel angle (``--angles``,
 rad; a variant may give its own "angles") against the hydrostatic one (wall-sided GZ).
 
-A variant's JSON holds settings of the decay case (boundary, body_inset, visco_bound_factor, alpha, delta,
+A variant's JSON holds settings of the decay case (boundary, body_inset, visco_bound_factor, alpha, cfl, delta,
 h_factor, coefsound, offset, pitch_offset, depth, tank_length, damping_length, duration, ...) and optionally
 "dps": the dp values of that variant (default: --dp).  ``--write`` rewrites the
 table of that mode in bench/RESULTS_floating.md (then ``wavecouple bench --merge-only`` for BENCHMARKS.md).
@@ -140,17 +140,17 @@ def run_one(mode: str, dp: float, spec: dict, cache: dict, log=print) -> dict:
 
 
 def table(mode: str, rows: list[tuple[str, float, dict, dict]], lin: dict) -> list[str]:
-    L = [f"| variant | boundary | body_inset (dp) | visco_bound_factor | alpha | dp (m) | draft/dp | ζ | ζ / linear | "
+    L = [f"| variant | boundary | body_inset (dp) | visco_bound_factor | alpha | cfl | dp (m) | draft/dp | ζ | ζ / linear | "
          f"ζ by cycle | T_n (s) | T_n error | {'equilibrium − Archimedes (dp)' if mode == 'heave' else 'mean heave (dp)'} | "
          "particles | wall (s) | SPH work (10⁶ particle-steps) |",
-         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for tag, dp, spec, r in rows:
         s = settings(mode, dp, spec)
         b = s.get("boundary", "dbc")
         inset = s.get("body_inset")
         inset = (1.0 if b == "dbc" else 0.5) if inset is None else inset
         off = r["eq_offset_dp"] if mode == "heave" else r["heave_mean_dp"]
-        L.append(f"| {tag} | {b} | {inset:g} | {s.get('visco_bound_factor', 1.0):g} | {s.get('alpha', 0.01):g} | {dp:g} | "
+        L.append(f"| {tag} | {b} | {inset:g} | {s.get('visco_bound_factor', 1.0):g} | {s.get('alpha', 0.01):g} | {s.get('cfl', 0.2):g} | {dp:g} | "
                  f"{SECTION['draft'] / dp:.0f} | {r['zeta']:.3f} | {r['zeta'] / lin['zeta_decay']:.2f} | {cycles(mode, r)} | "
                  f"{r['T_n']:.3f} | {100 * (r['T_n'] / lin['T_n_decay'] - 1):+.1f} % | {off:+.2f} | {r['particles']} | "
                  f"{r['wall_s']:.0f} | {r['particles'] * r['substeps'] / 1e6:.0f} |")

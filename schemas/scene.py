@@ -30,7 +30,7 @@ import math
 import re
 import tomllib
 from pathlib import Path
-from typing import Any, Literal, Optional
+from typing import Annotated, Any, Literal, Optional
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
@@ -188,6 +188,9 @@ class Body(_Strict):
                                                 "radius of gyration about the centre of mass, m; default: that of the "
                                                 "uniform section")
     dof: list[Literal["surge", "heave", "pitch"]] = Field(default_factory=lambda: ["heave"])
+    linear_damping: dict[Literal["surge", "heave", "pitch"], Annotated[float, Field(ge=0)]] = Field(
+        default_factory=dict, description="a linear mechanical damper per dof (a power take-off, a rig's friction): "
+        "N s/m² (surge, heave), N m s/m per rad (pitch), per metre of width; e.g. {heave = 14.8}")
     gauges: list[float] = Field(default_factory=list, description="SPH surface gauges, offsets from the body centre, m")
 
 

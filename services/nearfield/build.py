@@ -10,7 +10,7 @@ def nearfield_kwargs_from_zone(scene, zone_name):
     """The NearField keyword arguments for ``scene.zones[name == zone_name]``:
     x0, x1 = zone.x; dp = zone.dp; depth/bathymetry from scene.flume;
     wave_height = scene.wave.height (sets z_top = 2 H + 4 dp); bodies from
-    zone.bodies (shape, size, dof, mass, bilge_radius, kg, radius_of_gyration); then everything in ``zone.sph`` (NearField kwargs) on top; in coupled
+    zone.bodies (shape, size, dof, mass, bilge_radius, kg, radius_of_gyration, linear_damping); then everything in ``zone.sph`` (NearField kwargs) on top; in coupled
     modes relax_length/relax_rate from zone.velocity_relaxation(_rate)."""
     zones = list(getattr(scene, "zones", None) or [])
     zone = next((z for z in zones if z.name == zone_name), None)
@@ -27,7 +27,8 @@ def nearfield_kwargs_from_zone(scene, zone_name):
                            height=getattr(b, "height", None),
                            bilge_radius=getattr(b, "bilge_radius", 0.0) or 0.0,
                            kg=getattr(b, "kg", None),
-                           radius_of_gyration=getattr(b, "radius_of_gyration", None))
+                           radius_of_gyration=getattr(b, "radius_of_gyration", None),
+                           linear_damping=dict(getattr(b, "linear_damping", None) or {}))
                       for b in (getattr(zone, "bodies", None) or [])])
     if kw["bathymetry"] is not None:
         kw["depth"] = None

@@ -61,7 +61,8 @@ CASES = {
                   offset=0.02, duration=2.5, damping_length=0.4, output_dt=0.005,
                   coefsound=10.0, body_inset=None, threads=None, boundary="dbc",
                   height=None, bilge_radius=0.0, kg=None, radius_of_gyration=None, dof=["heave"],
-                  pitch_offset=0.0, visco_bound_factor=1.0, alpha=0.01, delta=0.1, h_factor=1.2 * math.sqrt(2.0)),
+                  pitch_offset=0.0, visco_bound_factor=1.0, alpha=0.01, delta=0.1, h_factor=1.2 * math.sqrt(2.0),
+                  cfl=0.2, linear_damping={}),
     "standing-wave": dict(depth=1.0, wavelength=3.3514, amplitude=0.01, wavelengths=2.0, dp=0.04,
                           periods=8.0, samples_per_period=40.0, coefsound=10.0, alpha=0.01, delta=0.1,
                           visco_bound_factor=1.0, h_factor=1.2 * math.sqrt(2.0), threads=None, boundary="dbc"),
@@ -310,14 +311,15 @@ def _decay(s, w):
     mass = rest.mass_properties(s["dp"])[0]  # floats at the draft (Archimedes)
     # built at the displaced position (fluid fills around it), mass of the rest draft
     body = dict(x=0.5 * L, draft=s["draft"] - s["offset"], mass=mass, dof=list(s["dof"]),
-                rotation=s["pitch_offset"], **dict(shape, height=rest.height))
+                rotation=s["pitch_offset"], linear_damping=dict(s["linear_damping"] or {}),
+                **dict(shape, height=rest.height))
     dl = s["damping_length"]
     damping = [dict(x_start=dl, x_end=0.0), dict(x_start=L - dl, x_end=L)] if dl > 0 else None
     nf = NearField(x0=0.0, x1=L, dp=s["dp"], depth=depth, z_top=2 * s["draft"] + 4 * s["dp"],
                    bodies=[body], coefsound=s["coefsound"], threads=s["threads"],
                    damping=damping, bed_extension=0.0, body_inset=s["body_inset"],
                    boundary=s["boundary"], visco_bound_factor=s["visco_bound_factor"], alpha=s["alpha"],
-                   delta=s["delta"], h_factor=s["h_factor"])
+                   delta=s["delta"], h_factor=s["h_factor"], cfl=s["cfl"])
     b = w.g.create_group("bodies/0")
     for nm, units in (("position", "m, m, rad"), ("velocity", "m/s, m/s, rad/s"),
                       ("force", "N/m, N/m, N m/m")):

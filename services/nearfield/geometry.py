@@ -130,7 +130,8 @@ class BodySpec:
     the whole section.  ``radius_of_gyration`` (m): about the centre of mass, for the rotation (pitch)
     inertia m k²; None: that of the uniform section about the centre of mass.  ``rotation`` (rad,
     counter-clockwise): the angle the body is built at, about its centre of mass (a roll or pitch
-    decay's release; 0 at rest)."""
+    decay's release; 0 at rest).  ``linear_damping``: dof -> a linear mechanical damper on that motion
+    (a power take-off, a rig's friction), N s/m² (surge, heave) or N m s/m per rad (pitch), per unit width."""
 
     shape: str
     x: float
@@ -144,6 +145,7 @@ class BodySpec:
     kg: float | None = None
     radius_of_gyration: float | None = None
     rotation: float = 0.0
+    linear_damping: dict = field(default_factory=dict)
 
     @classmethod
     def from_any(cls, b):
@@ -179,10 +181,15 @@ class BodySpec:
         rg = _get(b, "radius_of_gyration")
         if rg is not None and not float(rg) > 0.0:
             raise ValueError(f"body radius_of_gyration = {rg} m must be > 0 (or left out: the uniform section's)")
+        damp = dict(_get(b, "linear_damping", None) or {})
+        for d, v in damp.items():
+            if d not in BODY_DOFS or not float(v) >= 0.0:
+                raise ValueError(f"body linear_damping {d!r} = {v!r}: give a damping >= 0 for one of {BODY_DOFS}")
         return cls(shape=shape, x=float(_get(b, "x")), width=width, draft=draft,
                    height=height, dof=dof, mass=None if mass is None else float(mass), bilge_radius=r,
                    kg=None if kg is None else float(kg), radius_of_gyration=None if rg is None else float(rg),
-                   rotation=float(_get(b, "rotation", 0.0) or 0.0))
+                   rotation=float(_get(b, "rotation", 0.0) or 0.0),
+                   linear_damping={d: float(v) for d, v in damp.items() if float(v) > 0.0})
 
     def to_dict(self):
         d = dict(shape=self.shape, x=self.x, width=self.width, draft=self.draft,
@@ -191,6 +198,8 @@ class BodySpec:
         for k, default in (("bilge_radius", 0.0), ("kg", None), ("radius_of_gyration", None), ("rotation", 0.0)):
             if getattr(self, k) != default:
                 d[k] = getattr(self, k)
+        if self.linear_damping:
+            d["linear_damping"] = dict(self.linear_damping)
         return d
 
     def mass_properties(self, dp, rho0=1000.0):

@@ -248,19 +248,21 @@ def _interact_dt(F, I, Q, A, cell_start, ncx, ncz, nbr, nnf, nn, use_list, nfl, 
 
 
 @njit(cache=True)
-def _body_acc(bforce, bmass, binertia, bdof, g, acc):
-    """Rigid-body accelerations (surge, heave, pitch) from the fluid force
-    plus gravity, restricted to each body's dof: a = F/M + g, alpha = M_y/I."""
+def _body_acc(bforce, bvel, bmass, binertia, bdof, bdamp, g, acc):
+    """Rigid-body accelerations (surge, heave, pitch) from the fluid force,
+    gravity and the body's linear dampers (``bdamp``, at the stage's
+    velocity), restricted to each body's dof: a = (F - c v)/M + g,
+    alpha = (M_y - c_5 omega)/I."""
     for b in range(bforce.shape[0]):
-        acc[b, 0] = bforce[b, 0] / bmass[b] * bdof[b, 0]
-        acc[b, 1] = (bforce[b, 1] / bmass[b] - g) * bdof[b, 1]
-        acc[b, 2] = bforce[b, 2] / binertia[b] * bdof[b, 2]
+        acc[b, 0] = (bforce[b, 0] - bdamp[b, 0] * bvel[b, 0]) / bmass[b] * bdof[b, 0]
+        acc[b, 1] = ((bforce[b, 1] - bdamp[b, 1] * bvel[b, 1]) / bmass[b] - g) * bdof[b, 1]
+        acc[b, 2] = (bforce[b, 2] - bdamp[b, 2] * bvel[b, 2]) / binertia[b] * bdof[b, 2]
 
 
 @njit(cache=True)
 def run_steps(F, I, A, Q, cell_start, cursor, dest, fscr, iscr, red, ncx, ncz, par, tt,
               d0, d1, lv, ld, ldh, bpos, bvel, bforce, bpos0, bvel0, bacc, bmass, binertia,
-              bdof, damping, rlx, rgrid, nbr, nnf, nn, ref, lmax, nfl_in, nact_in):
+              bdof, bdamp, damping, rlx, rgrid, nbr, nnf, nn, ref, lmax, nfl_in, nact_in):
     """Symplectic sub-steps (DualSPHysics ComputeStep_Sym) from tt[T_NOW] to
     exactly tt[T_END], with variable dt: a step never exceeds the remaining
     time, one longer than half of it is halved, the last one lands on t_end.
@@ -348,7 +350,7 @@ def run_steps(F, I, A, Q, cell_start, cursor, dest, fscr, iscr, red, ncx, ncz, p
         dtp = _interact_dt(F, I, Q, A, cell_start, ncx, ncz, nbr, nnf, nn, True, nfl, nact, par,
                            bpos, bforce, red)
         if nb > 0:
-            _body_acc(bforce, bmass, binertia, bdof, g, bacc)
+            _body_acc(bforce, bvel, bmass, binertia, bdof, bdamp, g, bacc)
             for b in range(nb):
                 for k in range(3):
                     bpos0[b, k] = bpos[b, k]
@@ -366,7 +368,7 @@ def run_steps(F, I, A, Q, cell_start, cursor, dest, fscr, iscr, red, ncx, ncz, p
         dtc = _interact_dt(F, I, Q, A, cell_start, ncx, ncz, nbr, nnf, nn, use_list, nfl, nact,
                            par, bpos, bforce, red)
         if nb > 0:
-            _body_acc(bforce, bmass, binertia, bdof, g, bacc)
+            _body_acc(bforce, bvel, bmass, binertia, bdof, bdamp, g, bacc)
             for b in range(nb):
                 for k in range(3):
                     vnew = bvel0[b, k] + dt * bacc[b, k]

@@ -266,6 +266,7 @@ class NearField:
         self._bmass = np.zeros(nb)
         self._binertia = np.zeros(nb)
         self._bdof = np.zeros((nb, 3))
+        self._bdamp = self._body_damping(bodies)
         self._bpos = np.zeros((nb, 3))
         self._bvel = np.zeros((nb, 3))
         self._bforce = np.zeros((nb, 3))
@@ -502,7 +503,7 @@ class NearField:
                                       self.ncx, self.ncz, self._par, tt, d0, d1, self._lv, self._ld,
                                       ldh, self._bpos, self._bvel, self._bforce, self._bpos0,
                                       self._bvel0, self._bacc, self._bmass, self._binertia,
-                                      self._bdof, self._damp, self._rlx, self._rgrid, self._nbr,
+                                      self._bdof, self._bdamp, self._damp, self._rlx, self._rgrid, self._nbr,
                                       self._nnf, self._nn, self._ref, self._lmax, self._nfl,
                                       self._nact)
             n += ns
@@ -688,6 +689,14 @@ class NearField:
                 del group[name]
             group.create_dataset(name, data=arr)
 
+    @staticmethod
+    def _body_damping(bodies):
+        """(n_bodies, 3) linear mechanical damping per (surge, heave, pitch) of each body (BodySpec.linear_damping)."""
+        out = np.zeros((len(bodies), 3))
+        for ib, b in enumerate(bodies):
+            out[ib] = [b.linear_damping.get(d, 0.0) for d in ("surge", "heave", "pitch")]
+        return out
+
     @classmethod
     def load_checkpoint(cls, group):
         """Rebuild a NearField from ``save_checkpoint``; continuing it is
@@ -717,6 +726,7 @@ class NearField:
         self._bdof = self._bdof.reshape(nb, 3)
         self._bmass = self._bmass.reshape(nb)
         self._binertia = self._binertia.reshape(nb)
+        self._bdamp = self._body_damping(self.bodies)
         self._alloc()
         self._cell_start[:] = np.array(group["cell_start"])
         self._nact = meta["nact"]

@@ -207,7 +207,7 @@ def tank_series(period: float, run: str, tank=None) -> dict:
 def linear_reference(body: dict, period: float, depth: float = DEPTH) -> dict:
     """Linear potential flow (services/waves/floating.py) for the scene's body: heave and roll RAOs (m/m, rad/m)
     and phases against the incident crest at the body, natural periods, radiation damping ratios, and the moving
-    body's |R|, |T|."""
+    body's |R|, |T|; with the body's own linear dampers (``linear_damping``: the rig's) beside the radiation's."""
     from wavecouple.services.waves.floating import Section, motion_response, natural_period_dof
 
     sec = Section(shape=str(body["shape"]), width=float(body["width"]), draft=float(body["draft"]),
@@ -215,8 +215,10 @@ def linear_reference(body: dict, period: float, depth: float = DEPTH) -> dict:
     kw = dict(mass=body.get("mass"), kg=body.get("kg"), radius_of_gyration=body.get("radius_of_gyration"))
     dofs = tuple(d for d in ("surge", "heave", "pitch") if d in body.get("dof", ["heave"]))
     r = motion_response(sec, omega=2 * math.pi / period, depth=depth, dofs=dofs, **kw)
-    x = r.rao()
-    out = dict(period=period, dofs=list(dofs), panels=r.panels, gm=r.gm, R=abs(r.reflection()), T=abs(r.transmission()))
+    extra = {d: float(v) for d, v in (body.get("linear_damping") or {}).items() if d in dofs}
+    x = r.rao(extra)
+    out = dict(period=period, dofs=list(dofs), panels=r.panels, gm=r.gm, R=abs(r.reflection(extra)),
+               T=abs(r.transmission(extra)), linear_damping=extra)
     for d, name in (("heave", "heave"), ("pitch", "roll"), ("surge", "sway")):
         if d in dofs:
             v = x[dofs.index(d)]
@@ -474,6 +476,17 @@ def _pct(v) -> str:
     return "–" if v is None else f"{100 * v:+.1f} %"
 
 
+def _dampers(result: dict) -> str:
+    """The body's linear dampers (the rig's), as the model and linear theory both carry them."""
+    first = next((v for v in result.get("periods", {}).values() if "linear" in v), None)
+    damp = (first or {}).get("linear", {}).get("linear_damping") or {}
+    if not damp:
+        return ""
+    units = {"surge": "N s/m²", "heave": "N s/m²", "pitch": "N m s/m per rad"}
+    return (", with the rig's linear damping (" + ", ".join(f"{d} {v:g} {units[d]}" for d, v in damp.items())
+            + " per metre of width: the authors' 8.7 N s/m over the model's 0.586 m) on the body and in linear theory")
+
+
 def render(result: dict) -> list[str]:
     """The case's section of validation.md."""
     L = ["## FLOAT: a floating section in regular waves against the laboratory", "",
@@ -481,7 +494,7 @@ def render(result: dict) -> list[str]:
          "radius 0.0512 m, KG 0.106 m, roll radius of gyration 0.144 m) in 1.0 m of water, H = 0.024 m, sway "
          "restrained, free in heave and roll (runs 6PPH; services/validation/data/README.md). Model: "
          f"`scenes/{Path(result.get('scene_file') or '?').name}` "
-         "two-way coupled, one run per period. RAO = first-harmonic amplitude over the window / the incident "
+         "two-way coupled, one run per period" + _dampers(result) + ". RAO = first-harmonic amplitude over the window / the incident "
          "amplitude at the body without it (the tank's calibration runs; the model's far field alone); the window: "
          f"whole periods from the front + the ramp + {MODEL_SETTLE_PERIODS:g} (model) / {START_PERIODS:g} (tank) "
          "periods to the record's end (model) or the beach's reflection (tank). Phases: of the motion's maximum "

@@ -55,6 +55,8 @@ def _body_dict(b: dict, **upd) -> dict:
         if b.get(k) is not None:
             out[k] = b[k]
     out["dof"] = list(b.get("dof", ["heave"]))
+    if b.get("linear_damping"):
+        out["linear_damping"] = dict(b["linear_damping"])
     out.update(upd)
     return out
 
@@ -156,9 +158,12 @@ def wec_piston_flume(scene: dict, *, mass: float | None, log=_LOG.info, extra_ga
     def heave():
         return nf.bodies_state()[0]["position"][1] if mass is not None else 0.0
 
+    def pitch():
+        return nf.bodies_state()[0]["position"][2] if mass is not None else 0.0
+
     dt_out = float(scene["farfield"]["dt"])
     tw = time.perf_counter()
-    tp, zp, eg, eu, ex = [0.0], [heave()], [], [], []
+    tp, zp, thp, eg, eu, ex = [0.0], [heave()], [pitch()], [], [], []
     eg.append(nf.surface_elevation(gauges))
     eu.append(nf.surface_elevation(up))
     ex.append(nf.surface_elevation(extra) if extra else [])
@@ -170,6 +175,7 @@ def wec_piston_flume(scene: dict, *, mass: float | None, log=_LOG.info, extra_ga
         nf.advance(t1, left=(paddle(t1 - dt_out), paddle(t1)))
         tp.append(nf.t)
         zp.append(heave())
+        thp.append(pitch())
         eg.append(nf.surface_elevation(gauges))
         eu.append(nf.surface_elevation(up))
         ex.append(nf.surface_elevation(extra) if extra else [])
@@ -185,6 +191,8 @@ def wec_piston_flume(scene: dict, *, mass: float | None, log=_LOG.info, extra_ga
     if mass is not None:
         amp, zmean, ncyc = heave_amplitude(tp, zp, T, win)
         pr.update(heave_amp=amp, n_cycles=ncyc, z=zp.tolist())
+        if "pitch" in (body.get("dof") or ()):
+            pr.update(pitch_amp=heave_amplitude(tp, np.asarray(thp), T, win)[0], pitch=list(thp))
     if extra:
         pr.update(extra_gauges=extra, eta_extra=np.array(ex).tolist())
     try:

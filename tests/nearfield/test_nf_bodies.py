@@ -149,7 +149,9 @@ def test_a_body_built_rotated_has_no_fluid_inside_and_starts_at_its_angle():
 
 @pytest.mark.parametrize("kw, field", [(dict(shape="circle", bilge_radius=0.01), "bilge_radius"),
                                         (dict(bilge_radius=0.3), "bilge_radius"),
-                                        (dict(kg=0.3), "kg"), (dict(radius_of_gyration=-1.0), "radius_of_gyration")])
+                                        (dict(kg=0.3), "kg"), (dict(radius_of_gyration=-1.0), "radius_of_gyration"),
+                                        (dict(linear_damping={"roll": 1.0}), "linear_damping"),
+                                        (dict(linear_damping={"heave": -1.0}), "linear_damping")])
 def test_bad_body_fields_are_refused_by_name(kw, field):
     with pytest.raises(ValueError, match=field):
         BodySpec.from_any(dict(LAB, **kw))
@@ -173,3 +175,26 @@ def test_decay_case_takes_the_section_and_a_roll_release(tmp_path):
         m = f["case/bodies/0"].attrs["mass"]
         assert f["case/bodies/0"].attrs["inertia"] == pytest.approx(m * 0.144 ** 2)
     assert pos[0, 2] == 0.1 and pos[0, 1] == pytest.approx(-0.2 + 0.106)
+
+
+def test_a_linear_damper_adds_its_damping_ratio_to_the_decay(tmp_path):
+    """A heave damper c adds c / (2 (m + a) ω_n) = c ω_n / (2 C33) to the decay's damping ratio (linear
+    oscillator; C33 = ρ g W, ω_n the SPH's own); the SPH's own damping is the undamped run's.  Tolerance 15 %:
+    the fitted ζ of two records of 3 periods at draft/dp 5 (the run-to-run scatter of ζ is ±0.01–0.02 of the
+    study's runs, BENCHMARKS.md, against the 0.15 added here)."""
+    import h5py
+
+    from wavecouple.services.nearfield.cases import run_case
+    from wavecouple.services.waves.decay import fit_decay
+
+    lab = {k: v for k, v in LAB.items() if k not in ("x", "shape")}
+    base = dict(lab, dp=0.04, depth=0.6, tank_length=3.6, damping_length=1.0, duration=3.5, output_dt=0.01,
+                offset=0.04, boundary="mdbc", alpha=0.005, threads=1)
+    c33 = 1000.0 * 9.81 * 0.4
+    fits = {}
+    for c in (0.0, 2 * 0.15 * c33 / (2 * math.pi / 1.15)):
+        with h5py.File(run_case("decay", dict(base, linear_damping={"heave": c} if c else {}), tmp_path / f"c{c:.0f}")) as f:
+            fits[c] = fit_decay(f["case/time"][:], f["case/bodies/0/position"][:, 1])
+    (c0, f0), (c1, f1) = sorted(fits.items())
+    want = c1 * (2 * math.pi / f0["T_n"]) / (2 * c33)
+    assert f1["zeta"] - f0["zeta"] == pytest.approx(want, rel=0.15), (f0, f1, want)

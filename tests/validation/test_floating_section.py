@@ -6,19 +6,19 @@ incident wave).  The experiment comparison runs the CI-sized scene (scenes/float
 coupled, at T = 1.158 s (near the heave resonance), and its far field alone for the incident wave, through
 ``wavecouple validate``'s code.
 
-Tolerance of the heave RAO against the tank, TOL_HEAVE_QUICK = 10 %, the sum of what was measured:
+Tolerance of the heave RAO against the tank, TOL_HEAVE_QUICK = 8 %, the sum of what was measured:
 
 * the recommended resolution's own error: at dp 0.02 m (scenes/floating_section.toml) the heave at this period
-  is +4.9 % of the tank's (VALIDATION.md, FLOAT);
-* the resolution: dp 0.04 against 0.02 m moved it by 1.1 % (1.676 against 1.695 m/m; with alpha 0.01, 6 %);
+  is −2.0 % of the tank's (VALIDATION.md, FLOAT);
+* the resolution: dp 0.04 against 0.02 m moved it by 2.0 % (1.551 against 1.583 m/m);
 * the tank's scatter: repetitions of a run differ by 0.7–1.0 % in heave (6041, 6081), the calibration runs that
   give the incident amplitude by 0.3–0.8 % (1041, 1061): ±1.5 %;
 * run-to-run noise of the coupled SPH: a change at float32-rounding level moved the quick wave campaign's
   figures by up to 2.5 % (README);
 
-so a CI run outside it is a change of the model.  The roll at dp 0.04 m is 31 % below the tank's (at the
-recommended dp 0.02 m 18 %: the SPH's roll damping, BENCHMARKS.md "floating bodies"): it is held between
-ROLL_BAND_QUICK, its measured deficit with the same noise and scatter below, the issue's 15 % above, so that a
+so a CI run outside it is a change of the model.  The roll at dp 0.04 m is 28 % below the tank's (at the
+recommended dp 0.02 m 14 %: the SPH's roll damping, BENCHMARKS.md "floating bodies"): it is held between
+ROLL_BAND_QUICK, its measured deficit with the same noise and scatter below, the 15 % target above, so that a
 model that loses more of the roll, or overshoots it, fails.
 """
 from __future__ import annotations
@@ -34,8 +34,8 @@ from wavecouple.services.validation import floating_section as F
 
 # the module doc's budget: fine's error, quick against fine, the tank's scatter, the coupled run's noise
 TANK_SCATTER = 0.015
-TOL_HEAVE_QUICK = 0.049 + 0.011 + TANK_SCATTER + 0.025
-ROLL_BAND_QUICK = (-0.31 - TANK_SCATTER - 0.025, 0.15)
+TOL_HEAVE_QUICK = 0.020 + 0.020 + TANK_SCATTER + 0.025
+ROLL_BAND_QUICK = (-0.283 - TANK_SCATTER - 0.025, 0.15)
 
 
 def test_first_harmonic_recovers_amplitude_phase_and_mean_with_drift():
@@ -74,6 +74,7 @@ def test_scene_of_each_preset_validates_and_leaves_its_window():
             scene, _ = validate_scene(data, src)
             b = scene.zones[0].bodies[0]
             assert (b.bilge_radius, b.kg, b.radius_of_gyration) == (0.0512, 0.106, 0.144)
+            assert b.linear_damping == {"heave": 14.8}   # the rig's (services/validation/data/README.md)
             assert 6.5 in scene.run.gauges
             w0, w1 = F.model_window(data, float(data["run"]["duration"]))
             assert round((w1 - w0) / T) >= F.MODEL_WINDOW_PERIODS
