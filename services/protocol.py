@@ -28,6 +28,9 @@ from wavecouple.schemas.messages import (Announce, Configure, Error, Message, Re
 from wavecouple.services import __version__
 from wavecouple.services.transport import Inbound, Link, open_session
 
+# s an exiting child may take, once its liveliness token vanished, to end before the broker calls it hung
+EXIT_SETTLE_S = 1.0
+
 
 class RunFailed(RuntimeError):
     """The run cannot go on; ``str()`` is the reason written to results.h5 and printed."""
@@ -159,6 +162,10 @@ class BrokerLink:
             if kind == "dead":
                 if sender in self.members or sender in want:
                     alive = self.process_alive(sender) if self.process_alive is not None else None
+                    settle = time.monotonic() + EXIT_SETTLE_S
+                    while alive and time.monotonic() < settle:  # an exiting process drops its token just before it ends
+                        time.sleep(0.02)
+                        alive = self.process_alive(sender)
                     how = ("hung: its process runs but stopped answering (its liveliness lease lapsed)" if alive
                            else "died (its liveliness token vanished)")
                     raise RunFailed(f"{sender} {how} while the broker waited for {what} (step {step})")
