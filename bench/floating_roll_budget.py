@@ -13,8 +13,8 @@ Per period, at a preset's dp (scenes/floating_section*.toml, through services/va
   linear potential flow's excitation (services/waves/floating.py, the same section and depth);
 * **equivalent roll damping**: the extra linear roll damping (in units of linear theory's radiation damping b55)
   that makes linear theory's roll, with its excitation scaled to the SPH's (the fixed body's moment ratio), equal
-  the coupled roll; beside it what the free decay at that dp shows beyond radiation (BENCHMARKS.md, floating
-  bodies: the whole-record ζ / ζ_lin − 1 of mDBC, alpha 0.005).
+  the coupled roll; beside it what the free decay at that dp shows beyond radiation (bench/floating_decay_study.py:
+  the whole-record ζ / ζ_lin − 1 of mDBC, alpha 0.005).
 
     python bench/floating_roll_budget.py [--preset quick] [--periods 1.158 1.210] [--out DIR] [--no-alone] [--write]
 
@@ -46,8 +46,16 @@ from wavecouple.services.waves.floating import Section, motion_response  # noqa:
 
 RESULTS = ROOT / "bench" / "RESULTS_floating.md"
 ALONE_BODY_X = 6.0  # m from the piston: 4.7 clean periods at 1.210 s before the re-reflection (flume_record_end)
-# the free roll decay's damping beyond radiation at each dp (BENCHMARKS.md, "Roll": mdbc-alpha0.005, ζ / linear − 1)
-DECAY_EXCESS = {0.04: 0.73, 0.02: 0.47, 0.01: 0.43}
+
+
+def decay_excess(dp: float) -> float:
+    """The free roll decay's damping beyond radiation at ``dp``: ζ / ζ_linear − 1 of the decay study's mDBC, alpha
+    0.005 run (bench/floating_decay_study.py, its kept result; run when it is not there)."""
+    import floating_decay_study as D
+
+    cache = json.loads(D.CACHE.read_text()) if D.CACHE.exists() else {}
+    r = D.run_one("roll", dp, {"boundary": "mdbc", "alpha": 0.005}, cache)
+    return r["zeta"] / D.linear("roll", D.BASE["depth"], cache)["zeta_decay"] - 1.0
 
 
 def _section(body: dict) -> Section:
@@ -62,8 +70,7 @@ def _linear(body: dict, period: float, dofs=("surge", "heave", "pitch")):
 
 def coupled(preset: str, period: float, out: Path) -> dict:
     """The FLOAT case at one period (reused when run before)."""
-    F.PERIODS[preset] = (period,)
-    v = F.run_case(preset, out / "coupled", reuse=True)["periods"][f"{period:.3f}"]
+    v = F.run_case(preset, out / "coupled", reuse=True, periods=(period,))["periods"][f"{period:.3f}"]
     if "error" in v:
         raise RuntimeError(v["error"])
     return v
@@ -74,8 +81,7 @@ def fixed(preset: str, period: float, out: Path) -> dict:
     from wavecouple.services.broker.reading import open_results
 
     extra = ["zones.0.bodies.0.dof=[]"]
-    F.PERIODS[preset] = (period,)
-    F.run_case(preset, out / "fixed", extra=extra, reuse=True)  # its RAO analysis is moot (no motion)
+    F.run_case(preset, out / "fixed", extra=extra, reuse=True, periods=(period,))  # its RAO analysis is moot (no motion)
     data, _ = F.scene_data(preset, period, extra)
     pdir = out / "fixed" / F.CASE / f"T{period:.3f}"
     with h5py.File(pdir / "coupled" / "results.h5") as h:
@@ -166,7 +172,7 @@ def main(argv=None) -> int:
         row = (f"| {T:.3f} | {dp:g} | {c['heave']:.3f} | {_f(al['heave'], '.3f')} | {tk['heave']:.3f} | {c['roll']:.2f} | "
                f"{_f(al['roll'], '.2f')} | {tk['roll']:.2f} | {lin:.2f} | {fx['Fx'] / fx['Fx_linear']:.3f} | "
                f"{fx['Fz'] / fx['Fz_linear']:.3f} | {ratio:.3f} | {'–' if eq is None else f'{eq:.2f}'} | "
-               f"{DECAY_EXCESS.get(dp, float('nan')):.2f} |")
+               f"{_f(decay_excess(dp), '.2f')} |")
         print(row, flush=True)
         L.append(row)
     print("\n".join(L))

@@ -325,12 +325,8 @@ def run_scene(scene, out_dir: Path, *, progress: bool = True, listen: str | None
     start without one), up to that many times; each fault is in results.h5's ``resumed`` attribute and
     the report, and the result equals an uninterrupted run's bit for bit."""
     out_dir = Path(out_dir)
-    if resume is not None:  # verified before anything is started or written
-        try:
-            resume = resume_checkpoint(scene, resume, out_dir)
-        except checkpoints.CheckpointError as e:
-            _LOG.error(f"wavecouple run: cannot resume: {e}")
-            return 2
+    if resume is not None and (resume := _verified_resume(scene, resume, out_dir, "wavecouple run")) is None:
+        return 2  # verified before anything is started or written
     for attempt in range(restarts + 1):
         rc = _run_once(scene, out_dir, progress=progress, listen=listen, report=report, factories=factories,
                        checkpoint_at=checkpoint_at, child_env=child_env, resume=resume,
@@ -341,6 +337,16 @@ def run_scene(scene, out_dir: Path, *, progress: bool = True, listen: str | None
         _LOG.warning(f"restart {attempt + 1} of {restarts}: from "
                      f"{resume.folder if resume else 'the start (no checkpoint yet)'}")
     return rc
+
+
+def _verified_resume(scene, resume, out_dir: Path, who: str):
+    """A user's ``resume`` (a folder or "latest") through :func:`resume_checkpoint`; None, with the reason
+    logged under ``who``, when it is refused."""
+    try:
+        return resume_checkpoint(scene, resume, out_dir)
+    except checkpoints.CheckpointError as e:
+        _LOG.error(f"{who}: cannot resume: {e}")
+        return None
 
 
 def restart_point(scene, out_dir: Path) -> checkpoints.Resume | None:
@@ -434,12 +440,8 @@ def serve_broker(scene, *, connect: list[str] | None = None, listen: list[str] |
     if isinstance(scene, (str, Path)):
         scene = load_any_scene(scene)
     out_dir = Path(out_dir)
-    if resume is not None:  # verified before anything is opened or written
-        try:
-            resume = resume_checkpoint(scene, resume, out_dir)
-        except checkpoints.CheckpointError as e:
-            _LOG.error(f"serve broker: cannot resume: {e}")
-            return 2
+    if resume is not None and (resume := _verified_resume(scene, resume, out_dir, "serve broker")) is None:
+        return 2  # verified before anything is opened or written
     try:
         session, listen = open_serving_router(listen=listen, connect=connect, config_file=zenoh_config,
                                               insecure=insecure)

@@ -365,9 +365,11 @@ def analyse_period(data: dict, coupled, alone, tank=None) -> dict:
 
 
 def run_case(preset: str, out_dir, extra: list[str] | None = None,
-             log=logging.getLogger("wavecouple.validation").info, reuse: bool = False) -> dict:
+             log=logging.getLogger("wavecouple.validation").info, reuse: bool = False,
+             periods: tuple[float, ...] | None = None) -> dict:
     """Run the case at ``preset`` (quick | fine | paper) into ``out_dir/FLOAT/T<period>/{coupled,alone}`` and
-    compare with the tank (see the module doc).  Returns dict(ok, periods: {T: analysis}, wall_s, ...)."""
+    compare with the tank (see the module doc), at the preset's periods or ``periods`` (s).  Returns
+    dict(ok, periods: {T: analysis}, wall_s, ...)."""
     from wavecouple.schemas.scene import validate_scene
     from wavecouple.services.broker.reading import open_results
 
@@ -380,7 +382,7 @@ def run_case(preset: str, out_dir, extra: list[str] | None = None,
                                overrides=list(extra or []), wall_s=0.0, walls={})
     tank = load_tank_runs()
     ok = True
-    for T in PERIODS[preset]:
+    for T in (PERIODS[preset] if periods is None else periods):
         key = f"{T:.3f}"
         pdir = cdir / f"T{key}"
         try:
@@ -483,8 +485,8 @@ def _dampers(result: dict) -> str:
     if not damp:
         return ""
     units = {"surge": "N s/m²", "heave": "N s/m²", "pitch": "N m s/m per rad"}
-    return (", with the rig's linear damping (" + ", ".join(f"{d} {v:g} {units[d]}" for d, v in damp.items())
-            + " per metre of width: the authors' 8.7 N s/m over the model's 0.586 m) on the body and in linear theory")
+    return (", with the rig's damping measured in the tank (" + ", ".join(f"{d} {v:g} {units[d]}" for d, v in damp.items())
+            + " per metre of width; services/validation/data/README.md) on the body and in linear theory")
 
 
 def render(result: dict) -> list[str]:

@@ -155,15 +155,13 @@ def wec_piston_flume(scene: dict, *, mass: float | None, log=_LOG.info, extra_ga
         r = 0.5 * (1 - math.cos(math.pi * t / ramp)) if (ramp > 0 and t < ramp) else 1.0
         return 0.5 * S * r * math.sin(om * t)
 
-    def heave():
-        return nf.bodies_state()[0]["position"][1] if mass is not None else 0.0
-
-    def pitch():
-        return nf.bodies_state()[0]["position"][2] if mass is not None else 0.0
+    def pose():  # (heave, pitch) of the body
+        return tuple(nf.bodies_state()[0]["position"][1:3]) if mass is not None else (0.0, 0.0)
 
     dt_out = float(scene["farfield"]["dt"])
     tw = time.perf_counter()
-    tp, zp, thp, eg, eu, ex = [0.0], [heave()], [pitch()], [], [], []
+    z0, th0 = pose()
+    tp, zp, thp, eg, eu, ex = [0.0], [z0], [th0], [], [], []
     eg.append(nf.surface_elevation(gauges))
     eu.append(nf.surface_elevation(up))
     ex.append(nf.surface_elevation(extra) if extra else [])
@@ -174,8 +172,9 @@ def wec_piston_flume(scene: dict, *, mass: float | None, log=_LOG.info, extra_ga
         t1 = i * dt_out
         nf.advance(t1, left=(paddle(t1 - dt_out), paddle(t1)))
         tp.append(nf.t)
-        zp.append(heave())
-        thp.append(pitch())
+        z1, th1 = pose()
+        zp.append(z1)
+        thp.append(th1)
         eg.append(nf.surface_elevation(gauges))
         eu.append(nf.surface_elevation(up))
         ex.append(nf.surface_elevation(extra) if extra else [])
