@@ -40,7 +40,6 @@ ROOT = Path(__file__).resolve().parents[1]
 from wavecouple.services.nearfield.geometry import BodySpec  # noqa: E402
 from wavecouple.services.validation import floating_section as F  # noqa: E402
 from wavecouple.services.validation.analysis import heave_amplitude  # noqa: E402
-from wavecouple.services.validation.render import machine_description  # noqa: E402
 from wavecouple.services.validation.wec_flume import wec_piston_flume  # noqa: E402
 from wavecouple.services.waves.floating import Section, motion_response  # noqa: E402
 
@@ -177,11 +176,9 @@ def main(argv=None) -> int:
         L.append(row)
     print("\n".join(L))
     if a.write:
-        from wavecouple.services.bench import replace_section
+        from wavecouple.services.bench import write_table
         cmd = "python bench/floating_roll_budget.py " + " ".join(argv if argv is not None else sys.argv[1:])
-        machine = "; ".join(" ".join(x.split()) for x in machine_description().splitlines())
-        replace_section(RESULTS, f"roll-budget-{a.preset}", "\n".join(
-            [f"Command: `{cmd}`", ""] + L + ["", f"Machine: {machine} (shared: wall times are a loaded machine's)."]))
+        write_table(RESULTS, f"roll-budget-{a.preset}", cmd, L)
     return 0
 
 

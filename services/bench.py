@@ -42,6 +42,16 @@ def replace_section(path: Path, name: str, body: str, *, heading: str = "", head
     return path
 
 
+def write_table(path: Path, name: str, command: str, lines: list[str]) -> Path:
+    """A bench script's table into its results file (:func:`replace_section`): under the command that
+    regenerates it, over the machine it ran on (a shared VM: wall times are a loaded machine's)."""
+    from wavecouple.services.validation.render import machine_description
+
+    machine = "; ".join(" ".join(x.split()) for x in machine_description().splitlines())
+    return replace_section(path, name, "\n".join(
+        [f"Command: `{command}`", ""] + list(lines) + ["", f"Machine: {machine} (shared: wall times are a loaded machine's)."]))
+
+
 def markdown_table(columns: list[str], rows: list[list]) -> str:
     """A markdown table: a header, its rule and one line per row (cells already formatted)."""
     lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]

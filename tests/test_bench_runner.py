@@ -21,3 +21,14 @@ def test_a_failing_script_fails_the_campaign(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(bench, "SPEED", {"fails.py": []})
     assert bench.run_benchmarks(out=tmp_path / "B.md") == 1
     assert "fails.py: exit 3" in capsys.readouterr().out
+
+
+def test_a_table_goes_under_its_command_and_replaces_the_old_one(tmp_path):
+    path = tmp_path / "RESULTS_x.md"
+    path.write_text("intro\n\n<!-- t -->\nold table\n<!-- /t -->\n\nafter\n")
+    bench.write_table(path, "t", "python bench/x.py --write", ["| a |", "|---|", "| 1 |"])
+    text = path.read_text()
+    assert "old table" not in text and text.startswith("intro") and text.rstrip().endswith("after")
+    block = text.split("<!-- t -->\n")[1].split("<!-- /t -->")[0].splitlines()
+    assert block[0] == "Command: `python bench/x.py --write`" and block[2:5] == ["| a |", "|---|", "| 1 |"]
+    assert block[-1].startswith("Machine: ")

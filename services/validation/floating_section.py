@@ -167,12 +167,32 @@ def tank_rao(period: float, runs=None, tank=None) -> dict:
     heave = np.array([p["heave"] for p in per])
     roll = np.array([p["roll"] for p in per])
     inc_a = np.asarray(inc)
+    probes = tank_probes(period, runs, tank)
     return dict(period=period, window=list(win), incident=a_i, incident_runs=list(map(float, inc)),
                 incident_spread=float(np.ptp(inc_a) / a_i) if inc_a.size > 1 else None,
                 heave=float(heave.mean()), roll=float(roll.mean()),
                 heave_spread=float(np.ptp(heave) / heave.mean()) if heave.size > 1 else None,
                 roll_spread=float(np.ptp(roll) / roll.mean()) if roll.size > 1 else None,
-                runs=per, k=_k(period), omega=w)
+                runs=per, k=_k(period), omega=w, probes=probes)
+
+
+def tank_probes(period: float, runs, tank) -> dict:
+    """The wave the tank's probes 1.5 m either side of the model saw with it (WP_4 upstream, WP_6 downstream),
+    each over its own amplitude in the calibration runs (each probe's window shifted by its distance / c_g):
+    {"up": mean, "down": mean, "runs": {run: (up, down)}}."""
+    cg = _cg(period)
+    win = tank_window(period)
+
+    def amp(run, probe, x):
+        d = tank[run]
+        return first_harmonic(d["t"], d[probe], period, (win[0] + (x - TANK_BODY_X) / cg,
+                                                          win[1] + (x - TANK_BODY_X) / cg))["amp"]
+
+    probes = (("WP_4", TANK_PROBES[0]), ("WP_6", TANK_PROBES[1]))
+    cal = [float(np.mean([amp(r, p, x) for r in TANK[period]["calibration"]])) for p, x in probes]
+    per = {run: tuple(amp(run, p, x) / c for (p, x), c in zip(probes, cal)) for run in runs}
+    return dict(up=float(np.mean([v[0] for v in per.values()])), down=float(np.mean([v[1] for v in per.values()])),
+                runs=per, x=[x - TANK_BODY_X for _p, x in probes])
 
 
 def _k(period: float) -> float:
@@ -347,6 +367,9 @@ def analyse_period(data: dict, coupled, alone, tank=None) -> dict:
         ac = first_harmonic(coupled.gauge_time, coupled.gauge_eta[:, _gauge(coupled, xd)], T, wd)["amp"]
         aa = first_harmonic(alone.gauge_time, alone.gauge_eta[:, _gauge(alone, xd)], T, wd)["amp"]
         out.update(Kt=ac / aa, x_down=float(xd))
+    probes = _model_probes(zd, T, win, xb, a_i)
+    if probes:
+        out["probes"] = probes
     out["linear"] = linear_reference(body, T, float(data["flume"]["depth"]))
     try:
         out["tank"] = tank_rao(T, tank=tank)
@@ -359,6 +382,29 @@ def analyse_period(data: dict, coupled, alone, tank=None) -> dict:
         out["heave_ok"] = abs(out["heave_err"]) <= HEAVE_TOL
         out["roll_ok"] = abs(out["roll_err"]) <= ROLL_TOL
         out["tank_series"] = tank_series(T, tk["runs"][0]["run"], tank=tank)
+    return out
+
+
+def _model_probes(zd, period: float, win, xb: float, a_i: float) -> dict | None:
+    """The wave at the tank's probes' distances from the body (:data:`TANK_PROBES`), in the zone's surface (the
+    coupled solution), over a_I: upstream over the body's window, downstream over it shifted by the distance / c_g
+    to the record's end; None where the zone does not reach both."""
+    xq, eq = zd.x, zd.eta
+    if xq is None or eq is None:
+        return None
+    xq = np.asarray(xq, float)
+    t = zd.time[:eq.shape[0]]
+    out = {}
+    for name, dx in (("up", TANK_PROBES[0] - TANK_BODY_X), ("down", TANK_PROBES[1] - TANK_BODY_X)):
+        i = int(np.argmin(np.abs(xq - (xb + dx))))
+        if abs(xq[i] - (xb + dx)) > 0.05 or not np.isfinite(eq[:, i]).all():
+            return None
+        w = win
+        if dx > 0:
+            t1 = min(win[1] + dx / _cg(period), float(t[-1]))
+            w = (t1 - math.floor((t1 - win[0] - dx / _cg(period)) / period + 1e-6) * period, t1)
+        out[name] = first_harmonic(t, eq[:, i], period, w)["amp"] / a_i
+    out["x"] = [TANK_PROBES[0] - TANK_BODY_X, TANK_PROBES[1] - TANK_BODY_X]
     return out
 
 
@@ -506,22 +552,28 @@ def render(result: dict) -> list[str]:
          "±10 %, roll ±15 %. Kr: the reflection the far field sees upstream of the zone (3-gauge separation); Kt: "
          "the far field 0.5 m behind the zone against the far field alone; the body's incident wave in the SPH: the "
          "rightward wave between the zone's upstream relaxation and the body (separated as Kr), over a_I (the "
-         "zone's upstream relaxation absorbs the body's reflection only in part and sends the rest back).", ""]
+         "zone's upstream relaxation absorbs the body's reflection only in part and sends the rest back). The wave "
+         "1.5 m up and downstream of the body: where the tank's probes WP_4 and WP_6 stood, the first harmonic "
+         "with the body over the incident amplitude (the tank's: each probe's in its calibration runs; the model's: "
+         "the zone's surface over a_I), the incident and reflected waves together upstream, the transmitted wave "
+         "downstream.", ""]
     if result.get("overrides"):
         L += [f"Overrides: `{' '.join(result['overrides'])}`", ""]
     L += ["| T (s) | dp (m) | draft/dp | SPH | heave/a: model | tank (runs) | linear | model − tank | "
           "roll/a (rad/m): model | tank (runs) | linear | model − tank | heave / roll phase (°): model, linear | "
-          "Kr / Kt (linear R / T) | the body's incident wave in the SPH / a_I (its Kr) | periods | wall (s) |",
-          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+          "Kr / Kt (linear R / T) | the body's incident wave in the SPH / a_I (its Kr) | "
+          "the wave 1.5 m up / downstream / a_I: model | tank | periods | wall (s) |",
+          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     notes = []
     for k, v in sorted(result.get("periods", {}).items()):
         if "error" in v:
-            L.append(f"| {k} | **failed**: {v['error'][:150]} |" + " |" * 15)
+            L.append(f"| {k} | **failed**: {v['error'][:150]} |" + " |" * 17)
             continue
         tk, lin = v.get("tank") or {}, v.get("linear") or {}
         runs = ", ".join(f"{_f(p['heave'])}" for p in tk.get("runs", []))
         rruns = ", ".join(f"{_f(p['roll'], '.2f')}" for p in tk.get("runs", []))
         sph = v.get("sph") or {}
+        mp, tp = v.get("probes") or {}, tk.get("probes") or {}
         L.append(f"| {float(k):.3f} | {_f(v.get('dp'), 'g')} | {0.2 / v['dp']:.0f} | {sph.get('boundary', 'dbc')}, "
                  f"alpha {sph.get('alpha', 0.01):g}"
                  f"{'' if sph.get('visco_bound_factor') is None else ', vbf ' + format(sph['visco_bound_factor'], 'g')} | "
@@ -532,6 +584,8 @@ def render(result: dict) -> list[str]:
                  f"{_f(lin.get('heave_phase_deg'), '.0f')}/{_f(lin.get('roll_phase_deg'), '.0f')} | "
                  f"{_f(v.get('Kr'), '.2f')} / {_f(v.get('Kt'), '.2f')} ({_f(lin.get('R'), '.2f')} / "
                  f"{_f(lin.get('T'), '.2f')}) | {_f(v.get('incident_sph'), '.3f')} ({_f(v.get('Kr_sph'), '.2f')}) | "
+                 f"{_f(mp.get('up'), '.2f')} / {_f(mp.get('down'), '.2f')} | "
+                 f"{_f(tp.get('up'), '.2f')} / {_f(tp.get('down'), '.2f')} | "
                  f"{v.get('n_periods')} | {_f(v.get('wall_coupled_s'), '.0f')} |")
         notes += [f"T {k} s: {n}" for n in v.get("notes", [])]
     first = next((v for v in result.get("periods", {}).values() if "linear" in v), None)

@@ -65,6 +65,37 @@ def test_tank_records_repeat_and_the_incident_wave_is_the_nominal_one():
     assert h[1.158] > h[1.072] and rl[1.210] > rl[1.158] > rl[1.072]
 
 
+def test_the_waves_at_the_tank_probes_on_known_signals():
+    """The wave 1.5 m either side of the body, model (the zone's surface over a_I) and tank (each probe with
+    the model over itself in the calibration runs), on waves of known amplitude."""
+    from types import SimpleNamespace
+
+    T, xb, a_i = 1.210, 6.5, 0.012
+    w, k = 2 * math.pi / T, F._k(T)
+    t = np.arange(0.0, 16.0, 0.04)
+    x = np.arange(4.5, 8.501, 0.05)
+    # upstream: incident 1.0 and reflected 0.4 of a_I (a partial standing wave); downstream: 0.3 transmitted
+    up = np.cos(w * t[:, None] - k * x[None, :]) + 0.4 * np.cos(w * t[:, None] + k * (x[None, :] - 2 * xb) + 0.5)
+    eta = a_i * np.where(x[None, :] < xb, up, 0.3 * np.cos(w * t[:, None] - k * x[None, :] + 1.0))
+    zd = SimpleNamespace(x=x, eta=eta, time=t)
+    win = (16.0 - 4 * T, 16.0)
+    p = F._model_probes(zd, T, win, xb, a_i)
+    xu = xb - 1.5
+    expect_up = abs(np.exp(-1j * k * xu) + 0.4 * np.exp(1j * (k * (xu - 2 * xb) + 0.5)))
+    assert p["up"] == pytest.approx(expect_up, rel=2e-3) and p["down"] == pytest.approx(0.3, rel=2e-3)
+    assert F._model_probes(SimpleNamespace(x=x[x < 7.5], eta=eta[:, x < 7.5], time=t), T, win, xb, a_i) is None
+    # the tank: calibration runs of amplitude 12 and 11 mm at WP_4 / WP_6, model runs with 0.8 / 0.35 of them
+    tt = np.arange(0.0, 30.0, 0.05)
+    cos = np.cos(w * tt)
+    cal = {"WP_4": 0.012 * cos, "WP_6": 0.011 * cos}
+    mod = {"WP_4": 0.8 * 0.012 * cos, "WP_6": 0.35 * 0.011 * cos}
+    tank = {r: dict(t=tt, **cal) for r in F.TANK[T]["calibration"]}
+    tank.update({r: dict(t=tt, **mod) for r in F.TANK[T]["runs"]})
+    tp = F.tank_probes(T, F.TANK[T]["runs"], tank)
+    assert tp["up"] == pytest.approx(0.8, rel=1e-6) and tp["down"] == pytest.approx(0.35, rel=1e-6)
+    assert tp["x"] == [-1.5, 1.5]
+
+
 def test_scene_of_each_preset_validates_and_leaves_its_window():
     from wavecouple.schemas.scene import validate_scene
 
