@@ -16,7 +16,10 @@ Tolerance of the heave RAO against the tank, TOL_HEAVE_QUICK = 8 %, the sum of w
 * run-to-run noise of the coupled SPH: a change at float32-rounding level moved the quick wave campaign's
   figures by up to 2.5 % (README);
 
-so a CI run outside it is a change of the model.  The roll at dp 0.04 m is 28 % below the tank's (at the
+so a CI run outside it is a change of the model.  The wave 1.5 m behind the body (where the tank's probe WP_6
+stood) is 0.44 of the tank's at dp 0.04 m (0.55 at dp 0.02 m: BENCHMARKS.md "floating bodies", the waves the
+section sends away): it is held between TRANSMITTED_BAND_QUICK, 0.8 of that (a transmitted wave, a small
+difference of two large ones, moves more than the motions with run-to-run noise) and the tank's own + 10 %.  The roll at dp 0.04 m is 28 % below the tank's (at the
 recommended dp 0.02 m 14 %: the SPH's roll damping, BENCHMARKS.md "floating bodies"): it is held between
 ROLL_BAND_QUICK, its measured deficit with the same noise and scatter below, the 15 % target above, so that a
 model that loses more of the roll, or overshoots it, fails.
@@ -36,6 +39,7 @@ from wavecouple.services.validation import floating_section as F
 TANK_SCATTER = 0.015
 TOL_HEAVE_QUICK = 0.020 + 0.020 + TANK_SCATTER + 0.025
 ROLL_BAND_QUICK = (-0.283 - TANK_SCATTER - 0.025, 0.15)
+TRANSMITTED_BAND_QUICK = (0.8 * 0.435, 1.10)   # the model's over the tank's (module doc)
 
 
 def test_first_harmonic_recovers_amplitude_phase_and_mean_with_drift():
@@ -136,4 +140,6 @@ def test_coupled_heave_against_the_tank_at_the_quick_resolution(tmp_path):
     lo, hi = ROLL_BAND_QUICK
     assert lo <= v["roll"] / tank["roll"] - 1 <= hi, (v["roll"], tank["roll"])
     assert v["n_periods"] >= F.MODEL_WINDOW_PERIODS
+    lo, hi = TRANSMITTED_BAND_QUICK
+    assert lo <= v["probes"]["down"] / tank["probes"]["down"] <= hi, (v["probes"], tank["probes"])
     assert "FLOAT" in "\n".join(F.render(r))
