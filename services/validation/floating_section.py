@@ -30,8 +30,9 @@ Definitions, the same for model and experiment:
   differ by 20° and more).
 
 Beside them: linear potential flow for the same section (services/waves/floating.py, the same KG, radius of
-gyration, bilge radius and dof), and the coupled run's reflection upstream and transmission downstream of the
-zone (its far-field gauges against the far field alone).
+gyration, bilge radius and dof), the coupled run's reflection upstream and transmission downstream of the
+zone (its far-field gauges against the far field alone), and the wave 1.5 m up and downstream of the body, where
+the tank's probes stood, against theirs.
 """
 from __future__ import annotations
 
@@ -367,7 +368,11 @@ def analyse_period(data: dict, coupled, alone, tank=None) -> dict:
         ac = first_harmonic(coupled.gauge_time, coupled.gauge_eta[:, _gauge(coupled, xd)], T, wd)["amp"]
         aa = first_harmonic(alone.gauge_time, alone.gauge_eta[:, _gauge(alone, xd)], T, wd)["amp"]
         out.update(Kt=ac / aa, x_down=float(xd))
-    probes = _model_probes(zd, T, win, xb, a_i)
+    try:
+        probes = _model_probes(zd, T, win, xb, a_i)
+    except ValueError as e:
+        probes = None
+        out.setdefault("notes", []).append(f"the wave at the tank's probes: {e}")
     if probes:
         out["probes"] = probes
     out["linear"] = linear_reference(body, T, float(data["flume"]["depth"]))
