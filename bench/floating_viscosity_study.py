@@ -33,25 +33,17 @@ from wavecouple.services.validation import floating_section as F  # noqa: E402
 RESULTS = ROOT / "bench" / "RESULTS_floating.md"
 
 
-def _f(v, spec: str) -> str:
-    return "–" if v is None else format(v, spec)
-
-
-def _pct(v) -> str:
-    return "–" if v is None else f"{100 * v:+.1f} %"
-
-
-def row(tag: str, v: dict, sph: dict) -> str:
-    tk = v.get("tank") or {}
+def row(tag: str, v: dict) -> str:
+    sph, tk = v.get("sph") or {}, v.get("tank") or {}
     mp, tp = v.get("probes") or {}, tk.get("probes") or {}
     inc = v.get("incident_sph")
     return (f"| {tag} | {sph.get('alpha', 0.01):g} | {sph.get('visco_bound_factor', 1.0):g} | {v['period']:.3f} | "
             f"**{v['heave']:.3f}** | {tk.get('heave', float('nan')):.3f} | **{100 * v['heave_err']:+.1f} %** | "
             f"**{v['roll']:.2f}** | {tk.get('roll', float('nan')):.2f} | **{100 * v['roll_err']:+.1f} %** | "
-            f"{_f(inc, '.3f')} | {_pct(None if inc is None else v['heave'] / inc / tk['heave'] - 1)} / "
-            f"{_pct(None if inc is None else v['roll'] / inc / tk['roll'] - 1)} | "
-            f"{_f(mp.get('up'), '.2f')} / {_f(mp.get('down'), '.2f')} | {_f(tp.get('up'), '.2f')} / "
-            f"{_f(tp.get('down'), '.2f')} | {v.get('wall_coupled_s', 0):.0f} |")
+            f"{F._f(inc, '.3f')} | {F._pct(None if inc is None else v['heave'] / inc / tk['heave'] - 1)} / "
+            f"{F._pct(None if inc is None else v['roll'] / inc / tk['roll'] - 1)} | "
+            f"{F._f(mp.get('up'), '.2f')} / {F._f(mp.get('down'), '.2f')} | {F._f(tp.get('up'), '.2f')} / "
+            f"{F._f(tp.get('down'), '.2f')} | {v.get('wall_coupled_s', 0):.0f} |")
 
 
 def main(argv=None) -> int:
@@ -78,8 +70,7 @@ def main(argv=None) -> int:
             if "error" in v:
                 L.append(f"| {tag} | failed at {key} s: {v['error'][:120]} |" + " |" * 13)
                 continue
-            data, _ = F.scene_data(a.preset, float(key), extra)
-            L.append(row(tag, v, data["zones"][0].get("sph") or {}))
+            L.append(row(tag, v))
             print(L[-1], flush=True)
     print("\n".join(L))
     if a.write:

@@ -62,6 +62,7 @@ TANK = {1.210: dict(index="04", runs=("6041_1", "6041_2"), calibration=("1041", 
 TANK_RUNS_FREE = {1.158: ("3061_1", "3061_2")}   # free in sway on soft springs (3PPH): shown, not modelled
 TANK_BODY_X = 7.0          # m from the flap
 TANK_PROBES = (5.5, 8.5)   # WP_4, WP_6 (m from the flap)
+_PROBES = (("WP_4", TANK_PROBES[0]), ("WP_6", TANK_PROBES[1]))
 TANK_RAMP_PERIODS = 5.0
 TANK_REFLECTION_TRAVEL = 12.0   # m at c_g after the front: the authors' reflection time (their table)
 DEPTH = 1.0
@@ -140,14 +141,13 @@ def tank_rao(period: float, runs=None, tank=None) -> dict:
     spec = TANK[period]
     runs = tuple(runs or spec["runs"])
     w = 2 * math.pi / period
-    cg = _cg(period)
     win = tank_window(period)
     # incident wave at the body's place, without the body; and its phase lag from the flap's stroke
-    inc, lag = [], []
+    inc, lag, cal = [], [], []
     for run in spec["calibration"]:
         d = tank[run]
-        fits = [first_harmonic(d["t"], d[p], period, (win[0] + (x - TANK_BODY_X) / cg, win[1] + (x - TANK_BODY_X) / cg))
-                for p, x in (("WP_4", TANK_PROBES[0]), ("WP_6", TANK_PROBES[1]))]
+        fits = [_probe_fit(d, p, x, period, win) for p, x in _PROBES]
+        cal.append([f["amp"] for f in fits])
         inc.append(0.5 * (fits[0]["amp"] + fits[1]["amp"]))
         # the wave at 7 m midway: phases averaged (the probes' own phases, each in its own window: same ω t)
         ph7 = math.atan2(sum(math.sin(f["phase"]) for f in fits), sum(math.cos(f["phase"]) for f in fits))
@@ -168,7 +168,7 @@ def tank_rao(period: float, runs=None, tank=None) -> dict:
     heave = np.array([p["heave"] for p in per])
     roll = np.array([p["roll"] for p in per])
     inc_a = np.asarray(inc)
-    probes = tank_probes(period, runs, tank)
+    probes = tank_probes(period, runs, tank, calibration=np.mean(cal, axis=0))
     return dict(period=period, window=list(win), incident=a_i, incident_runs=list(map(float, inc)),
                 incident_spread=float(np.ptp(inc_a) / a_i) if inc_a.size > 1 else None,
                 heave=float(heave.mean()), roll=float(roll.mean()),
@@ -177,23 +177,25 @@ def tank_rao(period: float, runs=None, tank=None) -> dict:
                 runs=per, k=_k(period), omega=w, probes=probes)
 
 
-def tank_probes(period: float, runs, tank) -> dict:
+def _probe_fit(d: dict, probe: str, x: float, period: float, win) -> dict:
+    """The first harmonic of a tank run's probe at ``x`` (m from the flap) over the body's window ``win``
+    shifted by the probe's distance from the body / c_g."""
+    shift = (x - TANK_BODY_X) / _cg(period)
+    return first_harmonic(d["t"], d[probe], period, (win[0] + shift, win[1] + shift))
+
+
+def tank_probes(period: float, runs, tank, calibration=None) -> dict:
     """The wave the tank's probes 1.5 m either side of the model saw with it (WP_4 upstream, WP_6 downstream),
-    each over its own amplitude in the calibration runs (each probe's window shifted by its distance / c_g):
+    each over its own amplitude in the calibration runs (``calibration``: those two amplitudes, when known):
     {"up": mean, "down": mean, "runs": {run: (up, down)}}."""
-    cg = _cg(period)
     win = tank_window(period)
-
-    def amp(run, probe, x):
-        d = tank[run]
-        return first_harmonic(d["t"], d[probe], period, (win[0] + (x - TANK_BODY_X) / cg,
-                                                          win[1] + (x - TANK_BODY_X) / cg))["amp"]
-
-    probes = (("WP_4", TANK_PROBES[0]), ("WP_6", TANK_PROBES[1]))
-    cal = [float(np.mean([amp(r, p, x) for r in TANK[period]["calibration"]])) for p, x in probes]
-    per = {run: tuple(amp(run, p, x) / c for (p, x), c in zip(probes, cal)) for run in runs}
+    if calibration is None:
+        calibration = np.mean([[_probe_fit(tank[r], p, x, period, win)["amp"] for p, x in _PROBES]
+                               for r in TANK[period]["calibration"]], axis=0)
+    per = {run: tuple(_probe_fit(tank[run], p, x, period, win)["amp"] / float(c)
+                      for (p, x), c in zip(_PROBES, calibration)) for run in runs}
     return dict(up=float(np.mean([v[0] for v in per.values()])), down=float(np.mean([v[1] for v in per.values()])),
-                runs=per, x=[x - TANK_BODY_X for _p, x in probes])
+                runs=per, x=[x - TANK_BODY_X for _p, x in _PROBES])
 
 
 def _k(period: float) -> float:
@@ -362,9 +364,7 @@ def analyse_period(data: dict, coupled, alone, tank=None) -> dict:
     down = [x for x in coupled.gauge_x if x > zx[1] + 0.25]
     if down:
         xd = down[0]
-        cg = _cg(T)
-        wd = (win[0] + (xd - xb) / cg, min(win[1] + (xd - xb) / cg, float(coupled.gauge_time[-1])))
-        wd = (wd[1] - math.floor((wd[1] - wd[0]) / T + 1e-6) * T, wd[1])
+        wd = _downstream_window(win, xd - xb, T, float(coupled.gauge_time[-1]))
         ac = first_harmonic(coupled.gauge_time, coupled.gauge_eta[:, _gauge(coupled, xd)], T, wd)["amp"]
         aa = first_harmonic(alone.gauge_time, alone.gauge_eta[:, _gauge(alone, xd)], T, wd)["amp"]
         out.update(Kt=ac / aa, x_down=float(xd))
@@ -390,6 +390,13 @@ def analyse_period(data: dict, coupled, alone, tank=None) -> dict:
     return out
 
 
+def _downstream_window(win, dx: float, period: float, t_end: float) -> tuple[float, float]:
+    """The body's window shifted ``dx`` (m) downstream at c_g, cut at the record's end ``t_end``, whole periods."""
+    shift = dx / _cg(period)
+    t1 = min(win[1] + shift, t_end)
+    return t1 - math.floor((t1 - win[0] - shift) / period + 1e-6) * period, t1
+
+
 def _model_probes(zd, period: float, win, xb: float, a_i: float) -> dict | None:
     """The wave at the tank's probes' distances from the body (:data:`TANK_PROBES`), in the zone's surface (the
     coupled solution), over a_I: upstream over the body's window, downstream over it shifted by the distance / c_g
@@ -404,10 +411,7 @@ def _model_probes(zd, period: float, win, xb: float, a_i: float) -> dict | None:
         i = int(np.argmin(np.abs(xq - (xb + dx))))
         if abs(xq[i] - (xb + dx)) > 0.05 or not np.isfinite(eq[:, i]).all():
             return None
-        w = win
-        if dx > 0:
-            t1 = min(win[1] + dx / _cg(period), float(t[-1]))
-            w = (t1 - math.floor((t1 - win[0] - dx / _cg(period)) / period + 1e-6) * period, t1)
+        w = _downstream_window(win, dx, period, float(t[-1])) if dx > 0 else win
         out[name] = first_harmonic(t, eq[:, i], period, w)["amp"] / a_i
     out["x"] = [TANK_PROBES[0] - TANK_BODY_X, TANK_PROBES[1] - TANK_BODY_X]
     return out
