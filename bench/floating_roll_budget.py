@@ -140,6 +140,43 @@ def equivalent_roll_damping(body: dict, period: float, roll: float, excitation_r
     return brentq(f, 0.0, 50.0)
 
 
+def equivalent_damping(body: dict, period: float, heave: float, roll: float) -> dict:
+    """The extra linear damping, heave / b33 and roll / b55 (beside the body's own ``linear_damping``: the rig's),
+    with which linear theory gives the coupled run's heave and roll (m/m, rad/m), and linear theory's reflection
+    and transmission of the section moving so (None where no damping ≥ 0 gives the motion: the SPH's above linear
+    theory's).  Heave and roll are uncoupled for a symmetric section with sway held, so each is fitted alone."""
+    r = _linear(body, period, dofs=("heave", "pitch"))
+    own = {d: float(v) for d, v in (body.get("linear_damping") or {}).items() if d in ("heave", "pitch")}
+    out: dict = {}
+    for dof, target, i in (("heave", heave, 0), ("pitch", roll, 1)):
+        b = float(r.damping[i, i])
+
+        def f(x, dof=dof, b=b, target=target):
+            return r.amplitude(dof, {**own, dof: own.get(dof, 0.0) + x * b}) - target
+
+        out[dof] = brentq(f, 0.0, 50.0) if f(0.0) > 0 else None
+    if None in out.values():
+        return dict(heave=out["heave"], pitch=out["pitch"], R=None, T=None)
+    extra = {d: own.get(d, 0.0) + out[d] * float(r.damping[i, i]) for i, d in enumerate(("heave", "pitch"))}
+    return dict(heave=out["heave"], pitch=out["pitch"], R=abs(r.reflection(extra)), T=abs(r.transmission(extra)),
+                R_rig=abs(r.reflection(own)), T_rig=abs(r.transmission(own)))
+
+
+def energy_row(T: float, dp: float, c: dict, body: dict) -> str:
+    """One row of the energy table: the SPH's motions, the damping that gives them in linear theory, the waves
+    linear theory then sends away against the SPH's (its body's reflection inside the zone, Kt behind it)."""
+    e = equivalent_damping(body, T, c["heave"], c["roll"])
+    kr, kt = c.get("Kr_sph", float("nan")), c.get("Kt", float("nan"))
+
+    def ff(v, spec=".3f"):
+        return "–" if v is None or not math.isfinite(v) else format(v, spec)
+
+    lin = "– | – | –" if e["R"] is None else f"{e['R']:.3f} | {e['T']:.3f} | {e['R'] ** 2 + e['T'] ** 2:.2f}"
+    rig = "–" if e["R"] is None else f"{e['R_rig'] ** 2 + e['T_rig'] ** 2:.2f}"
+    return (f"| {T:.3f} | {dp:g} | {c['heave']:.3f} | {c['roll']:.2f} | {ff(e['heave'], '.2f')} | "
+            f"{ff(e['pitch'], '.2f')} | {lin} | {ff(kr)} | {ff(kt)} | {ff(kr * kr + kt * kt, '.2f')} | {rig} |")
+
+
 def _f(v: float, spec: str) -> str:
     return "–" if not math.isfinite(v) else format(v, spec)
 
@@ -159,6 +196,10 @@ def main(argv=None) -> int:
     L = ["| T (s) | dp (m) | heave/a: coupled | stand-alone SPH | tank | roll/a (rad/m): coupled | stand-alone SPH | "
          "tank | linear | fixed body, SPH / linear: Fx | Fz | My | equivalent extra roll damping (b55) | "
          "free decay's excess (b55) |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    E = ["| T (s) | dp (m) | heave/a: coupled | roll/a (rad/m) | the extra damping that gives them in linear theory: "
+         "heave (b33) | roll (b55) | linear theory with it: R | T | R² + T² | the SPH: R (in the zone) | T (behind "
+         "it) | R² + T² | linear theory, the rig's damper alone: R² + T² |",
+         "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for T in a.periods:
         c, fx = coupled(a.preset, T, out), fixed(a.preset, T, out)
         al = dict(heave=float("nan"), roll=float("nan")) if a.no_alone else alone(a.preset, T, out)
@@ -174,11 +215,14 @@ def main(argv=None) -> int:
                f"{_f(decay_excess(dp), '.2f')} |")
         print(row, flush=True)
         L.append(row)
-    print("\n".join(L))
+        E.append(energy_row(T, dp, c, body))
+        print(E[-1], flush=True)
+    print("\n".join(L + [""] + E))
     if a.write:
         from wavecouple.services.bench import write_table
         cmd = "python bench/floating_roll_budget.py " + " ".join(argv if argv is not None else sys.argv[1:])
         write_table(RESULTS, f"roll-budget-{a.preset}", cmd, L)
+        write_table(RESULTS, f"energy-budget-{a.preset}", cmd, E)
     return 0
 
 

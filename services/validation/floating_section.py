@@ -68,7 +68,7 @@ TANK_REFLECTION_TRAVEL = 12.0   # m at c_g after the front: the authors' reflect
 DEPTH = 1.0
 START_PERIODS = 2.0        # periods of settling after the ramp, before the window
 MODEL_RAMP_PERIODS = 3.0
-MODEL_SETTLE_PERIODS = 3.0
+MODEL_SETTLE_PERIODS = 6.0   # the roll near its resonance (1.21 s) still grew 4 % over a window after 3 (measured)
 MODEL_WINDOW_PERIODS = 4
 # the tolerances the case reports against (the test's own, justified in tests/validation/test_floating_section.py)
 HEAVE_TOL, ROLL_TOL = 0.10, 0.15
@@ -92,6 +92,21 @@ def first_harmonic(t, y, period: float, window) -> dict:
     c = np.linalg.lstsq(A, y[m], rcond=None)[0]
     return dict(amp=float(math.hypot(c[2], c[3])), phase=float(math.atan2(c[3], c[2])), mean=float(c[0]),
                 n=int(m.sum()))
+
+
+def settling(t, y, period: float, window) -> float:
+    """How far ``y``'s first harmonic still moves over ``window``: (max − min) / mean of its amplitude fitted per
+    whole period (dimensionless; 0 for a steady oscillation)."""
+    t, y = np.asarray(t, float), np.asarray(y, float)
+    n = int(round((window[1] - window[0]) / period))
+    w = 2 * math.pi / period
+    amps = []
+    for i in range(n):  # mean, cos, sin per period: a trend term is not separable from sin over one period
+        m = (t >= window[0] + i * period - 1e-9) & (t <= window[0] + (i + 1) * period + 1e-9) & np.isfinite(y)
+        A = np.column_stack([np.ones(m.sum()), np.cos(w * t[m]), np.sin(w * t[m])])
+        c = np.linalg.lstsq(A, y[m], rcond=None)[0]
+        amps.append(math.hypot(c[1], c[2]))
+    return float(np.ptp(amps) / np.mean(amps)) if n > 1 else 0.0
 
 
 def _cg(period: float) -> float:
@@ -163,6 +178,8 @@ def tank_rao(period: float, runs=None, tank=None) -> dict:
         wm = first_harmonic(d["t"], d["WM_Position"], period, win)
         ph_inc = wm["phase"] + lag_mean   # the incident crest at the body: t = ph_inc / ω
         per.append(dict(run=run, heave=h["amp"] / a_i, roll=r["amp"] / a_i, heave_amp=h["amp"], roll_amp=r["amp"],
+                        heave_settling=settling(d["t"], d["Heave"], period, win),
+                        roll_settling=settling(d["t"], d["Roll"], period, win),
                         heave_phase_deg=math.degrees(_wrap(h["phase"] - ph_inc)),
                         roll_phase_deg=math.degrees(_wrap(r["phase"] - ph_inc)), incident_phase=ph_inc))
     heave = np.array([p["heave"] for p in per])
@@ -330,6 +347,7 @@ def analyse_period(data: dict, coupled, alone, tank=None) -> dict:
                                heave_phase_deg=math.degrees(_wrap(h["phase"] - inc["phase"])),
                                roll_phase_deg=math.degrees(_wrap(r["phase"] - inc["phase"])),
                                n_periods=int(round((win[1] - win[0]) / T)),
+                               heave_settling=settling(tb, pos[:, 1], T, win), roll_settling=settling(tb, pos[:, 2], T, win),
                                sway_range=float(np.ptp(pos[:, 0])), heave_mean=h["mean"])
     # time series for the figure, each aligned on its own phase
     out["heave_series"] = aligned_series(tb, pos[:, 1], T, win, a_i)
@@ -611,6 +629,14 @@ def render(result: dict) -> list[str]:
               + "; the model's: " + "; ".join(f"{float(k):.3f} s {_f(1e3 * v['incident'], '.2f')} mm"
                                               for k, v in sorted(result.get("periods", {}).items()) if "incident" in v)
               + "."]
+    per = sorted((k, v) for k, v in result.get("periods", {}).items() if "heave_settling" in v)
+    if per:
+        def tank_settling(v, dof):
+            return np.mean([p[f"{dof}_settling"] for p in (v.get("tank") or {}).get("runs", [])] or [float("nan")])
+        L += ["", "How settled each window is (the amplitude fitted per period: its max − min over its mean; a free "
+              "oscillation still beating with the forced one moves it): " + "; ".join(
+                  f"{float(k):.3f} s heave {100 * v['heave_settling']:.0f} % (tank {100 * tank_settling(v, 'heave'):.0f} %), "
+                  f"roll {100 * v['roll_settling']:.0f} % (tank {100 * tank_settling(v, 'roll'):.0f} %)" for k, v in per) + "."]
     if result.get("figure"):
         L += ["", f"![FLOAT]({result['figure']})"]
     if notes:

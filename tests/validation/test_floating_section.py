@@ -2,25 +2,26 @@
 
 The unit tests check the analysis on known signals and the tank's records themselves (their repetitions, the
 incident wave).  The experiment comparison runs the CI-sized scene (scenes/floating_section_quick.toml: dp
-0.04 m, draft/dp 5, 16 s, one SPH thread; 124 s coupled + 5 s far field alone on the shared 2-core VM)
+0.04 m, draft/dp 5, 19.5 s, one SPH thread; 173 s coupled + 12 s far field alone on the shared 2-core VM)
 coupled, at T = 1.158 s (near the heave resonance), and its far field alone for the incident wave, through
 ``wavecouple validate``'s code.
 
-Tolerance of the heave RAO against the tank, TOL_HEAVE_QUICK = 8 %, the sum of what was measured:
+Tolerance of the heave RAO against the tank, TOL_HEAVE_QUICK = 7 %, the sum of what was measured:
 
 * the recommended resolution's own error: at dp 0.02 m (scenes/floating_section.toml) the heave at this period
-  is −2.0 % of the tank's (VALIDATION.md, FLOAT);
-* the resolution: dp 0.04 against 0.02 m moved it by 2.0 % (1.551 against 1.583 m/m);
+  is +1.0 % of the tank's (VALIDATION.md, FLOAT);
+* the resolution: dp 0.04 against 0.02 m, less than 0.1 % at this period (1.632 against 1.632 m/m), 2 % allowed
+  for it since the two differ by 5 % at 1.210 s (1.613 against 1.531: BENCHMARKS.md "floating bodies");
 * the tank's scatter: repetitions of a run differ by 0.7–1.0 % in heave (6041, 6081), the calibration runs that
   give the incident amplitude by 0.3–0.8 % (1041, 1061): ±1.5 %;
 * run-to-run noise of the coupled SPH: a change at float32-rounding level moved the quick wave campaign's
   figures by up to 2.5 % (README);
 
 so a CI run outside it is a change of the model.  The wave 1.5 m behind the body (where the tank's probe WP_6
-stood) is 0.44 of the tank's at dp 0.04 m (0.55 at dp 0.02 m: BENCHMARKS.md "floating bodies", the waves the
+stood) is 0.40 of the tank's at dp 0.04 m (0.62 at dp 0.02 m: BENCHMARKS.md "floating bodies", the waves the
 section sends away): it is held between TRANSMITTED_BAND_QUICK, 0.8 of that (a transmitted wave, a small
-difference of two large ones, moves more than the motions with run-to-run noise) and the tank's own + 10 %.  The roll at dp 0.04 m is 28 % below the tank's (at the
-recommended dp 0.02 m 14 %: the SPH's roll damping, BENCHMARKS.md "floating bodies"): it is held between
+difference of two large ones, moves more than the motions with run-to-run noise) and the tank's own + 10 %.  The roll at dp 0.04 m is 25 % below the tank's (at the
+recommended dp 0.02 m 15 %: the SPH's roll damping, BENCHMARKS.md "floating bodies"): it is held between
 ROLL_BAND_QUICK, its measured deficit with the same noise and scatter below, the 15 % target above, so that a
 model that loses more of the roll, or overshoots it, fails.
 """
@@ -37,9 +38,9 @@ from wavecouple.services.validation import floating_section as F
 
 # the module doc's budget: fine's error, quick against fine, the tank's scatter, the coupled run's noise
 TANK_SCATTER = 0.015
-TOL_HEAVE_QUICK = 0.020 + 0.020 + TANK_SCATTER + 0.025
-ROLL_BAND_QUICK = (-0.283 - TANK_SCATTER - 0.025, 0.15)
-TRANSMITTED_BAND_QUICK = (0.8 * 0.435, 1.10)   # the model's over the tank's (module doc)
+TOL_HEAVE_QUICK = 0.010 + 0.020 + TANK_SCATTER + 0.025
+ROLL_BAND_QUICK = (-0.250 - TANK_SCATTER - 0.025, 0.15)
+TRANSMITTED_BAND_QUICK = (0.8 * 0.396, 1.10)   # the model's over the tank's (module doc)
 
 
 def test_first_harmonic_recovers_amplitude_phase_and_mean_with_drift():
@@ -50,6 +51,18 @@ def test_first_harmonic_recovers_amplitude_phase_and_mean_with_drift():
     assert f["amp"] == pytest.approx(0.02, rel=1e-3) and f["phase"] == pytest.approx(0.7, abs=1e-3)
     with pytest.raises(ValueError, match="too short"):
         F.first_harmonic(t, y, T, (19.9, 20.0))
+
+
+def test_settling_is_zero_for_a_steady_wave_and_the_growth_of_a_growing_one():
+    t = np.arange(0.0, 20.0, 0.01)
+    T = 1.21
+    win = (8.0, 8.0 + 4 * T)
+    steady = 0.1 + 0.02 * np.cos(2 * math.pi / T * t - 0.3) + 0.003 * np.cos(4 * math.pi / T * t)
+    assert F.settling(t, steady, T, win) < 1e-3
+    # amplitude growing 2 % a period: the per-period fits read the amplitude at each period's middle
+    growing = 0.02 * (1 + 0.02 * (t - win[0]) / T) * np.cos(2 * math.pi / T * t)
+    expected = 0.02 * 3 / (1 + 0.02 * 2)   # (last − first middle) over the mean
+    assert F.settling(t, growing, T, win) == pytest.approx(expected, rel=0.02)
 
 
 def test_tank_records_repeat_and_the_incident_wave_is_the_nominal_one():
