@@ -129,15 +129,21 @@ def alone(preset: str, period: float, out: Path) -> dict:
 def equivalent_roll_damping(body: dict, period: float, roll: float, excitation_ratio: float) -> float | None:
     """Extra roll damping / b55 with which linear theory, its excitation scaled by ``excitation_ratio``, gives
     ``roll`` (rad/m); None when no damping ≥ 0 does (the SPH's roll above linear theory's)."""
-    r = _linear(body, period, dofs=("heave", "pitch"))
-    b55 = float(r.damping[1, 1])
+    return _extra_damping(_linear(body, period, dofs=("heave", "pitch")), "pitch", roll, scale=excitation_ratio)
+
+
+def _extra_damping(r, dof: str, target: float, own: dict | None = None, scale: float = 1.0) -> float | None:
+    """The extra damping, in units of linear theory's radiation damping of ``dof``, beside the dampers ``own``,
+    with which ``scale`` × linear theory's amplitude of ``dof`` (response ``r``) is ``target``; None where no
+    damping ≥ 0 does."""
+    own = dict(own or {})
+    i = r.dofs.index(dof)
+    b = float(r.damping[i, i])
 
     def f(x):
-        return excitation_ratio * r.amplitude("pitch", {"pitch": x * b55}) - roll
+        return scale * r.amplitude(dof, {**own, dof: own.get(dof, 0.0) + x * b}) - target
 
-    if f(0.0) < 0:
-        return None
-    return brentq(f, 0.0, 50.0)
+    return None if f(0.0) < 0 else brentq(f, 0.0, 50.0)
 
 
 def equivalent_damping(body: dict, period: float, heave: float, roll: float) -> dict:
@@ -147,14 +153,7 @@ def equivalent_damping(body: dict, period: float, heave: float, roll: float) -> 
     theory's).  Heave and roll are uncoupled for a symmetric section with sway held, so each is fitted alone."""
     r = _linear(body, period, dofs=("heave", "pitch"))
     own = {d: float(v) for d, v in (body.get("linear_damping") or {}).items() if d in ("heave", "pitch")}
-    out: dict = {}
-    for dof, target, i in (("heave", heave, 0), ("pitch", roll, 1)):
-        b = float(r.damping[i, i])
-
-        def f(x, dof=dof, b=b, target=target):
-            return r.amplitude(dof, {**own, dof: own.get(dof, 0.0) + x * b}) - target
-
-        out[dof] = brentq(f, 0.0, 50.0) if f(0.0) > 0 else None
+    out = {dof: _extra_damping(r, dof, target, own) for dof, target in (("heave", heave), ("pitch", roll))}
     if None in out.values():
         return dict(heave=out["heave"], pitch=out["pitch"], R=None, T=None)
     extra = {d: own.get(d, 0.0) + out[d] * float(r.damping[i, i]) for i, d in enumerate(("heave", "pitch"))}

@@ -77,8 +77,9 @@ HEAVE_TOL, ROLL_TOL = 0.10, 0.15
 # --------------------------------------------------------------------------- analysis helpers
 
 
-def first_harmonic(t, y, period: float, window) -> dict:
-    """Least-squares fit of y ≈ c0 + c1 (t − t̄) + a cos(ω t − φ) over ``window`` (whole periods best), ω = 2π/T.
+def first_harmonic(t, y, period: float, window, trend: bool = True) -> dict:
+    """Least-squares fit of y ≈ c0 + c1 (t − t̄) + a cos(ω t − φ) over ``window`` (whole periods best), ω = 2π/T;
+    without ``trend`` no c1 (over a single period it is not separable from the sine).
     Returns amp (a, y's units), phase (φ, rad: the first maximum is at t = φ/ω), mean (c0), n (samples)."""
     t = np.asarray(t, float)
     y = np.asarray(y, float)
@@ -88,24 +89,18 @@ def first_harmonic(t, y, period: float, window) -> dict:
                          f"(record {t[0]:.3g}–{t[-1]:.3g} s): too short")
     tt = t[m]
     w = 2 * math.pi / period
-    A = np.column_stack([np.ones(tt.size), tt - tt.mean(), np.cos(w * tt), np.sin(w * tt)])
-    c = np.linalg.lstsq(A, y[m], rcond=None)[0]
-    return dict(amp=float(math.hypot(c[2], c[3])), phase=float(math.atan2(c[3], c[2])), mean=float(c[0]),
+    cols = [np.ones(tt.size)] + ([tt - tt.mean()] if trend else []) + [np.cos(w * tt), np.sin(w * tt)]
+    c = np.linalg.lstsq(np.column_stack(cols), y[m], rcond=None)[0]
+    return dict(amp=float(math.hypot(c[-2], c[-1])), phase=float(math.atan2(c[-1], c[-2])), mean=float(c[0]),
                 n=int(m.sum()))
 
 
 def settling(t, y, period: float, window) -> float:
     """How far ``y``'s first harmonic still moves over ``window``: (max − min) / mean of its amplitude fitted per
     whole period (dimensionless; 0 for a steady oscillation)."""
-    t, y = np.asarray(t, float), np.asarray(y, float)
     n = int(round((window[1] - window[0]) / period))
-    w = 2 * math.pi / period
-    amps = []
-    for i in range(n):  # mean, cos, sin per period: a trend term is not separable from sin over one period
-        m = (t >= window[0] + i * period - 1e-9) & (t <= window[0] + (i + 1) * period + 1e-9) & np.isfinite(y)
-        A = np.column_stack([np.ones(m.sum()), np.cos(w * t[m]), np.sin(w * t[m])])
-        c = np.linalg.lstsq(A, y[m], rcond=None)[0]
-        amps.append(math.hypot(c[1], c[2]))
+    amps = [first_harmonic(t, y, period, (window[0] + i * period, window[0] + (i + 1) * period), trend=False)["amp"]
+            for i in range(n)]
     return float(np.ptp(amps) / np.mean(amps)) if n > 1 else 0.0
 
 
